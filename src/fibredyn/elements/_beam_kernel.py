@@ -1,0 +1,245 @@
+"""Internal forces of the co-rotational 3D Timoshenko beam (Numba kernels).
+
+Element-independent co-rotational formulation (Crisfield 1990; Battini & Pacoste,
+CMAME 191, 2002): the element frame ``E = [e1 e2 e3]`` follows the chord
+(``e1 = (x_b − x_a)/l``) and the mean of the nodal triads' second axes
+(``q = ½(R_a E0 ê2 + R_b E0 ê2)``, ``e3 ∝ e1 × q``). Local deformations are the
+stretch ``u = l − L0`` and the nodal rotations relative to the frame,
+``θ_a = log(Eᵀ R_a E0)``. The local element is a linear-interpolation Timoshenko
+beam with one integration station at mid-length (the Hughes–Liu choice):
+
+    ε0 = u/L0 (engineering = Biot axial strain)        κx = (θbx − θax)/L0
+    κy = (θby − θay)/L0      κz = (θbz − θaz)/L0       γy = −(θaz + θbz)/2
+    γz = (θay + θby)/2
+
+Normal stress is integrated over the section points (y, z):
+``ε = ε0 − y κz + z κy``, σ from the return mapping, ``N = Σ wσ``,
+``My = Σ w z σ``, ``Mz = −Σ w y σ``; torsion ``T = G J κx`` and shear
+``V = k_s G A γ`` are elastic resultants. The global forces are the exact
+variation of the local work through the frame (the G-matrix of Battini & Pacoste
+eq. 46 for this choice of e2) and ``J_l(θ)^{-T}``, so elastic forces derive from
+the strain energy and rigid motions produce none.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..rotations import inv_left_jacobian_T_apply, matrix_to_rotvec
+from ._plasticity import return_map
+
+
+@njit(cache=True, parallel=True)
+def beam_internal_forces(
+    x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
+    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out,
+):
+    """Element internal forces and section state update.
+
+    Parameters (shapes; units µm, GPa, mN)
+    ----------
+    x : (N, 3) current node positions. R : (N, 3, 3) nodal rotations.
+    conn : (E, 2) int64. e0 : (E, 3, 3) reference element frames (columns).
+    L0, radius : (E,). mat : (E,) int64 material index.
+    props : (M, 5) ``[E, ν, ρ, G, α_f]``; table : (M, K, 2); ntab : (M,); shear_k : (M,).
+    qy, qz, qw : (Q,) unit-radius section rule. eps_p, alpha : (E, Q) updated in place.
+    yielded, active : (E,) bool, updated in place (erosion sets ``active`` False).
+    check_fail : bool. f_el : (E, 12) out, internal force/moment at both nodes
+    (global axes; ``[F_a, M_a, F_b, M_b]``). el_out : (E, 4) out,
+    ``[ε0, N (mN), max α, strain energy (nJ)]``.
+
+    Returns ``(U, dW_plastic, n_new_failures)``: total elastic strain energy (nJ),
+    plastic work of this step (nJ) and the number of elements eroded now.
+    """
+    n_el = conn.shape[0]
+    nq = qw.shape[0]
+    U = 0.0
+    dWp = 0.0
+    n_fail = 0
+    for e in prange(n_el):
+        if not active[e]:
+            for k in range(12):
+                f_el[e, k] = 0.0
+            el_out[e, 0] = 0.0
+            el_out[e, 1] = 0.0
+            el_out[e, 3] = 0.0
+            continue
+        a = conn[e, 0]
+        b = conn[e, 1]
+        m = mat[e]
+        E_ = props[m, 0]
+        G_ = props[m, 3]
+        r = radius[e]
+        L = L0[e]
+        A = np.pi * r * r
+        Ir = 0.25 * np.pi * r * r * r * r
+        Jp = 2.0 * Ir
+        # --- element frame -----------------------------------------------------
+        dx = x[b, 0] - x[a, 0]
+        dy = x[b, 1] - x[a, 1]
+        dz = x[b, 2] - x[a, 2]
+        l = np.sqrt(dx * dx + dy * dy + dz * dz)
+        e1 = np.empty(3)
+        e1[0] = dx / l
+        e1[1] = dy / l
+        e1[2] = dz / l
+        RaE = np.empty((3, 3))
+        RbE = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                sa = 0.0
+                sb = 0.0
+                for k in range(3):
+                    sa += R[a, i, k] * e0[e, k, j]
+                    sb += R[b, i, k] * e0[e, k, j]
+                RaE[i, j] = sa
+                RbE[i, j] = sb
+        qa = RaE[:, 1].copy()
+        qb = RbE[:, 1].copy()
+        q = 0.5 * (qa + qb)
+        e3 = np.empty(3)
+        e3[0] = e1[1] * q[2] - e1[2] * q[1]
+        e3[1] = e1[2] * q[0] - e1[0] * q[2]
+        e3[2] = e1[0] * q[1] - e1[1] * q[0]
+        n3 = np.sqrt(e3[0] ** 2 + e3[1] ** 2 + e3[2] ** 2)
+        e3 /= n3
+        e2 = np.empty(3)
+        e2[0] = e3[1] * e1[2] - e3[2] * e1[1]
+        e2[1] = e3[2] * e1[0] - e3[0] * e1[2]
+        e2[2] = e3[0] * e1[1] - e3[1] * e1[0]
+        q1 = q[0] * e1[0] + q[1] * e1[1] + q[2] * e1[2]
+        q2 = q[0] * e2[0] + q[1] * e2[1] + q[2] * e2[2]
+        Ef = np.empty((3, 3))
+        for i in range(3):
+            Ef[i, 0] = e1[i]
+            Ef[i, 1] = e2[i]
+            Ef[i, 2] = e3[i]
+        # --- local rotations θ = log(Eᵀ R E0) -----------------------------------
+        Rl = np.empty((3, 3))
+        tha = np.empty(3)
+        thb = np.empty(3)
+        for i in range(3):
+            for j in range(3):
+                Rl[i, j] = Ef[0, i] * RaE[0, j] + Ef[1, i] * RaE[1, j] + Ef[2, i] * RaE[2, j]
+        matrix_to_rotvec(Rl, tha)
+        for i in range(3):
+            for j in range(3):
+                Rl[i, j] = Ef[0, i] * RbE[0, j] + Ef[1, i] * RbE[1, j] + Ef[2, i] * RbE[2, j]
+        matrix_to_rotvec(Rl, thb)
+        # --- local strains --------------------------------------------------------
+        eps0 = (l - L) / L
+        kx = (thb[0] - tha[0]) / L
+        ky = (thb[1] - tha[1]) / L
+        kz = (thb[2] - tha[2]) / L
+        gy = -0.5 * (tha[2] + thb[2])
+        gz = 0.5 * (tha[1] + thb[1])
+        # --- section integration ----------------------------------------------
+        kap = np.sqrt(ky * ky + kz * kz)
+        sy0 = table[m, 0, 1]
+        Ue = 0.0
+        amax = 0.0
+        wpe = 0.0
+        if (not yielded[e]) and E_ * (abs(eps0) + r * kap) <= sy0:
+            Nf = E_ * A * eps0
+            My = E_ * Ir * ky
+            Mz = E_ * Ir * kz
+            Ue = 0.5 * (E_ * A * eps0 * eps0 + E_ * Ir * kap * kap)
+        else:
+            Nf = 0.0
+            My = 0.0
+            Mz = 0.0
+            r2 = r * r
+            nt = ntab[m]
+            for iq in range(nq):
+                yq = r * qy[iq]
+                zq = r * qz[iq]
+                wq = r2 * qw[iq]
+                eps = eps0 - yq * kz + zq * ky
+                sig, epn, aln, dg = return_map(E_, table[m], nt, eps, eps_p[e, iq], alpha[e, iq])
+                if dg > 0.0:
+                    yielded[e] = True
+                    wpe += abs(sig) * dg * wq * L
+                eps_p[e, iq] = epn
+                alpha[e, iq] = aln
+                if aln > amax:
+                    amax = aln
+                Nf += wq * sig
+                My += wq * zq * sig
+                Mz -= wq * yq * sig
+                Ue += 0.5 * wq * sig * sig / E_
+        Tq = G_ * Jp * kx
+        ksGA = shear_k[m] * G_ * A
+        Vy = ksGA * gy
+        Vz = ksGA * gz
+        Ue += 0.5 * (G_ * Jp * kx * kx + ksGA * (gy * gy + gz * gz))
+        Ue *= L
+        dWp += wpe
+        # --- failure (erosion) -------------------------------------------------
+        if check_fail and amax >= props[m, 4]:
+            active[e] = False
+            n_fail += 1
+            for k in range(12):
+                f_el[e, k] = 0.0
+            el_out[e, 0] = eps0
+            el_out[e, 1] = 0.0
+            el_out[e, 2] = amax
+            el_out[e, 3] = 0.0
+            continue
+        # --- local generalised forces (virtual work of the local element) -------
+        ma = np.empty(3)
+        mb = np.empty(3)
+        ma[0] = -Tq
+        ma[1] = -My + 0.5 * L * Vz
+        ma[2] = -Mz - 0.5 * L * Vy
+        mb[0] = Tq
+        mb[1] = My + 0.5 * L * Vz
+        mb[2] = Mz - 0.5 * L * Vy
+        mta = np.empty(3)
+        mtb = np.empty(3)
+        inv_left_jacobian_T_apply(tha, ma, mta)
+        inv_left_jacobian_T_apply(thb, mb, mtb)
+        S1 = mta[0] + mtb[0]
+        S2 = mta[1] + mtb[1]
+        S3 = mta[2] + mtb[2]
+        c3 = (S1 * q1 / q2 + S2) / l
+        c2 = -S3 / l
+        c1 = S1 / (2.0 * q2)
+        # q × e3 for both nodes
+        for i in range(3):
+            g = c3 * e3[i] + c2 * e2[i]
+            fb = Nf * e1[i] + g
+            f_el[e, i] = -fb
+            f_el[e, 6 + i] = fb
+        qa_e3_0 = qa[1] * e3[2] - qa[2] * e3[1]
+        qa_e3_1 = qa[2] * e3[0] - qa[0] * e3[2]
+        qa_e3_2 = qa[0] * e3[1] - qa[1] * e3[0]
+        qb_e3_0 = qb[1] * e3[2] - qb[2] * e3[1]
+        qb_e3_1 = qb[2] * e3[0] - qb[0] * e3[2]
+        qb_e3_2 = qb[0] * e3[1] - qb[1] * e3[0]
+        for i in range(3):
+            f_el[e, 3 + i] = Ef[i, 0] * mta[0] + Ef[i, 1] * mta[1] + Ef[i, 2] * mta[2]
+            f_el[e, 9 + i] = Ef[i, 0] * mtb[0] + Ef[i, 1] * mtb[1] + Ef[i, 2] * mtb[2]
+        f_el[e, 3] -= c1 * qa_e3_0
+        f_el[e, 4] -= c1 * qa_e3_1
+        f_el[e, 5] -= c1 * qa_e3_2
+        f_el[e, 9] -= c1 * qb_e3_0
+        f_el[e, 10] -= c1 * qb_e3_1
+        f_el[e, 11] -= c1 * qb_e3_2
+        el_out[e, 0] = eps0
+        el_out[e, 1] = Nf
+        el_out[e, 2] = amax
+        el_out[e, 3] = Ue
+        U += Ue
+    return U, dWp, n_fail
+
+
+@njit(cache=True)
+def scatter_element_forces(conn, f_el, f):
+    """``f[node] += f_el`` for both nodes of every element. f : (N, 6), zeroed by caller."""
+    for e in range(conn.shape[0]):
+        a = conn[e, 0]
+        b = conn[e, 1]
+        for k in range(6):
+            f[a, k] += f_el[e, k]
+            f[b, k] += f_el[e, 6 + k]

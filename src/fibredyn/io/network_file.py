@@ -1,0 +1,316 @@
+"""Network files: one ``.npz`` archive, arrays only, metadata as embedded JSON.
+
+Layout (format ``fibredyn.network``, version :data:`FORMAT_VERSION`)
+--------------------------------------------------------------------
+=================  =========  ===========  =====================================
+member             dtype      shape        meaning
+=================  =========  ===========  =====================================
+``header``         uint8      (n,)         UTF-8 JSON ``{"format": "fibredyn.network",
+                                           "version": 1}``
+``points``         float64    (P, 3)       node coordinates, µm (finite)
+``fibre_ptr``      int64      (F+1,)       CSR pointer: 0 … P, ≥ 2 points per fibre
+``diameter``       float64    (F,)         µm, finite and > 0
+``material``       int64      (F,)         material index ≥ 0
+``cell``           float64    (2,)         (Lx, Lz), µm, finite and > 0
+``angle``          float64    (F,)         rad, finite
+``meta_json``      uint8      (m,)         UTF-8 JSON object (``Network.meta``)
+=================  =========  ===========  =====================================
+
+The metadata travels inside the archive (no sidecar file), so a network is always
+one file. Arrays are written with ``np.savez`` (uncompressed unless
+``compress=True``) and read with ``np.load(allow_pickle=False)``; before any array
+is materialised its ``.npy`` header is checked (dtype, shape, declared size against
+the member's size and :data:`MAX_MEMBER_BYTES`), so truncated, corrupt or hostile
+files (pickles, object arrays, oversized headers, extra members) raise
+:class:`NetworkFileError` naming the file and the problem. Writes are atomic: a
+temporary file in the destination directory, ``fsync``, then ``os.replace``.
+The path is used exactly as given (no ``.npz`` is appended).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import tempfile
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+import numpy.lib.format as npformat
+
+from fibredyn.network.types import Network
+
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "NetworkFileError", "save_network", "load_network",
+           "atomic_output", "atomic_path"]
+
+FORMAT_NAME = "fibredyn.network"
+FORMAT_VERSION = 1
+#: largest uncompressed member accepted by :func:`load_network` (bytes)
+MAX_MEMBER_BYTES = 4 * 1024**3
+_MAX_JSON_BYTES = 64 * 1024**2
+
+_SPEC: dict[str, tuple[str, int]] = {  # name -> (dtype kind, ndim)
+    "header": ("u", 1),
+    "points": ("f", 2),
+    "fibre_ptr": ("i", 1),
+    "diameter": ("f", 1),
+    "material": ("i", 1),
+    "cell": ("f", 1),
+    "angle": ("f", 1),
+    "meta_json": ("u", 1),
+}
+_ITEMSIZE = {"header": 1, "meta_json": 1}
+
+
+class NetworkFileError(ValueError):
+    """A network file is missing, unreadable, corrupt, truncated or not of this format."""
+
+    def __init__(self, path: str | os.PathLike, problem: str):
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"network file {self.path!r}: {problem}")
+
+
+# ----------------------------------------------------------------------------- atomic writes
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[str]:
+    """Yield a temporary path next to ``path``; on success fsync it and ``os.replace``.
+
+    For writers that need a file name (e.g. meshio). The temporary name ends in
+    ``suffix`` (so format detection by extension works). The final file gets the
+    permissions of the file it replaces, or 0o644 for a new file. On any exception
+    the temporary file is removed and ``path`` is left untouched.
+    """
+    dest = Path(path)
+    directory = dest.parent if str(dest.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=suffix, dir=directory)
+    os.close(fd)
+    try:
+        yield tmp
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        try:
+            mode = os.stat(dest).st_mode & 0o777
+        except OSError:
+            mode = 0o644
+        with contextlib.suppress(OSError):
+            os.chmod(tmp, mode)
+        os.replace(tmp, dest)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO[Any]]:
+    """Open a temporary file next to ``path`` for writing; replace ``path`` on success.
+
+    ``mode`` is ``"wb"`` or ``"w"`` (text, UTF-8, ``\\n`` line endings). See
+    :func:`atomic_path` for the guarantees.
+    """
+    if mode not in ("wb", "w"):
+        raise ValueError(f"mode = {mode!r} is invalid; allowed: 'wb' or 'w'")
+    with atomic_path(path) as tmp:
+        if mode == "wb":
+            fh: IO[Any] = open(tmp, "wb")
+        else:
+            fh = open(tmp, "w", encoding="utf-8", newline="\n")
+        with fh:
+            yield fh
+
+
+# ----------------------------------------------------------------------------- save
+def _json_bytes(obj: Any, what: str) -> np.ndarray:
+    try:
+        text = json.dumps(obj, allow_nan=False, sort_keys=True, ensure_ascii=False)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what}: not JSON-serialisable ({exc})") from None
+    return np.frombuffer(text.encode("utf-8"), dtype=np.uint8).copy()
+
+
+def save_network(path: str | os.PathLike, network: Network, *, compress: bool = False) -> None:
+    """Write ``network`` to ``path`` atomically (format described in the module doc).
+
+    The network is checked first (same rules as :func:`load_network`); an invalid
+    network or non-JSON metadata raises ``ValueError`` and nothing is written.
+    """
+    arrays = {
+        "points": np.ascontiguousarray(network.points, dtype=np.float64),
+        "fibre_ptr": np.ascontiguousarray(network.fibre_ptr, dtype=np.int64),
+        "diameter": np.ascontiguousarray(network.diameter, dtype=np.float64),
+        "material": np.ascontiguousarray(network.material, dtype=np.int64),
+        "cell": np.ascontiguousarray(network.cell, dtype=np.float64),
+        "angle": np.ascontiguousarray(network.angle, dtype=np.float64),
+    }
+    problem = _check_consistency(arrays)
+    if problem:
+        raise ValueError(f"network: {problem}")
+    if not isinstance(network.meta, dict):
+        raise ValueError(f"network.meta: a dict is required, got {type(network.meta).__name__}")
+    arrays["meta_json"] = _json_bytes(network.meta, "network.meta")
+    arrays["header"] = _json_bytes({"format": FORMAT_NAME, "version": FORMAT_VERSION}, "header")
+    writer = np.savez_compressed if compress else np.savez
+    with atomic_output(path, "wb") as fh:
+        writer(fh, **arrays)
+
+
+# ----------------------------------------------------------------------------- load
+def _check_consistency(a: dict[str, np.ndarray]) -> str | None:
+    """First problem found in the core arrays, or None."""
+    pts, ptr = a["points"], a["fibre_ptr"]
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        return f"points has shape {pts.shape}; expected (P, 3)"
+    if ptr.ndim != 1 or ptr.shape[0] < 1:
+        return f"fibre_ptr has shape {ptr.shape}; expected (F+1,) with F >= 0"
+    F = ptr.shape[0] - 1
+    for name in ("diameter", "material", "angle"):
+        if a[name].shape != (F,):
+            return f"{name} has shape {a[name].shape}; expected ({F},) (one per fibre)"
+    if a["cell"].shape != (2,):
+        return f"cell has shape {a['cell'].shape}; expected (2,)"
+    if ptr[0] != 0:
+        return f"fibre_ptr[0] = {int(ptr[0])}; expected 0"
+    if ptr[-1] != pts.shape[0]:
+        return f"fibre_ptr[-1] = {int(ptr[-1])}; expected P = {pts.shape[0]}"
+    if F and (np.diff(ptr) < 2).any():
+        f = int(np.flatnonzero(np.diff(ptr) < 2)[0])
+        return f"fibre {f} has {int(ptr[f + 1] - ptr[f])} points; expected >= 2 (fibre_ptr monotone)"
+    if not np.isfinite(pts).all():
+        return "points contains non-finite coordinates"
+    d = a["diameter"]
+    if not (np.isfinite(d).all() and (d > 0).all()):
+        return "diameter must be finite and > 0"
+    if (a["material"] < 0).any():
+        return "material indices must be >= 0"
+    c = a["cell"]
+    if not (np.isfinite(c).all() and (c > 0).all()):
+        return f"cell = {c.tolist()} must be finite and > 0"
+    if not np.isfinite(a["angle"]).all():
+        return "angle must be finite"
+    return None
+
+
+def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, name: str,
+                 path: str | os.PathLike) -> np.ndarray:
+    kind, ndim = _SPEC[name]
+    try:
+        with zf.open(info) as fh:
+            version = npformat.read_magic(fh)
+            if version == (1, 0):
+                shape, fortran, dtype = npformat.read_array_header_1_0(fh)
+            elif version in ((2, 0), (3, 0)):
+                shape, fortran, dtype = npformat.read_array_header_2_0(fh)
+            else:  # pragma: no cover - read_magic accepts only these
+                raise NetworkFileError(path, f"member {name!r}: unsupported .npy version {version}")
+            header_len = fh.tell() if fh.seekable() else None
+    except NetworkFileError:
+        raise
+    except Exception as exc:  # any parse failure means a corrupt member
+        raise NetworkFileError(path, f"member {name!r}: not a valid .npy array ({exc})") from None
+    if dtype.hasobject or dtype.kind != kind or dtype.fields is not None or dtype.subdtype:
+        raise NetworkFileError(
+            path, f"member {name!r}: dtype {dtype} is invalid; expected "
+            f"{ {'f': 'float64', 'i': 'int64', 'u': 'uint8'}[kind] }"
+        )
+    want_size = _ITEMSIZE.get(name, 8)
+    if dtype.itemsize != want_size:
+        raise NetworkFileError(path, f"member {name!r}: dtype {dtype} has itemsize "
+                               f"{dtype.itemsize}; expected {want_size}")
+    if len(shape) != ndim:
+        raise NetworkFileError(path, f"member {name!r}: shape {shape} has {len(shape)} "
+                               f"dimensions; expected {ndim}")
+    nbytes = math.prod(shape) * dtype.itemsize
+    limit = _MAX_JSON_BYTES if name in ("header", "meta_json") else MAX_MEMBER_BYTES
+    if nbytes > limit:
+        raise NetworkFileError(path, f"member {name!r}: declares {nbytes} bytes; limit {limit}")
+    expected = nbytes + (header_len or 0)
+    if header_len is not None and info.file_size != expected:
+        raise NetworkFileError(
+            path, f"member {name!r}: holds {info.file_size} bytes but its header declares "
+            f"{expected} (truncated or corrupt)"
+        )
+    try:
+        with zf.open(info) as fh:
+            arr = npformat.read_array(fh, allow_pickle=False)
+    except Exception as exc:  # CRC errors, short reads, ...
+        raise NetworkFileError(path, f"member {name!r}: cannot be read ({exc})") from None
+    if arr.shape != tuple(shape):  # pragma: no cover - defensive
+        raise NetworkFileError(path, f"member {name!r}: read shape {arr.shape} != {shape}")
+    return np.ascontiguousarray(arr, dtype=arr.dtype.newbyteorder("="))
+
+
+def _decode_json(raw: np.ndarray, name: str, path: str | os.PathLike) -> Any:
+    try:
+        return json.loads(raw.tobytes().decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise NetworkFileError(path, f"member {name!r}: invalid UTF-8 JSON ({exc})") from None
+
+
+def load_network(path: str | os.PathLike) -> Network:
+    """Read a network written by :func:`save_network`.
+
+    Raises :class:`NetworkFileError` (a ``ValueError``) naming the file and the
+    problem when the file is missing, unreadable, not a zip/npz archive, holds
+    missing/extra/pickled/object members, wrong dtypes or shapes, truncated data,
+    inconsistent arrays (``fibre_ptr`` not 0…P or a fibre with < 2 points,
+    non-finite coordinates, non-positive diameters or cell, negative materials),
+    a foreign format or a newer version, or metadata that is not a JSON object.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise NetworkFileError(path, "does not exist or is not a regular file")
+    try:
+        zf = zipfile.ZipFile(p, "r")
+    except zipfile.BadZipFile:
+        raise NetworkFileError(path, "not an .npz (zip) archive (corrupt, truncated or "
+                               "another kind of file)") from None
+    except OSError as exc:
+        raise NetworkFileError(path, f"cannot be opened ({exc})") from None
+    with zf:
+        infos: dict[str, zipfile.ZipInfo] = {}
+        for info in zf.infolist():
+            name = info.filename
+            if not name.endswith(".npy"):
+                raise NetworkFileError(path, f"unexpected archive member {name!r}")
+            key = name[:-4]
+            if key not in _SPEC:
+                raise NetworkFileError(path, f"unexpected archive member {name!r}; expected "
+                                       f"{sorted(k + '.npy' for k in _SPEC)}")
+            if key in infos:
+                raise NetworkFileError(path, f"duplicate archive member {name!r}")
+            infos[key] = info
+        missing = sorted(set(_SPEC) - set(infos))
+        if missing:
+            raise NetworkFileError(path, f"missing members {missing}")
+        header = _decode_json(_read_member(zf, infos["header"], "header", path), "header", path)
+        if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
+            raise NetworkFileError(path, f"header {header!r} is not a {FORMAT_NAME!r} header")
+        version = header.get("version")
+        if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+            raise NetworkFileError(path, f"header version {version!r} is invalid")
+        if version > FORMAT_VERSION:
+            raise NetworkFileError(path, f"format version {version} is newer than the supported "
+                                   f"{FORMAT_VERSION}; upgrade fibredyn")
+        arrays = {k: _read_member(zf, infos[k], k, path)
+                  for k in _SPEC if k not in ("header", "meta_json")}
+        meta = _decode_json(_read_member(zf, infos["meta_json"], "meta_json", path),
+                            "meta_json", path)
+    if not isinstance(meta, dict):
+        raise NetworkFileError(path, f"meta_json holds a {type(meta).__name__}; expected an object")
+    problem = _check_consistency(arrays)
+    if problem:
+        raise NetworkFileError(path, problem)
+    return Network(
+        points=arrays["points"].astype(np.float64, copy=False),
+        fibre_ptr=arrays["fibre_ptr"].astype(np.int64, copy=False),
+        diameter=arrays["diameter"].astype(np.float64, copy=False),
+        material=arrays["material"].astype(np.int64, copy=False),
+        cell=arrays["cell"].astype(np.float64, copy=False),
+        angle=arrays["angle"].astype(np.float64, copy=False),
+        meta=meta,
+    )

@@ -1,0 +1,854 @@
+"""Random networks of straight (optionally wavy) continuous fibres in the cell.
+
+This is step one of the seed paper's procedure: planar (x–z) positions of fibres
+randomly distributed in the cell, each fibre in its own horizontal plane (y).
+
+Geometry of one fibre
+---------------------
+A point ``p`` is drawn uniformly in the cell ``[0, Lx] × [0, Lz]`` and an in-plane
+angle ``θ ∈ [0, π)`` from the orientation distribution (``θ`` is measured in the
+x–z plane from +x towards +z). The infinite line through ``p`` with direction
+``(cos θ, sin θ)`` is clipped to the cell boundary, which gives a straight chord
+spanning the cell from boundary to boundary; its end coordinates lying on the
+boundary are set exactly (``0`` or ``Lx``/``Lz``). Chords shorter than
+``min_length`` (default: 2 element lengths; they occur near the corners) are
+rejected and the fibre is drawn again from scratch (new point, new angle); the
+number of rejections is recorded in ``meta["n_rejected"]``. Note that placing
+lines through uniform points samples chords with probability proportional to
+their length (the usual "random line through a random point" construction); the
+angle distribution of the accepted fibres is the requested one up to the tiny
+bias of the rejections.
+
+Optional in-plane waviness: the centre line is displaced perpendicular to the
+chord (in the x–z plane) by ``± A sin(π m s / L)``, ``s ∈ [0, L]`` along the chord,
+with ``m = max(1, round(2 L / λ))`` half-waves, so both ends stay exactly on the
+boundary and the realised wavelength ``2L/m`` is the nearest to ``λ`` that fits.
+The sign is random per fibre. Interior points of a wavy fibre meeting the
+boundary at a shallow angle may lie up to ``A`` outside the cell.
+
+Discretisation: ``n = ceil(length / element_length)`` segments of equal length
+(straight: exactly equal; wavy: equal arc-length steps along a fine polyline of the
+sine, so the segment chords are equal to within their chord-vs-arc difference,
+~1e-3 relative for A/λ ~ 0.05 at 20 elements per wavelength). The points are the FE nodes.
+
+Vertical stacking: fibre ``k`` (generation order) has its centre line at
+``y = y0 + k * plane_spacing + r_k`` (``r_k`` its radius), i.e. fibre 0 rests on the
+plane ``y = y0`` (the substrate) and every fibre lies in its own plane. With
+``plane_spacing >= max diameter`` (enforced) no two fibres touch; the default is
+1.5 × the largest sampled diameter.
+
+Amount of fibre
+---------------
+Exactly one of ``n_fibres``, ``length_density`` (µm of fibre per µm² of cell,
+target length ``λ Lx Lz``) or ``basis_weight`` (g/m², target mass
+``bw · 1e-6 · Lx Lz`` µg since 1 µg/µm² = 1e6 g/m², fibre mass ``ρ π d²/4 · length``).
+For a target, fibres are added one at a time until the running total reaches the
+target; the last fibre (the one that crosses the target) is kept if the total with
+it is at least as close to the target as the total without it, otherwise dropped
+(its random draws are still consumed). So the realised total is within half a
+fibre (length or mass) of the target, except that at least one fibre is always
+kept even when the target is below half of it. ``meta["dropped_last"]`` records
+whether the crossing fibre was dropped.
+
+Reproducibility
+---------------
+``numpy.random.Generator(PCG64(seed))``; per attempt the draws are, in order:
+uniform x, uniform z, the angle; per accepted fibre then: diameter, waviness sign
+(always drawn, so switching waviness on does not move the fibres), material (only
+for a :class:`MaterialMixture`). Geometry uses scalar ``math`` functions and plain
+IEEE arithmetic (no SIMD-dispatched ufuncs, sums with ``math.fsum``), so a seed
+gives bit-identical arrays for the same NumPy version on IEEE-754 platforms (the
+distribution samplers' own ``log``/``exp``/``cos`` calls come from the C library).
+
+Units: µm, µg/µm³, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fibredyn.network.types import Network
+
+__all__ = [
+    "Fixed",
+    "Lognormal",
+    "Normal",
+    "Isotropic",
+    "VonMises",
+    "TableOrientation",
+    "FixedAngle",
+    "MaterialMixture",
+    "parse_diameter",
+    "parse_orientation",
+    "parse_material",
+    "clip_line_to_cell",
+    "generate_network",
+]
+
+GENERATOR_VERSION = 1
+_MAX_FIBRES = 1_000_000
+_MAX_POINTS = 20_000_000
+_MAX_CONSECUTIVE_REJECTIONS = 10_000
+_MAX_TRUNCATION_TRIES = 10_000
+
+
+# ----------------------------------------------------------------------------- checks
+def _bad(field: str, value: Any, allowed: str) -> ValueError:
+    return ValueError(f"{field} = {value!r} is invalid; allowed: {allowed}")
+
+
+def _real(field: str, value: Any, allowed: str = "a finite real number") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise _bad(field, value, allowed)
+    v = float(value)
+    if not math.isfinite(v):
+        raise _bad(field, value, allowed)
+    return v
+
+
+def _positive(field: str, value: Any, unit: str = "") -> float:
+    allowed = f"a finite real number > 0{(' (' + unit + ')') if unit else ''}"
+    v = _real(field, value, allowed)
+    if not v > 0.0:
+        raise _bad(field, value, allowed)
+    return v
+
+
+def _nonneg(field: str, value: Any, unit: str = "") -> float:
+    allowed = f"a finite real number >= 0{(' (' + unit + ')') if unit else ''}"
+    v = _real(field, value, allowed)
+    if v < 0.0:
+        raise _bad(field, value, allowed)
+    return v
+
+
+def _wrap_pi(theta: float) -> float:
+    """Angle reduced to ``[0, π)`` (axial direction)."""
+    t = math.fmod(theta, math.pi)
+    if t < 0.0:
+        t += math.pi
+    if t >= math.pi:  # fmod/rounding edge cases
+        t = 0.0
+    return t
+
+
+# ----------------------------------------------------------------------------- diameters
+@dataclass(frozen=True)
+class Fixed:
+    """Every fibre has diameter ``value`` (µm)."""
+
+    value: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "value", _positive("diameter.value", self.value, "µm"))
+
+    def sample(self, rng: np.random.Generator) -> float:
+        return self.value
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "fixed", "value": self.value}
+
+
+@dataclass(frozen=True)
+class Lognormal:
+    """Lognormal diameter with the given ``mean`` and ``std`` *of the diameter itself* (µm).
+
+    Internally ``σ² = ln(1 + std²/mean²)``, ``μ = ln(mean) − σ²/2``.
+    """
+
+    mean: float
+    std: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mean", _positive("diameter.mean", self.mean, "µm"))
+        object.__setattr__(self, "std", _nonneg("diameter.std", self.std, "µm"))
+
+    @property
+    def log_params(self) -> tuple[float, float]:
+        """``(μ, σ)`` of ln(diameter)."""
+        s2 = math.log1p((self.std / self.mean) ** 2)
+        return math.log(self.mean) - 0.5 * s2, math.sqrt(s2)
+
+    def sample(self, rng: np.random.Generator) -> float:
+        if self.std == 0.0:
+            rng.standard_normal()  # keep the stream layout independent of std
+            return self.mean
+        mu, sigma = self.log_params
+        return math.exp(mu + sigma * float(rng.standard_normal()))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "lognormal", "mean": self.mean, "std": self.std}
+
+
+@dataclass(frozen=True)
+class Normal:
+    """Normal diameter (µm) truncated to ``> 0`` by redrawing.
+
+    ``mean`` and ``std`` are those of the parent normal; the sample mean/std of the
+    truncated distribution differ noticeably only when ``std/mean`` ≳ 0.3.
+    """
+
+    mean: float
+    std: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mean", _positive("diameter.mean", self.mean, "µm"))
+        object.__setattr__(self, "std", _nonneg("diameter.std", self.std, "µm"))
+
+    def sample(self, rng: np.random.Generator) -> float:
+        for _ in range(_MAX_TRUNCATION_TRIES):
+            d = self.mean + self.std * float(rng.standard_normal())
+            if d > 0.0:
+                return d
+        raise ValueError(  # unreachable for mean > 0 in practice
+            f"diameter = Normal({self.mean}, {self.std}): no positive draw in "
+            f"{_MAX_TRUNCATION_TRIES} tries"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "normal", "mean": self.mean, "std": self.std}
+
+
+Diameter = Fixed | Lognormal | Normal
+
+
+def parse_diameter(spec: Any) -> Diameter:
+    """Diameter distribution from a simple form.
+
+    Accepted: a positive number (fixed); an instance of :class:`Fixed`,
+    :class:`Lognormal`, :class:`Normal`; a tuple/list ``("fixed", d)``,
+    ``("lognormal", mean, std)``, ``("normal", mean, std)``; a dict with ``kind`` and
+    the same fields (``{"kind": "lognormal", "mean": 0.6, "std": 0.1}``).
+    """
+    if isinstance(spec, (Fixed, Lognormal, Normal)):
+        return spec
+    if isinstance(spec, (int, float, np.integer, np.floating)) and not isinstance(spec, bool):
+        return Fixed(spec)
+    allowed = (
+        "a positive number, ('fixed', d), ('lognormal', mean, std), ('normal', mean, std), "
+        "or a dict {'kind': ..., 'mean': ..., 'std': ...} / {'kind': 'fixed', 'value': ...}"
+    )
+    if isinstance(spec, Mapping):
+        kind = spec.get("kind")
+        fields = {"fixed": ("value",), "lognormal": ("mean", "std"), "normal": ("mean", "std")}
+        if kind not in fields:
+            raise _bad("diameter.kind", kind, "'fixed', 'lognormal' or 'normal'")
+        extra = sorted(set(spec) - {"kind", *fields[kind]})
+        missing = [f for f in fields[kind] if f not in spec]
+        if extra or missing:
+            raise _bad("diameter", dict(spec), f"keys kind + {list(fields[kind])} for kind {kind!r}")
+        args = [spec[f] for f in fields[kind]]
+    elif isinstance(spec, (tuple, list)) and spec and isinstance(spec[0], str):
+        kind, args = spec[0], list(spec[1:])
+    else:
+        raise _bad("diameter", spec, allowed)
+    kind = str(kind).lower()
+    n_args = {"fixed": 1, "lognormal": 2, "normal": 2}
+    if kind not in n_args:
+        raise _bad("diameter.kind", kind, "'fixed', 'lognormal' or 'normal'")
+    if len(args) != n_args[kind]:
+        raise _bad("diameter", spec, allowed)
+    if kind == "fixed":
+        return Fixed(args[0])
+    if kind == "lognormal":
+        return Lognormal(args[0], args[1])
+    return Normal(args[0], args[1])
+
+
+# ----------------------------------------------------------------------------- orientation
+@dataclass(frozen=True)
+class Isotropic:
+    """Uniform axial angle in ``[0, π)``."""
+
+    def sample(self, rng: np.random.Generator) -> float:
+        return _wrap_pi(math.pi * float(rng.random()))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "isotropic"}
+
+
+@dataclass(frozen=True)
+class FixedAngle:
+    """Every fibre at angle ``angle`` (rad, reduced to ``[0, π)``)."""
+
+    angle: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "angle", _wrap_pi(_real("orientation.angle", self.angle)))
+
+    def sample(self, rng: np.random.Generator) -> float:
+        rng.random()  # one draw, like Isotropic, to keep the stream layout
+        return self.angle
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "fixed", "angle": self.angle}
+
+
+@dataclass(frozen=True)
+class VonMises:
+    """Axial (π-periodic) von Mises distribution.
+
+    Density on ``[0, π)``: ``exp(κ cos 2(θ − mean_angle)) / (π I0(κ))``; sampled as
+    ``θ = φ/2 mod π`` with ``φ ~ vonMises(2·mean_angle, κ)`` on the full circle.
+    ``κ = 0`` is isotropic; for large ``κ`` the angular std is ≈ ``1/(2√κ)``.
+    """
+
+    mean_angle: float
+    kappa: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "mean_angle", _wrap_pi(_real("orientation.mean_angle", self.mean_angle))
+        )
+        k = _nonneg("orientation.kappa", self.kappa)
+        if k > 1e8:
+            raise _bad("orientation.kappa", self.kappa, "0 <= kappa <= 1e8")
+        object.__setattr__(self, "kappa", k)
+
+    def sample(self, rng: np.random.Generator) -> float:
+        phi = float(rng.vonmises(2.0 * self.mean_angle, self.kappa))
+        return _wrap_pi(0.5 * phi)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "von_mises", "mean_angle": self.mean_angle, "kappa": self.kappa}
+
+
+@dataclass(frozen=True)
+class TableOrientation:
+    """Tabulated orientation distribution.
+
+    ``angles`` (rad, reduced to ``[0, π)``, distinct) and non-negative ``weights``
+    (any scale, positive sum).
+
+    ``mode="discrete"`` (default): each fibre gets exactly one of the ``angles`` with
+    probability ∝ weight (e.g. a 0°/90° mesh).
+    ``mode="histogram"``: the angles are bin centres on the axial circle; bin edges
+    lie halfway between neighbouring (sorted, π-periodic) angles and the angle is
+    uniform inside the chosen bin (a measured orientation histogram).
+    One draw of ``rng.random()`` picks the bin, a second places the angle inside it
+    (histogram mode only).
+    """
+
+    angles: tuple[float, ...]
+    weights: tuple[float, ...]
+    mode: str = "discrete"
+
+    def __post_init__(self) -> None:
+        try:
+            a = [_wrap_pi(_real("orientation.angles[]", x)) for x in self.angles]
+            w = [_nonneg("orientation.weights[]", x) for x in self.weights]
+        except TypeError:
+            raise _bad(
+                "orientation.angles/weights", (self.angles, self.weights), "sequences of numbers"
+            ) from None
+        if len(a) == 0 or len(a) != len(w):
+            raise _bad(
+                "orientation.weights",
+                self.weights,
+                f"as many weights as angles ({len(a)}), at least one",
+            )
+        if not math.fsum(w) > 0.0:
+            raise _bad("orientation.weights", self.weights, "non-negative with a positive sum")
+        if len(set(a)) != len(a):
+            raise _bad("orientation.angles", self.angles, "distinct angles modulo π")
+        if self.mode not in ("discrete", "histogram"):
+            raise _bad("orientation.mode", self.mode, "'discrete' or 'histogram'")
+        order = sorted(range(len(a)), key=lambda i: a[i])
+        object.__setattr__(self, "angles", tuple(a[i] for i in order))
+        object.__setattr__(self, "weights", tuple(w[i] for i in order))
+
+    def _cdf(self) -> list[float]:
+        tot = math.fsum(self.weights)
+        c, acc = [], 0.0
+        for w in self.weights:
+            acc += w
+            c.append(acc / tot)
+        c[-1] = 1.0
+        return c
+
+    def bin_edges(self) -> list[tuple[float, float]]:
+        """(lo, hi) of each bin in histogram mode (``hi`` may exceed π: wrap it)."""
+        a = self.angles
+        n = len(a)
+        if n == 1:
+            return [(0.0, math.pi)]
+        edges = []
+        for i in range(n):
+            prev = a[i - 1] - (math.pi if i == 0 else 0.0)
+            nxt = a[i + 1] if i + 1 < n else a[0] + math.pi
+            edges.append((0.5 * (prev + a[i]), 0.5 * (a[i] + nxt)))
+        return edges
+
+    def sample(self, rng: np.random.Generator) -> float:
+        u = float(rng.random())
+        cdf = self._cdf()
+        i = 0
+        while i < len(cdf) - 1 and u >= cdf[i]:
+            i += 1
+        if self.mode == "discrete":
+            return self.angles[i]
+        lo, hi = self.bin_edges()[i]
+        return _wrap_pi(lo + (hi - lo) * float(rng.random()))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": "table",
+            "angles": list(self.angles),
+            "weights": list(self.weights),
+            "mode": self.mode,
+        }
+
+
+Orientation = Isotropic | VonMises | TableOrientation | FixedAngle
+
+
+def parse_orientation(spec: Any) -> Orientation:
+    """Orientation distribution from a simple form.
+
+    Accepted: ``"isotropic"``; ``("von_mises", mean_angle, kappa)``;
+    ``("table", angles, weights)`` or ``("table", angles, weights, mode)``;
+    ``("fixed", angle)``; dicts ``{"kind": "isotropic"}``,
+    ``{"kind": "von_mises", "mean_angle": ..., "kappa": ...}``,
+    ``{"kind": "table", "angles": [...], "weights": [...], "mode": "discrete"}``,
+    ``{"kind": "fixed", "angle": ...}``; or an instance. Angles in rad.
+    """
+    if isinstance(spec, (Isotropic, VonMises, TableOrientation, FixedAngle)):
+        return spec
+    allowed = (
+        "'isotropic', ('von_mises', mean_angle, kappa), ('table', angles, weights[, mode]), "
+        "('fixed', angle), or the equivalent dict with 'kind'"
+    )
+    if isinstance(spec, str):
+        if spec.lower() == "isotropic":
+            return Isotropic()
+        raise _bad("orientation", spec, allowed)
+    if isinstance(spec, Mapping):
+        kind = spec.get("kind")
+        fields = {
+            "isotropic": ((), ()),
+            "von_mises": (("mean_angle", "kappa"), ()),
+            "table": (("angles", "weights"), ("mode",)),
+            "fixed": (("angle",), ()),
+        }
+        if kind not in fields:
+            raise _bad("orientation.kind", kind, "'isotropic', 'von_mises', 'table' or 'fixed'")
+        req, opt = fields[kind]
+        extra = sorted(set(spec) - {"kind", *req, *opt})
+        missing = [f for f in req if f not in spec]
+        if extra or missing:
+            raise _bad("orientation", dict(spec), f"keys kind + {list(req)} (+ {list(opt)})")
+        args = [spec[f] for f in req] + [spec[f] for f in opt if f in spec]
+    elif isinstance(spec, (tuple, list)) and spec and isinstance(spec[0], str):
+        kind, args = spec[0].lower(), list(spec[1:])
+    else:
+        raise _bad("orientation", spec, allowed)
+    if kind == "isotropic" and not args:
+        return Isotropic()
+    if kind == "von_mises" and len(args) == 2:
+        return VonMises(args[0], args[1])
+    if kind == "fixed" and len(args) == 1:
+        return FixedAngle(args[0])
+    if kind == "table" and len(args) in (2, 3):
+        try:
+            angles, weights = tuple(args[0]), tuple(args[1])
+        except TypeError:
+            raise _bad("orientation", spec, allowed) from None
+        return TableOrientation(angles, weights, *(args[2:]))
+    raise _bad("orientation", spec, allowed)
+
+
+# ----------------------------------------------------------------------------- materials
+@dataclass(frozen=True)
+class MaterialMixture:
+    """Each fibre's material index drawn from ``ids`` with probability ∝ ``weights``."""
+
+    ids: tuple[int, ...]
+    weights: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        ids = tuple(self.ids)
+        w = tuple(self.weights)
+        if not ids or len(ids) != len(w):
+            raise _bad("material.weights", self.weights, f"as many weights as ids ({len(ids)})")
+        for i in ids:
+            if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or i < 0:
+                raise _bad("material.ids[]", i, "integers >= 0")
+        ws = [_nonneg("material.weights[]", x) for x in w]
+        if not math.fsum(ws) > 0.0:
+            raise _bad("material.weights", self.weights, "non-negative with a positive sum")
+        object.__setattr__(self, "ids", tuple(int(i) for i in ids))
+        object.__setattr__(self, "weights", tuple(ws))
+
+    def sample(self, rng: np.random.Generator) -> int:
+        u = float(rng.random()) * math.fsum(self.weights)
+        acc = 0.0
+        for i, w in zip(self.ids, self.weights, strict=True):
+            acc += w
+            if u < acc:
+                return i
+        return self.ids[-1]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "mixture", "ids": list(self.ids), "weights": list(self.weights)}
+
+
+def parse_material(spec: Any) -> int | np.ndarray | MaterialMixture:
+    """``int`` (all fibres), a per-fibre integer sequence, a :class:`MaterialMixture`
+    or ``{"kind": "mixture", "ids": [...], "weights": [...]}``."""
+    if isinstance(spec, MaterialMixture):
+        return spec
+    if isinstance(spec, Mapping):
+        if spec.get("kind") != "mixture" or set(spec) != {"kind", "ids", "weights"}:
+            raise _bad("material", dict(spec), "{'kind': 'mixture', 'ids': [...], 'weights': [...]}")
+        return MaterialMixture(tuple(spec["ids"]), tuple(spec["weights"]))
+    if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
+        if spec < 0:
+            raise _bad("material", spec, "an integer >= 0")
+        return int(spec)
+    try:
+        arr = np.asarray(spec)
+    except Exception:  # any failure means "not an array"
+        raise _bad("material", spec, "an int >= 0, a per-fibre int array, or a mixture") from None
+    if arr.ndim != 1 or arr.size == 0 or arr.dtype.kind not in "iu" or (arr < 0).any():
+        raise _bad(
+            "material", spec, "an int >= 0, a 1-D per-fibre array of ints >= 0, or a mixture"
+        )
+    return arr.astype(np.int64)
+
+
+# ----------------------------------------------------------------------------- geometry
+def clip_line_to_cell(
+    px: float, pz: float, theta: float, lx: float, lz: float
+) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """Clip the infinite line through ``(px, pz)`` at angle ``theta`` to ``[0,lx]×[0,lz]``.
+
+    Returns the two end points ``((x0, z0), (x1, z1))`` ordered along
+    ``(cos θ, sin θ)``, with the coordinate of the boundary each lies on set exactly,
+    or ``None`` if the clipped chord is degenerate. Liang–Barsky on the x and z slabs.
+    """
+    dx, dz = math.cos(theta), math.sin(theta)
+    t_lo, t_hi = -math.inf, math.inf
+    lo_side = hi_side = None  # (axis, value) that bounds each end
+    for axis, p, d, length in ((0, px, dx, lx), (1, pz, dz, lz)):
+        if abs(d) < 1e-300:
+            if p < 0.0 or p > length:
+                return None
+            continue
+        ta, tb = (0.0 - p) / d, (length - p) / d
+        va, vb = 0.0, length
+        if ta > tb:
+            ta, tb, va, vb = tb, ta, vb, va
+        if ta > t_lo:
+            t_lo, lo_side = ta, (axis, va)
+        if tb < t_hi:
+            t_hi, hi_side = tb, (axis, vb)
+    if not t_hi > t_lo:
+        return None
+    a = [px + t_lo * dx, pz + t_lo * dz]
+    b = [px + t_hi * dx, pz + t_hi * dz]
+    for pt, side in ((a, lo_side), (b, hi_side)):
+        assert side is not None
+        pt[side[0]] = side[1]
+        other = 1 - side[0]
+        pt[other] = min(max(pt[other], 0.0), (lx, lz)[other])
+    return (a[0], a[1]), (b[0], b[1])
+
+
+def _fsum_seg_lengths(xz: np.ndarray) -> float:
+    d = np.diff(xz, axis=0)
+    return math.fsum(np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).tolist())
+
+
+def _straight_points(a, b, element_length: float) -> np.ndarray:
+    """(n+1, 2) x–z points of a straight chord from a to b in equal segments."""
+    ax, az = a
+    bx, bz = b
+    length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
+    n = max(1, math.ceil(length / element_length - 1e-9))
+    t = np.arange(n + 1, dtype=np.float64) / n
+    xz = np.empty((n + 1, 2))
+    xz[:, 0] = ax + t * (bx - ax)
+    xz[:, 1] = az + t * (bz - az)
+    xz[-1] = (bx, bz)
+    return xz
+
+
+def _wavy_points(a, b, amplitude: float, wavelength: float, sign: float,
+                 element_length: float) -> np.ndarray:
+    """(n+1, 2) x–z points of a sinusoidally wavy fibre between a and b (see module doc)."""
+    ax, az = a
+    bx, bz = b
+    length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
+    ux, uz = (bx - ax) / length, (bz - az) / length
+    nx, nz = -uz, ux
+    m = max(1, round(2.0 * length / wavelength))
+    k = math.pi * m / length
+
+    def curve(s: np.ndarray) -> np.ndarray:
+        w = np.array([sign * amplitude * math.sin(k * si) for si in s.tolist()])
+        out = np.empty((s.shape[0], 2))
+        out[:, 0] = ax + s * ux + w * nx
+        out[:, 1] = az + s * uz + w * nz
+        return out
+
+    n_fine = max(64, 32 * m, 16 * math.ceil(length / element_length))
+    s_fine = length * (np.arange(n_fine + 1, dtype=np.float64) / n_fine)
+    fine = curve(s_fine)
+    d = np.diff(fine, axis=0)
+    seg = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    arc = float(cum[-1])
+    n = max(1, math.ceil(arc / element_length - 1e-9))
+    s = np.interp(arc * (np.arange(n + 1, dtype=np.float64) / n), cum, s_fine)
+    s[0], s[-1] = 0.0, length
+    xz = curve(s)
+    xz[0], xz[-1] = (ax, az), (bx, bz)
+    return xz
+
+
+# ----------------------------------------------------------------------------- generator
+def generate_network(
+    *,
+    cell: Sequence[float] = (100.0, 100.0),
+    n_fibres: int | None = None,
+    length_density: float | None = None,
+    basis_weight: float | None = None,
+    fibre_density: float = 1.18e-6,
+    diameter: Any = 0.6,
+    orientation: Any = "isotropic",
+    waviness_amplitude: float = 0.0,
+    waviness_wavelength: float = 20.0,
+    element_length: float = 1.0,
+    plane_spacing: float | None = None,
+    y0: float = 0.0,
+    material: Any = 0,
+    seed: int = 0,
+    min_length: float | None = None,
+) -> Network:
+    """Generate a random fibre network (see the module docstring for all rules).
+
+    Parameters
+    ----------
+    cell : (Lx, Lz), µm
+        The cell ``[0, Lx] × [0, Lz]`` in the x–z plane.
+    n_fibres, length_density, basis_weight
+        Exactly one: number of fibres; µm of fibre per µm² of cell; g/m².
+    fibre_density : µg/µm³
+        Fibre material density, used only to convert ``basis_weight``
+        (1180 kg/m³ = 1.18e-6 µg/µm³).
+    diameter : number or distribution, µm
+        See :func:`parse_diameter`.
+    orientation : distribution
+        See :func:`parse_orientation`.
+    waviness_amplitude, waviness_wavelength : µm
+        In-plane sinusoidal waviness (0 = straight). The wavelength must be
+        ``>= 4 element_length`` when the amplitude is positive.
+    element_length : µm
+        Target segment length; each fibre gets ``ceil(length/element_length)`` segments.
+    plane_spacing : µm or None
+        Vertical distance between consecutive fibre planes, ``>= max diameter``;
+        default 1.5 × the largest sampled diameter.
+    y0 : µm
+        Height of the lowest plane (bottom of fibre 0).
+    material : int, per-fibre int array, or mixture
+        See :func:`parse_material`; a per-fibre array needs ``n_fibres`` of the same length.
+    seed : int >= 0
+        Seed of ``PCG64``.
+    min_length : µm or None
+        Shortest accepted chord (default ``2 * element_length``); must be below
+        ``min(Lx, Lz)``.
+
+    Returns
+    -------
+    Network
+        ``points`` (P, 3), ``fibre_ptr`` (F+1,), ``diameter`` (F,), ``material`` (F,),
+        ``cell`` (2,), ``angle`` (F,) the sampled chord angles, and ``meta`` with the
+        generation parameters, seed, realised totals and rejection count.
+    """
+    # ---- validate
+    try:
+        cell_t = tuple(cell)
+    except TypeError:
+        raise _bad("cell", cell, "a pair (Lx, Lz) of positive lengths in µm") from None
+    if len(cell_t) != 2:
+        raise _bad("cell", cell, "a pair (Lx, Lz) of positive lengths in µm")
+    lx = _positive("cell[0] (Lx)", cell_t[0], "µm")
+    lz = _positive("cell[1] (Lz)", cell_t[1], "µm")
+    given = [k for k, v in (("n_fibres", n_fibres), ("length_density", length_density),
+                            ("basis_weight", basis_weight)) if v is not None]
+    if len(given) != 1:
+        raise ValueError(
+            f"exactly one of n_fibres / length_density / basis_weight must be given; got "
+            f"{given or 'none'}"
+        )
+    if n_fibres is not None:
+        if isinstance(n_fibres, bool) or not isinstance(n_fibres, (int, np.integer)) \
+                or not 1 <= n_fibres <= _MAX_FIBRES:
+            raise _bad("n_fibres", n_fibres, f"an integer in [1, {_MAX_FIBRES}]")
+        n_fibres = int(n_fibres)
+    rho = _positive("fibre_density", fibre_density, "µg/µm³; 1180 kg/m³ = 1.18e-6")
+    target_length = target_mass = None
+    if length_density is not None:
+        target_length = _positive("length_density", length_density, "µm/µm²") * lx * lz
+    if basis_weight is not None:
+        target_mass = _positive("basis_weight", basis_weight, "g/m²") * 1e-6 * lx * lz
+    diam = parse_diameter(diameter)
+    orient = parse_orientation(orientation)
+    mat = parse_material(material)
+    if isinstance(mat, np.ndarray) and (n_fibres is None or mat.shape[0] != n_fibres):
+        raise _bad(
+            "material",
+            f"array of length {mat.shape[0]}",
+            "a per-fibre array only together with n_fibres of the same length "
+            "(use a mixture for density targets)",
+        )
+    amp = _nonneg("waviness_amplitude", waviness_amplitude, "µm")
+    wl = _positive("waviness_wavelength", waviness_wavelength, "µm")
+    h = _positive("element_length", element_length, "µm")
+    if amp > 0.0 and wl < 4.0 * h:
+        raise _bad("waviness_wavelength", waviness_wavelength,
+                   f">= 4 * element_length = {4.0 * h} µm when waviness_amplitude > 0")
+    lmin = 2.0 * h if min_length is None else _positive("min_length", min_length, "µm")
+    if not lmin < min(lx, lz):
+        raise _bad("min_length", lmin, f"< min(Lx, Lz) = {min(lx, lz)} µm "
+                   "(default min_length = 2 * element_length)")
+    if plane_spacing is not None:
+        plane_spacing = _positive("plane_spacing", plane_spacing, "µm")
+    y0f = _real("y0", y0)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise _bad("seed", seed, "an integer >= 0")
+    seed = int(seed)
+
+    # ---- draw
+    rng = np.random.Generator(np.random.PCG64(seed))
+    fibres_xz: list[np.ndarray] = []
+    diams: list[float] = []
+    angles: list[float] = []
+    mats: list[int] = []
+    lengths: list[float] = []
+    n_rejected = 0
+    total_len = 0.0
+    total_mass = 0.0
+    n_points = 0
+    dropped_last = False
+    while True:
+        if n_fibres is not None and len(fibres_xz) == n_fibres:
+            break
+        consecutive = 0
+        while True:
+            px = lx * float(rng.random())
+            pz = lz * float(rng.random())
+            theta = orient.sample(rng)
+            ends = clip_line_to_cell(px, pz, theta, lx, lz)
+            if ends is not None:
+                a, b = ends
+                if math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2) >= lmin:
+                    break
+            n_rejected += 1
+            consecutive += 1
+            if consecutive > _MAX_CONSECUTIVE_REJECTIONS:
+                raise ValueError(
+                    f"min_length = {lmin} µm: {consecutive} consecutive chords were shorter; "
+                    "allowed: a min_length well below the cell size for this orientation"
+                )
+        d = diam.sample(rng)
+        sign = 1.0 if float(rng.random()) < 0.5 else -1.0
+        m_id = mat.sample(rng) if isinstance(mat, MaterialMixture) else (
+            int(mat[len(fibres_xz)]) if isinstance(mat, np.ndarray) else mat)
+        if amp > 0.0:
+            xz = _wavy_points(a, b, amp, wl, sign, h)
+        else:
+            xz = _straight_points(a, b, h)
+        length = _fsum_seg_lengths(xz)
+        mass = rho * math.pi * 0.25 * d * d * length
+
+        stop, keep = False, True
+        if target_length is not None or target_mass is not None:
+            before, add, target = ((total_len, length, target_length) if target_length is not None
+                                   else (total_mass, mass, target_mass))
+            if before + add >= target:
+                stop = True
+                if fibres_xz and abs(before + add - target) > abs(before - target):
+                    keep = False
+                    dropped_last = True
+        if keep:
+            fibres_xz.append(xz)
+            diams.append(d)
+            angles.append(theta)
+            mats.append(m_id)
+            lengths.append(length)
+            total_len += length
+            total_mass += mass
+            n_points += xz.shape[0]
+        if stop:
+            break
+        if (n_fibres is None and len(fibres_xz) >= _MAX_FIBRES) or n_points > _MAX_POINTS:
+            raise ValueError(
+                f"the requested amount of fibre needs more than {_MAX_FIBRES} fibres or "
+                f"{_MAX_POINTS} points; allowed: a smaller target or a larger element_length"
+            )
+
+    # ---- assemble
+    F = len(fibres_xz)
+    diam_arr = np.asarray(diams, dtype=np.float64)
+    dmax = float(diam_arr.max())
+    spacing = 1.5 * dmax if plane_spacing is None else plane_spacing
+    if spacing < dmax:
+        raise _bad("plane_spacing", plane_spacing,
+                   f">= the largest fibre diameter {dmax} µm (otherwise fibres interpenetrate)")
+    counts = np.array([x.shape[0] for x in fibres_xz], dtype=np.int64)
+    ptr = np.zeros(F + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum(counts)
+    points = np.empty((int(ptr[-1]), 3), dtype=np.float64)
+    for f, xz in enumerate(fibres_xz):
+        sl = slice(int(ptr[f]), int(ptr[f + 1]))
+        points[sl, 0] = xz[:, 0]
+        points[sl, 1] = y0f + f * spacing + 0.5 * diams[f]
+        points[sl, 2] = xz[:, 1]
+
+    amount: dict[str, Any] = {"n_fibres": n_fibres, "length_density": length_density,
+                              "basis_weight": basis_weight}
+    meta: dict[str, Any] = {
+        "stage": "generated",
+        "generator": "fibredyn.network.generate",
+        "generator_version": GENERATOR_VERSION,
+        "seed": seed,
+        "params": {
+            "cell": [lx, lz],
+            **{k: (None if v is None else (int(v) if k == "n_fibres" else float(v)))
+               for k, v in amount.items()},
+            "fibre_density": rho,
+            "diameter": diam.to_dict(),
+            "orientation": orient.to_dict(),
+            "waviness_amplitude": amp,
+            "waviness_wavelength": wl,
+            "element_length": h,
+            "min_length": lmin,
+            "plane_spacing": float(spacing),
+            "plane_spacing_default": plane_spacing is None,
+            "y0": y0f,
+            "material": (mat.to_dict() if isinstance(mat, MaterialMixture)
+                         else ("per-fibre array" if isinstance(mat, np.ndarray) else mat)),
+        },
+        "n_rejected": int(n_rejected),
+        "dropped_last": bool(dropped_last),
+        "total_length": float(math.fsum(lengths)),
+        "total_mass": float(math.fsum(rho * math.pi * 0.25 * d * d * L
+                                      for d, L in zip(diams, lengths, strict=True))),
+        "target_length": None if target_length is None else float(target_length),
+        "target_mass": None if target_mass is None else float(target_mass),
+    }
+    return Network(
+        points=points,
+        fibre_ptr=ptr,
+        diameter=diam_arr,
+        material=np.asarray(mats, dtype=np.int64),
+        cell=np.array([lx, lz], dtype=np.float64),
+        angle=np.asarray(angles, dtype=np.float64),
+        meta=meta,
+    )

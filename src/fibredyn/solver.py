@@ -1,0 +1,540 @@
+"""The explicit solver: state arrays, the central-difference integrator, the run loop.
+
+A :class:`Simulation` composes a model's beam forces, optional contact providers,
+boundary conditions, loads and outputs; :class:`CentralDifference` advances any set
+of forces without knowing what they are. Units: µm, µs, µg, mN, GPa, nJ.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._integrator_kernels import (
+    advance_positions,
+    energy_increments,
+    half_kinetic_energy,
+    velocity_update,
+)
+from .bc import NodalMotion, PointLoad, RigidBody, velocity_at
+from .elements.beam import BeamForces
+from .elements.section import CircularSection
+from .errors import InstabilityError
+from .model import Model
+from .rotations import update_rotations
+
+ENERGY_KEYS = (
+    "kinetic", "strain", "plastic_work", "internal_work", "external_work",
+    "reaction_work", "contact_work", "contact_stored", "friction_work", "damping_work",
+)
+
+
+@dataclass
+class State:
+    """Everything that changes during a run, as contiguous arrays.
+
+    x, v : (N, 3) positions (µm) and velocities at the last half step (µm/µs).
+    R : (N, 3, 3) nodal rotations; w : (N, 3) spatial angular velocities (rad/µs).
+    f_int, f_con, f_ext : (N, 6) internal (beam), contact and external nodal
+    forces/moments at ``t`` (mN, mN·µm). react : (N, 6) constraint reactions.
+    es : element state (see :meth:`BeamForces.init_state`).
+    energy : dict of the accumulated energies (nJ), keys :data:`ENERGY_KEYS`.
+    """
+
+    t: float
+    step: int
+    x: np.ndarray
+    v: np.ndarray
+    R: np.ndarray
+    w: np.ndarray
+    f_int: np.ndarray
+    f_con: np.ndarray
+    f_ext: np.ndarray
+    react: np.ndarray
+    es: dict
+    energy: dict = field(default_factory=lambda: {k: 0.0 for k in ENERGY_KEYS})
+
+    @classmethod
+    def initial(cls, model: Model, es: dict) -> State:
+        n = model.n_nodes
+        R = np.zeros((n, 3, 3))
+        R[:, 0, 0] = R[:, 1, 1] = R[:, 2, 2] = 1.0
+        z6 = np.zeros((n, 6))
+        return cls(0.0, 0, model.x0.copy(), np.zeros((n, 3)), R, np.zeros((n, 3)),
+                   z6.copy(), z6.copy(), z6.copy(), z6.copy(), es)
+
+    def copy(self) -> State:
+        return State(self.t, self.step, self.x.copy(), self.v.copy(), self.R.copy(),
+                     self.w.copy(), self.f_int.copy(), self.f_con.copy(), self.f_ext.copy(),
+                     self.react.copy(), {k: v.copy() for k, v in self.es.items()},
+                     dict(self.energy))
+
+
+@dataclass
+class CentralDifference:
+    """Explicit central-difference (leapfrog) time integration.
+
+    Parameters
+    ----------
+    dt : float or None
+        Time step, µs. ``None``: ``safety`` × the smallest element critical step.
+        A fixed value above the stable limit is rejected.
+    safety : float
+        Fraction of the critical time step used (0 < safety ≤ 1).
+    damping : float
+        Mass-proportional damping coefficient α, 1/µs (force −α m v).
+    kinetic_damping : bool
+        Dynamic relaxation: zero all velocities whenever the kinetic energy passes a
+        peak (for quasi-static settling stages).
+    """
+
+    dt: float | None = None
+    safety: float = 0.9
+    damping: float = 0.0
+    kinetic_damping: bool = False
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.safety <= 1.0):
+            raise ValueError(f"integrator.safety = {self.safety!r}: must be in (0, 1]")
+        if self.dt is not None and not (np.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"integrator.dt = {self.dt!r} µs: must be positive and finite")
+        if not (np.isfinite(self.damping) and self.damping >= 0):
+            raise ValueError(f"integrator.damping = {self.damping!r} 1/µs: must be >= 0")
+
+    def time_step(self, dt_crit: float) -> float:
+        if self.dt is None:
+            return self.safety * dt_crit
+        if self.dt > dt_crit:
+            raise ValueError(
+                f"integrator.dt = {self.dt:.4g} µs is above the stable limit "
+                f"{dt_crit:.4g} µs of this model; use dt <= {dt_crit:.4g} or dt = None")
+        return float(self.dt)
+
+
+@dataclass
+class MassOptions:
+    """Mass and inertia options.
+
+    target_dt : float or None
+        Mass scaling (µs): elements whose critical step is below ``target_dt/safety``
+        get their density raised by ``(target/dt_e)²``; the added mass is reported.
+    rotary_scale : "auto" or float
+        Factor on the lumped rotary inertia; "auto" raises it per element just enough
+        that the rotational modes do not limit the time step below the axial one.
+    """
+
+    target_dt: float | None = None
+    rotary_scale: str | float = "auto"
+
+    def __post_init__(self) -> None:
+        if self.target_dt is not None and not (self.target_dt > 0):
+            raise ValueError(f"mass.target_dt = {self.target_dt!r} µs: must be > 0")
+        if self.rotary_scale != "auto" and not (float(self.rotary_scale) >= 1.0):
+            raise ValueError(f"mass.rotary_scale = {self.rotary_scale!r}: 'auto' or >= 1")
+
+
+class Snapshots:
+    """Stores node positions and element fields at chosen times (µs).
+
+    Each snapshot is a dict with ``t``, ``x`` (N, 3), ``axial_strain``,
+    ``axial_force`` (mN), ``plastic_strain`` (max α over the section), ``active``
+    (E,), and any extra ``tag`` values the caller attaches.
+    """
+
+    def __init__(self, times: Sequence[float] = (), every: int | None = None) -> None:
+        self.times = sorted(float(t) for t in times)
+        self.every = every
+        self._next = 0
+        self.frames: list[dict] = []
+
+    def maybe_record(self, sim: Simulation, force: bool = False) -> None:
+        s = sim.state
+        due = force
+        while self._next < len(self.times) and s.t >= self.times[self._next] - 0.5 * sim.dt:
+            self._next += 1
+            due = True
+        if self.every and s.step % self.every == 0:
+            due = True
+        if due:
+            self.frames.append(sim.snapshot())
+
+
+class Simulation:
+    """An explicit dynamic run of a beam model.
+
+    Parameters
+    ----------
+    model : Model
+    integrator : CentralDifference
+    contact : sequence of contact providers (objects with ``compute(sim) -> (stored, dW_fric)``
+        that add into ``sim.state.f_con``), e.g. :class:`fibredyn.contact.BeamContact`,
+        :class:`fibredyn.contact.RigidPlane`.
+    constraints : NodalMotion / RigidBody objects.
+    loads : PointLoad objects.
+    section, failure : passed to :class:`BeamForces`.
+    mass : MassOptions.
+    history_every : record histories every this many steps.
+    outputs : objects with ``maybe_record(sim)`` (e.g. :class:`Snapshots`).
+    runaway_factor : stop when kinetic + strain energy exceed this multiple of the
+        energy put in (external, reaction and initial work).
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        integrator: CentralDifference | None = None,
+        *,
+        contact: Sequence = (),
+        constraints: Sequence[NodalMotion | RigidBody] = (),
+        loads: Sequence[PointLoad] = (),
+        section: CircularSection | None = None,
+        failure: bool = True,
+        mass: MassOptions | None = None,
+        history_every: int = 100,
+        outputs: Sequence = (),
+        runaway_factor: float = 50.0,
+    ) -> None:
+        self.model = model
+        self.integrator = integrator or CentralDifference()
+        self.beams = BeamForces(model, section, failure)
+        self.contact = list(contact)
+        self.constraints = list(constraints)
+        self.loads = list(loads)
+        self.mass_options = mass or MassOptions()
+        self.history_every = max(1, int(history_every))
+        self.outputs = list(outputs)
+        self.runaway_factor = float(runaway_factor)
+        self._setup_masses()
+        self.state = State.initial(model, self.beams.init_state())
+        self._setup_constraints()
+        self.history: dict[str, list] = {}
+        self.breaks: list[dict] = []
+        self.timings = {"run_s": 0.0}
+        self._impulse = {name: np.zeros(6) for name in self.constraint_names}
+        self._impulse_t = 0.0
+        self._ke_half_prev = 0.0
+        self._e0 = 0.0
+        self._started = False
+
+    # ------------------------------------------------------------------ setup
+    def _setup_masses(self) -> None:
+        b = self.beams
+        rs = b.auto_rotary_scale() if self.mass_options.rotary_scale == "auto" else \
+            np.full(b.L0.shape, float(self.mass_options.rotary_scale))
+        ms = np.ones_like(b.L0)
+        dt_e = b.stable_time_steps(ms, rs)
+        self.dt_crit_unscaled = float(dt_e.min())
+        tgt = self.mass_options.target_dt
+        if tgt is not None:
+            need = tgt / self.integrator.safety
+            ms = np.maximum(1.0, (need / dt_e) ** 2)
+            dt_e = b.stable_time_steps(ms, rs)
+        self.mass_scale = ms
+        self.rotary_scale = rs
+        self.m, self.J = b.lumped_masses(self.model.n_nodes, ms, rs)
+        if np.any(self.m <= 0):
+            bad = int(np.argmin(self.m))
+            raise ValueError(f"model: node {bad} has no mass (not attached to any element)")
+        self.physical_mass = float(b.element_masses().sum())
+        self.added_mass = float((b.element_masses() * (ms - 1.0)).sum())
+        self.dt_crit = float(dt_e.min())
+        self.dt = self.integrator.time_step(self.dt_crit)
+
+    def _setup_constraints(self) -> None:
+        n = self.model.n_nodes
+        self.cmask = np.zeros((n, 6), dtype=np.bool_)
+        self.constraint_names = []
+        for c in self.constraints:
+            if isinstance(c, NodalMotion):
+                self.cmask[np.ix_(c.nodes, c.dofs)] = True
+            elif isinstance(c, RigidBody):
+                self.cmask[c.nodes, :] = True
+                xc = self.state.x[c.nodes]
+                c._c = (np.asarray(c.centre, dtype=np.float64) if c.centre is not None
+                        else xc.mean(axis=0)).copy()
+                c._c0 = c._c.copy()
+                c._V = np.zeros(6)
+                c._mass = float(self.m[c.nodes].sum())
+            else:
+                raise TypeError(f"constraints: unsupported object {type(c).__name__}")
+            if c.name in self.constraint_names:
+                raise ValueError(f"constraints: two constraints are named {c.name!r}")
+            self.constraint_names.append(c.name)
+
+    # ------------------------------------------------------------------ forces
+    def _forces(self) -> int:
+        s = self.state
+        U, dWp, nf = self.beams.compute(s.x, s.R, s.es, s.f_int)
+        s.energy["strain"] = U
+        s.energy["plastic_work"] += dWp
+        s.f_con[:] = 0.0
+        stored = 0.0
+        for c in self.contact:
+            st, dwf = c.compute(self)
+            stored += st
+            s.energy["friction_work"] += dwf
+        s.energy["contact_stored"] = stored
+        if self.loads:
+            s.f_ext[:] = 0.0
+            for ld in self.loads:
+                s.f_ext[ld.nodes, ld.dof] += ld.magnitude(s.t)
+        return nf
+
+    def _record_breaks(self, prev_active: np.ndarray) -> None:
+        s = self.state
+        new = np.nonzero(prev_active & ~s.es["active"])[0]
+        local = self.model.element_fibre_local_index()
+        for e in new:
+            a, b = self.model.conn[e]
+            p = 0.5 * (s.x[a] + s.x[b])
+            self.breaks.append({"time": s.t, "step": s.step, "fibre": int(self.model.fibre[e]),
+                                "element": int(e), "element_in_fibre": int(local[e]),
+                                "x": float(p[0]), "y": float(p[1]), "z": float(p[2])})
+        prev_active[:] = s.es["active"]
+
+    def _apply_constraints(self, t: float, dt: float) -> None:
+        s = self.state
+        for c in self.constraints:
+            if isinstance(c, NodalMotion):
+                val = velocity_at(c.velocity, c.displacement, t, dt)
+                for d in c.dofs:
+                    if d < 3:
+                        s.v[c.nodes, d] = val
+                    else:
+                        s.w[c.nodes, d - 3] = val
+            else:
+                self._rigid_body_velocity(c, t, dt)
+
+    def _rigid_body_velocity(self, c: RigidBody, t: float, dt: float) -> None:
+        s = self.state
+        nodes = c.nodes
+        r = s.x[nodes] - c._c
+        fa = s.f_ext[nodes] + s.f_con[nodes] - s.f_int[nodes]
+        free = [d for d in range(6) if d not in c.prescribed]
+        if free:
+            F = fa[:, :3].sum(axis=0)
+            M = np.cross(r, fa[:, :3]).sum(axis=0) + fa[:, 3:].sum(axis=0)
+            for d in free:
+                if d < 3:
+                    c._V[d] += dt * F[d] / c._mass
+            if any(d >= 3 for d in free):
+                m = self.m[nodes]
+                Jn = self.J[nodes]
+                inertia = (np.eye(3) * (m * (r * r).sum(axis=1) + Jn).sum()
+                           - np.einsum("n,ni,nj->ij", m, r, r))
+                dW = np.linalg.solve(inertia, M) * dt
+                for d in free:
+                    if d >= 3:
+                        c._V[d] += dW[d - 3]
+        for d, spec in c.prescribed.items():
+            c._V[d] = velocity_at(spec, c.displacement.get(d), t, dt)
+        V, W = c._V[:3], c._V[3:]
+        s.v[nodes] = V + np.cross(W, r)
+        s.w[nodes] = W
+        c._c = c._c + dt * V
+
+    # ------------------------------------------------------------------ stepping
+    def _start(self) -> None:
+        self._forces()
+        self._prev_active = self.state.es["active"].copy()
+        self._e0 = self.total_energy_now()
+        self._record_history(force=True)
+        for o in self.outputs:
+            o.maybe_record(self, force=True)
+        self._started = True
+
+    def step(self) -> None:
+        """Advance one time step."""
+        if not self._started:
+            self._start()
+        s = self.state
+        dt = self.dt
+        integ = self.integrator
+        v0 = s.v.copy()
+        w0 = s.w.copy()
+        velocity_update(s.v, s.w, s.f_int, s.f_con, s.f_ext, self.m, self.J, dt, integ.damping)
+        self._apply_constraints(s.t, dt)
+        if integ.kinetic_damping:
+            ke_half = half_kinetic_energy(s.v, s.w, self.m, self.J)
+            if ke_half < self._ke_half_prev:
+                free_v = ~self.cmask[:, :3]
+                free_w = ~self.cmask[:, 3:]
+                s.v[free_v] = 0.0
+                s.w[free_w] = 0.0
+                ke_half = half_kinetic_energy(s.v, s.w, self.m, self.J)
+            self._ke_half_prev = ke_half
+        dWi, dWc, dWe, dWr, dWd, ke = energy_increments(
+            v0, w0, s.v, s.w, s.f_int, s.f_con, s.f_ext, self.m, self.J, dt,
+            integ.damping, self.cmask, s.react)
+        en = s.energy
+        en["internal_work"] += dWi
+        en["contact_work"] += dWc
+        en["external_work"] += dWe
+        en["reaction_work"] += dWr
+        en["damping_work"] += dWd
+        en["kinetic"] = ke
+        for c in self.constraints:
+            self._impulse[c.name][:3] += dt * s.react[c.nodes, :3].sum(axis=0)
+            rr = s.x[c.nodes] - (c._c if isinstance(c, RigidBody) else c.moment_about)
+            self._impulse[c.name][3:] += dt * (np.cross(rr, s.react[c.nodes, :3]).sum(axis=0)
+                                               + s.react[c.nodes, 3:].sum(axis=0))
+        self._impulse_t += dt
+        advance_positions(s.x, s.v, dt)
+        update_rotations(s.R, s.w, dt)
+        s.t += dt
+        s.step += 1
+        nf = self._forces()
+        if nf:
+            self._record_breaks(self._prev_active)
+        self._guard()
+        if s.step % self.history_every == 0:
+            self._record_history()
+        for o in self.outputs:
+            o.maybe_record(self)
+
+    def run(self, t_end: float | None = None, n_steps: int | None = None,
+            until: Callable[[Simulation], bool] | None = None, check_every: int = 50,
+            progress: bool | str = False) -> Simulation:
+        """Step until time ``t_end`` (µs), ``n_steps`` more steps, or ``until(sim)``
+        returns True (checked every ``check_every`` steps). Returns ``self``.
+
+        An :class:`~fibredyn.errors.InstabilityError` carries the diagnosis; the
+        histories up to the failing step stay available on the simulation."""
+        if t_end is None and n_steps is None and until is None:
+            raise ValueError("run: give t_end, n_steps or until")
+        if not self._started:
+            self._start()
+        n_target = None
+        if t_end is not None:
+            n_target = self.state.step + max(0, int(np.ceil((t_end - self.state.t) / self.dt - 1e-9)))
+        if n_steps is not None:
+            m = self.state.step + int(n_steps)
+            n_target = m if n_target is None else min(n_target, m)
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+            total = None if n_target is None else n_target - self.state.step
+            bar = tqdm(total=total, desc=progress if isinstance(progress, str) else "run",
+                       unit="step", leave=False, mininterval=0.5)
+        t0 = _time.perf_counter()
+        try:
+            while n_target is None or self.state.step < n_target:
+                self.step()
+                if bar is not None and self.state.step % 200 == 0:
+                    bar.update(200)
+                if until is not None and self.state.step % check_every == 0 and until(self):
+                    break
+        finally:
+            self.timings["run_s"] += _time.perf_counter() - t0
+            if bar is not None:
+                bar.close()
+        self._record_history(force=True)
+        return self
+
+    # ------------------------------------------------------------------ guards
+    def total_energy_now(self) -> float:
+        e = self.state.energy
+        return (e["kinetic"] + e["strain"] + e["plastic_work"] + e["contact_stored"]
+                + e["friction_work"] + e["damping_work"] - e["external_work"]
+                - e["reaction_work"])
+
+    def energy_error(self) -> float:
+        """Relative energy-balance error: |KE + U + W_p + E_c + W_f + W_d − W_ext − W_r − E0|
+        over the largest energy of the run."""
+        e = self.state.energy
+        scale = max(abs(e["external_work"]) + abs(e["reaction_work"]), e["kinetic"],
+                    e["strain"] + e["plastic_work"], abs(self._e0), 1e-30)
+        return abs(self.total_energy_now() - self._e0) / scale
+
+    def _guard(self) -> None:
+        s = self.state
+        e = s.energy
+        ke = e["kinetic"]
+        bad = not np.isfinite(ke) or not np.isfinite(e["strain"])
+        if not bad and s.step % 10 == 0:
+            e_in = abs(e["external_work"]) + abs(e["reaction_work"]) + abs(self._e0) + 1e-30
+            if ke + e["strain"] > self.runaway_factor * e_in and ke + e["strain"] > 1e-12:
+                bad = True
+        if bad:
+            self._record_history(force=True)
+            diag = self.diagnose()
+            err = InstabilityError(
+                f"run went unstable at step {s.step} (t = {s.t:.6g} µs): {diag['what']}",
+                diag)
+            err.result = self
+            raise err
+
+    def diagnose(self) -> dict:
+        """Where the run went wrong: worst node, element and contact (if any)."""
+        s = self.state
+        speed = np.linalg.norm(s.v, axis=1)
+        speed = np.where(np.isfinite(speed), speed, np.inf)
+        node = int(np.argmax(speed))
+        eo = s.es["el_out"]
+        ue = np.where(np.isfinite(eo[:, 3]), np.abs(eo[:, 3]), np.inf)
+        el = int(np.argmax(ue))
+        diag = {"step": s.step, "time_us": s.t, "node": node,
+                "node_speed_um_per_us": float(speed[node]), "element": el,
+                "element_fibre": int(self.model.fibre[el]),
+                "element_strain_energy_nJ": float(ue[el]),
+                "kinetic_energy_nJ": float(s.energy["kinetic"]),
+                "dt_us": self.dt}
+        what = (f"kinetic energy {s.energy['kinetic']:.3g} nJ; fastest node {node} "
+                f"({speed[node]:.3g} µm/µs); largest strain energy in element {el} "
+                f"(fibre {diag['element_fibre']}, {ue[el]:.3g} nJ)")
+        for c in self.contact:
+            if hasattr(c, "diagnose"):
+                cd = c.diagnose(self)
+                if cd:
+                    diag["contact"] = cd
+                    what += f"; contact: {cd.get('what', cd)}"
+        diag["what"] = what
+        return diag
+
+    # ------------------------------------------------------------------ outputs
+    def _record_history(self, force: bool = False) -> None:
+        s = self.state
+        h = self.history
+        if h.get("step") and h["step"][-1] == s.step:
+            return
+        h.setdefault("time", []).append(s.t)
+        h.setdefault("step", []).append(s.step)
+        for k in ENERGY_KEYS:
+            h.setdefault(k, []).append(s.energy[k])
+        h.setdefault("energy_error", []).append(self.energy_error() if self._started else 0.0)
+        h.setdefault("n_broken", []).append(len(self.breaks))
+        span = self._impulse_t
+        for c in self.constraints:
+            imp = self._impulse[c.name]
+            avg = imp / span if span > 0 else np.zeros(6)
+            for i, lab in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
+                h.setdefault(f"{c.name}.{lab}", []).append(float(avg[i]))
+            if isinstance(c, RigidBody):
+                d = c._c - c._c0
+                for i, lab in enumerate(("ux", "uy", "uz")):
+                    h.setdefault(f"{c.name}.{lab}", []).append(float(d[i]))
+            imp[:] = 0.0
+        self._impulse_t = 0.0
+
+    def histories(self) -> dict[str, np.ndarray]:
+        """All histories as arrays (time µs, energies nJ, reactions mN / mN·µm)."""
+        return {k: np.asarray(v) for k, v in self.history.items()}
+
+    def snapshot(self) -> dict:
+        s = self.state
+        eo = s.es["el_out"]
+        return {"t": s.t, "step": s.step, "x": s.x.copy(), "axial_strain": eo[:, 0].copy(),
+                "axial_force": eo[:, 1].copy(), "plastic_strain": eo[:, 2].copy(),
+                "active": s.es["active"].copy()}
+
+    def element_fields(self) -> dict[str, np.ndarray]:
+        """(E,) arrays: axial strain, axial force (mN), axial stress (GPa, nominal),
+        max equivalent plastic strain, strain energy (nJ), active flag."""
+        eo = self.state.es["el_out"]
+        A = np.pi * self.model.radius**2
+        return {"axial_strain": eo[:, 0].copy(), "axial_force": eo[:, 1].copy(),
+                "axial_stress": eo[:, 1] / A, "plastic_strain": eo[:, 2].copy(),
+                "strain_energy": eo[:, 3].copy(), "active": self.state.es["active"].copy()}
