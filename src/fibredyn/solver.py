@@ -458,9 +458,19 @@ class Simulation:
             e_in = abs(e["external_work"]) + abs(e["reaction_work"]) + abs(self._e0) + 1e-30
             if ke + e["strain"] > self.runaway_factor * e_in and ke + e["strain"] > 1e-12:
                 bad = True
+        reason = None
+        if not bad:
+            for c in self.contact:
+                if hasattr(c, "check"):
+                    reason = c.check(self)
+                    if reason:
+                        bad = True
+                        break
         if bad:
             self._record_history(force=True)
             diag = self.diagnose()
+            if reason:
+                diag["what"] = reason + "; " + diag["what"]
             err = InstabilityError(
                 f"run went unstable at step {s.step} (t = {s.t:.6g} µs): {diag['what']}",
                 diag)

@@ -1,0 +1,364 @@
+"""Contact force kernels (Numba): penalty normal force, friction of eq. (1), bonds.
+
+Beam–beam (capsule) contact between element pairs from the neighbour list.
+For a pair (i, j) with closest points at parameters s, t and unit normal n (from j
+to i), gap g = d − (r_i + r_j):
+
+* normal force (penalty, Wriggers & Zavarise 1997): ``F_n = k p + c ṗ`` for
+  penetration ``p = −g > 0`` (damping only while approaching, F_n ≥ 0);
+* friction: an elastic tangential spring ``s ← P_t s + k_t Δu_t`` with the slip
+  limit ``μ F_n`` (return mapping onto the Coulomb cone, Wriggers,
+  *Computational Contact Mechanics* §5.2), and μ from the seed paper's eq. (1)
+  ``μ = FD + (FS − FD)·exp(−DC·|v_rel|)`` with v_rel in µm/µs (= m/s) and DC in
+  µs/µm (= s/m);
+* the force on i acts at its surface point ``c_i − r_i n``: nodes get it split
+  (1 − s, s) together with the moment ``r_i n × f_t``; j gets the opposite force.
+
+A closest point at a node shared with the next element of the same fibre
+(s = 1 or t = 1) is left to that next element (where it has s = 0 or t = 0), so a
+contact moving across a node is counted once and its force does not jump.
+Tangential springs are keyed by element pair; a pair that appears next to a pair
+of the previous step (element ±1 along either fibre) inherits its spring, so
+stick survives the contact point moving to a neighbouring element.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .narrowphase import segment_closest_points
+
+MODE_FRICTIONAL = 0
+MODE_FRICTIONLESS = 1
+MODE_BONDED = 2
+
+
+@njit(cache=True, inline="always")
+def _find_key(keys, n, key):
+    lo = 0
+    hi = n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if keys[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    if lo < n and keys[lo] == key:
+        return lo
+    return -1
+
+
+@njit(cache=True, inline="always")
+def _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp):
+    """Force ``fn·n − sp`` on element (a, b) at parameter s and the opposite on (c, d)
+    at t, split linearly, with the moments ``r (n × sp)`` of the tangential part acting
+    at the fibre surfaces."""
+    mx = n[1] * sp[2] - n[2] * sp[1]
+    my = n[2] * sp[0] - n[0] * sp[2]
+    mz = n[0] * sp[1] - n[1] * sp[0]
+    for q in range(3):
+        fq = fn * n[q] - sp[q]
+        f_con[a, q] += (1.0 - s) * fq
+        f_con[b, q] += s * fq
+        f_con[c, q] -= (1.0 - t) * fq
+        f_con[d, q] -= t * fq
+    f_con[a, 3] += (1.0 - s) * ri * mx
+    f_con[a, 4] += (1.0 - s) * ri * my
+    f_con[a, 5] += (1.0 - s) * ri * mz
+    f_con[b, 3] += s * ri * mx
+    f_con[b, 4] += s * ri * my
+    f_con[b, 5] += s * ri * mz
+    f_con[c, 3] += (1.0 - t) * rj * mx
+    f_con[c, 4] += (1.0 - t) * rj * my
+    f_con[c, 5] += (1.0 - t) * rj * mz
+    f_con[d, 3] += t * rj * mx
+    f_con[d, 4] += t * rj * my
+    f_con[d, 5] += t * rj * mz
+
+
+@njit(cache=True)
+def bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspring,
+                n_bonds, dt, k_scale, kt_ratio, f_con):
+    """Welded cross-links ("bonded" contact mode): for every bond, the material points
+    at fixed parameters (s, t) are held together by a normal spring acting in tension
+    (distance above its rest value; compression is left to the penalty contact) and
+    a tangential spring without slip limit, both with the penalty stiffness.
+    Bonds of eroded elements are skipped. Returns the stored energy (nJ)."""
+    stored = 0.0
+    sp = np.empty(3)
+    n = np.empty(3)
+    for k in range(n_bonds):
+        i = bi[k]
+        j = bj[k]
+        if not (active[i] and active[j]):
+            continue
+        a = conn[i, 0]
+        b = conn[i, 1]
+        c = conn[j, 0]
+        d = conn[j, 1]
+        s = bs[k]
+        t = bt[k]
+        dist2 = 0.0
+        for q in range(3):
+            n[q] = ((1.0 - s) * x[a, q] + s * x[b, q]) - ((1.0 - t) * x[c, q] + t * x[d, q])
+            dist2 += n[q] * n[q]
+        dist = np.sqrt(dist2)
+        if dist < 1e-15:
+            continue
+        for q in range(3):
+            n[q] /= dist
+        mi = m_el[i]
+        mj = m_el[j]
+        kn = k_scale * mi * mj / ((mi + mj) * dt * dt)
+        ext = dist - brest[k]
+        fn = -kn * ext if ext > 0.0 else 0.0
+        stored += 0.5 * kn * ext * ext if ext > 0.0 else 0.0
+        vn = 0.0
+        for q in range(3):
+            sp[q] = bspring[k, q]
+        sn = sp[0] * n[0] + sp[1] * n[1] + sp[2] * n[2]
+        for q in range(3):
+            sp[q] -= sn * n[q]
+        vt = np.empty(3)
+        for q in range(3):
+            vt[q] = ((1.0 - s) * v[a, q] + s * v[b, q]) - ((1.0 - t) * v[c, q] + t * v[d, q])
+            vn += vt[q] * n[q]
+        kt = kt_ratio * kn
+        for q in range(3):
+            sp[q] += kt * dt * (vt[q] - vn * n[q])
+            bspring[k, q] = sp[q]
+        stored += 0.5 * (sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2) / kt
+        _distribute(f_con, a, b, c, d, s, t, radius[i], radius[j], fn, n, sp)
+    return stored
+
+
+@njit(cache=True)
+def beam_contact_forces(
+    x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
+    k_scale, kt_ratio, damp_ratio, fs, fd, dc, mode,
+    prev_keys, prev_spring, n_prev, new_keys, new_spring, info, f_con,
+):
+    """Add contact forces of the candidate pairs into ``f_con`` (N, 6).
+
+    m_el : (E,) half element mass (µg) used for the penalty stiffness
+    ``k = k_scale·m_i m_j/(m_i + m_j)/dt²``. prev_keys/prev_spring : sorted pair keys
+    ``i·E + j`` and tangential springs (mN) of the previous step; new_* receive this
+    step's (caller sorts them). info : (P, 8) out, per active contact
+    ``[i, j, s, t, gap, F_n, |F_t|, μ]``.
+
+    Returns ``(n_active, stored_energy, dissipated, max_penetration, worst_pair)``.
+    """
+    n_el = conn.shape[0]
+    n_act = 0
+    stored = 0.0
+    dissip = 0.0
+    max_pen = 0.0
+    worst = -1
+    for k in range(n_pairs):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        if not (active[i] and active[j]):
+            continue
+        a = conn[i, 0]
+        b = conn[i, 1]
+        c = conn[j, 0]
+        d = conn[j, 1]
+        s, t, d2 = segment_closest_points(x[a], x[b], x[c], x[d])
+        ri = radius[i]
+        rj = radius[j]
+        rr = ri + rj
+        if d2 >= rr * rr:
+            continue
+        # a closest point on the shared end node belongs to the next element
+        if s >= 1.0 - 1e-12 and i + 1 < n_el and fibre[i + 1] == fibre[i] \
+                and conn[i + 1, 0] == b and active[i + 1] and i + 1 != j:
+            continue
+        if t >= 1.0 - 1e-12 and j + 1 < n_el and fibre[j + 1] == fibre[j] \
+                and conn[j + 1, 0] == d and active[j + 1] and j + 1 != i:
+            continue
+        dist = np.sqrt(d2)
+        n = np.empty(3)
+        pi = np.empty(3)
+        pj = np.empty(3)
+        for q in range(3):
+            pi[q] = (1.0 - s) * x[a, q] + s * x[b, q]
+            pj[q] = (1.0 - t) * x[c, q] + t * x[d, q]
+        if dist > 1e-12 * rr:
+            for q in range(3):
+                n[q] = (pi[q] - pj[q]) / dist
+        else:
+            # coincident axes: push along the direction perpendicular to both
+            e1x = x[b, 0] - x[a, 0]
+            e1y = x[b, 1] - x[a, 1]
+            e1z = x[b, 2] - x[a, 2]
+            e2x = x[d, 0] - x[c, 0]
+            e2y = x[d, 1] - x[c, 1]
+            e2z = x[d, 2] - x[c, 2]
+            n[0] = e1y * e2z - e1z * e2y
+            n[1] = e1z * e2x - e1x * e2z
+            n[2] = e1x * e2y - e1y * e2x
+            nn = np.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
+            if nn < 1e-30:
+                n[0] = -e1y
+                n[1] = e1x
+                n[2] = 0.0
+                nn = np.sqrt(n[0] ** 2 + n[1] ** 2)
+                if nn < 1e-30:
+                    n[0] = 0.0
+                    n[1] = 0.0
+                    n[2] = 1.0
+                    nn = 1.0
+            for q in range(3):
+                n[q] /= nn
+        pen = rr - dist
+        mi = m_el[i]
+        mj = m_el[j]
+        kn = k_scale * mi * mj / ((mi + mj) * dt * dt)
+        # relative velocity of the surface points (i minus j)
+        vrel = np.empty(3)
+        for q in range(3):
+            vrel[q] = 0.0
+        for q in range(3):
+            wi_q = (1.0 - s) * w[a, q] + s * w[b, q]
+            wj_q = (1.0 - t) * w[c, q] + t * w[d, q]
+            vrel[q] = ((1.0 - s) * v[a, q] + s * v[b, q]) - ((1.0 - t) * v[c, q] + t * v[d, q])
+            # store angular velocities for the surface terms below
+            pi[q] = wi_q
+            pj[q] = wj_q
+        # ω_i × (−r_i n) − ω_j × (r_j n)
+        vrel[0] += -ri * (pi[1] * n[2] - pi[2] * n[1]) - rj * (pj[1] * n[2] - pj[2] * n[1])
+        vrel[1] += -ri * (pi[2] * n[0] - pi[0] * n[2]) - rj * (pj[2] * n[0] - pj[0] * n[2])
+        vrel[2] += -ri * (pi[0] * n[1] - pi[1] * n[0]) - rj * (pj[0] * n[1] - pj[1] * n[0])
+        vn = vrel[0] * n[0] + vrel[1] * n[1] + vrel[2] * n[2]
+        fn = kn * pen
+        if vn < 0.0:
+            cdamp = damp_ratio * 2.0 * np.sqrt(kn * mi * mj / (mi + mj))
+            fn -= cdamp * vn
+            dissip += cdamp * vn * vn * dt
+        stored += 0.5 * kn * pen * pen
+        if pen > max_pen:
+            max_pen = pen
+            worst = k
+        # --- tangential spring with history ---------------------------------------
+        key = i * n_el + j
+        sp = np.zeros(3)
+        h = _find_key(prev_keys, n_prev, key)
+        if h < 0:
+            for di in range(-1, 2):
+                ii = i + di
+                if ii < 0 or ii >= n_el or fibre[ii] != fibre[i]:
+                    continue
+                for dj in range(-1, 2):
+                    jj = j + dj
+                    if jj < 0 or jj >= n_el or fibre[jj] != fibre[j] or (di == 0 and dj == 0):
+                        continue
+                    lo = min(ii, jj)
+                    hi = max(ii, jj)
+                    h = _find_key(prev_keys, n_prev, lo * n_el + hi)
+                    if h >= 0:
+                        break
+                if h >= 0:
+                    break
+        if h >= 0:
+            for q in range(3):
+                sp[q] = prev_spring[h, q]
+        ft = 0.0
+        mu = 0.0
+        if mode == MODE_FRICTIONAL:
+            kt = kt_ratio * kn
+            # rotate the old spring into the current tangent plane (keep its length)
+            sn = sp[0] * n[0] + sp[1] * n[1] + sp[2] * n[2]
+            old = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2)
+            for q in range(3):
+                sp[q] -= sn * n[q]
+            new = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2)
+            if new > 0.0:
+                for q in range(3):
+                    sp[q] *= old / new
+            vt = np.empty(3)
+            for q in range(3):
+                vt[q] = vrel[q] - vn * n[q]
+            vtn = np.sqrt(vt[0] ** 2 + vt[1] ** 2 + vt[2] ** 2)
+            for q in range(3):
+                sp[q] += kt * dt * vt[q]
+            trial = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2)
+            mu = fd + (fs - fd) * np.exp(-dc * vtn)
+            limit = mu * fn
+            if trial > limit:
+                scale = limit / trial
+                dissip += (trial - limit) / kt * limit
+                for q in range(3):
+                    sp[q] *= scale
+                trial = limit
+            ft = trial
+            stored += 0.5 * trial * trial / kt
+        # --- forces on the nodes ---------------------------------------------------
+        _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp)
+        new_keys[n_act] = key
+        for q in range(3):
+            new_spring[n_act, q] = sp[q]
+        info[n_act, 0] = i
+        info[n_act, 1] = j
+        info[n_act, 2] = s
+        info[n_act, 3] = t
+        info[n_act, 4] = -pen
+        info[n_act, 5] = fn
+        info[n_act, 6] = ft
+        info[n_act, 7] = mu
+        n_act += 1
+    return n_act, stored, dissip, max_pen, worst
+
+
+@njit(cache=True)
+def plane_contact_forces(x, v, node_radius, m, point, normal, dt, k_scale, kt_ratio,
+                         fs, fd, dc, frictional, spring, f_con):
+    """Nodes against a rigid plane (point, unit normal pointing to the free side).
+
+    node_radius : (N,) contact radius (largest attached fibre radius), µm.
+    spring : (N, 3) tangential springs (mN), updated. Penalty ``k = k_scale·m/dt²``.
+    Returns ``(n_contacts, stored, dissipated, max_penetration, worst_node)``.
+    """
+    n_c = 0
+    stored = 0.0
+    dissip = 0.0
+    max_pen = 0.0
+    worst = -1
+    for p in range(x.shape[0]):
+        h = ((x[p, 0] - point[0]) * normal[0] + (x[p, 1] - point[1]) * normal[1]
+             + (x[p, 2] - point[2]) * normal[2])
+        pen = node_radius[p] - h
+        if pen <= 0.0:
+            spring[p, 0] = 0.0
+            spring[p, 1] = 0.0
+            spring[p, 2] = 0.0
+            continue
+        n_c += 1
+        kn = k_scale * m[p] / (dt * dt)
+        fn = kn * pen
+        stored += 0.5 * kn * pen * pen
+        if pen > max_pen:
+            max_pen = pen
+            worst = p
+        if frictional:
+            vn = v[p, 0] * normal[0] + v[p, 1] * normal[1] + v[p, 2] * normal[2]
+            kt = kt_ratio * kn
+            sn = spring[p, 0] * normal[0] + spring[p, 1] * normal[1] + spring[p, 2] * normal[2]
+            vt2 = 0.0
+            for q in range(3):
+                spring[p, q] -= sn * normal[q]
+                vt = v[p, q] - vn * normal[q]
+                vt2 += vt * vt
+                spring[p, q] += kt * dt * vt
+            trial = np.sqrt(spring[p, 0] ** 2 + spring[p, 1] ** 2 + spring[p, 2] ** 2)
+            mu = fd + (fs - fd) * np.exp(-dc * np.sqrt(vt2))
+            limit = mu * fn
+            if trial > limit:
+                dissip += (trial - limit) / kt * limit
+                for q in range(3):
+                    spring[p, q] *= limit / trial
+                trial = limit
+            stored += 0.5 * trial * trial / kt
+        for q in range(3):
+            f_con[p, q] += fn * normal[q] - spring[p, q]
+    return n_c, stored, dissip, max_pen, worst

@@ -1,0 +1,272 @@
+"""Automatic beam-to-beam contact and rigid planes, as solver force providers.
+
+Thin classes that validate parameters, own the neighbour list and the contact
+history, and call the kernels of :mod:`._forces`. Units: µm, µs, mN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .broadphase import NeighbourList
+from ._forces import (
+    MODE_BONDED,
+    MODE_FRICTIONAL,
+    MODE_FRICTIONLESS,
+    beam_contact_forces,
+    bond_forces,
+    plane_contact_forces,
+)
+
+MODES = {"frictional": MODE_FRICTIONAL, "frictionless": MODE_FRICTIONLESS,
+         "bonded": MODE_BONDED}
+
+
+def _check(name: str, value: float, lo: float, hi: float = np.inf, lo_open=False) -> float:
+    v = float(value)
+    ok = np.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+    if not ok:
+        rng = f"{'>' if lo_open else '>='} {lo}" + (f" and <= {hi}" if np.isfinite(hi) else "")
+        raise ValueError(f"contact.{name} = {value!r}: must be {rng}")
+    return v
+
+
+@dataclass
+class Friction:
+    """Velocity-dependent Coulomb friction, seed paper eq. (1):
+    μ = FD + (FS − FD)·exp(−DC·|v_rel|). FS, FD dimensionless; DC in µs/µm (= s/m,
+    so LS-DYNA's value in s/m is the same number). Defaults are the paper's."""
+
+    fs: float = 1.0
+    fd: float = 0.7
+    dc: float = 100.0
+
+    def __post_init__(self) -> None:
+        self.fs = _check("fs", self.fs, 0.0)
+        self.fd = _check("fd", self.fd, 0.0)
+        self.dc = _check("dc", self.dc, 0.0)
+        if self.fd > self.fs:
+            raise ValueError(f"contact.fd = {self.fd} is above contact.fs = {self.fs}: "
+                             "the dynamic coefficient must not exceed the static one")
+
+    def mu(self, v_rel):
+        return self.fd + (self.fs - self.fd) * np.exp(-self.dc * np.abs(v_rel))
+
+
+class BeamContact:
+    """Automatic contact between all non-adjacent beam elements (capsules).
+
+    Parameters
+    ----------
+    mode : "frictional" (default), "frictionless" or "bonded" (welded at first
+        contact: cross-links that carry tension and shear, never break).
+    friction : Friction (eq. 1 parameters).
+    penalty_scale : SFS-like factor on the default penalty stiffness
+        ``k = 0.1·m_i m_j/(m_i + m_j)/dt²`` (m = half element mass): ≤ 1 keeps the
+        stable time step; larger values reduce penetration but may need a lower
+        integrator safety factor.
+    tangential_ratio : k_t / k_n.
+    damping_ratio : fraction of critical damping of the normal contact spring.
+    skin : Verlet skin of the neighbour list, µm (default: 0.5 × smallest radius).
+    exclusion_factor : same-fibre pairs closer along the fibre than this × (r_i + r_j)
+        are not checked (neighbours in a bent fibre never touch; a fold does).
+    max_penetration : a penetration beyond this fraction of r_i + r_j stops the run
+        with a diagnosis (pass-through would follow).
+    """
+
+    def __init__(self, mode: str = "frictional", friction: Friction | None = None,
+                 penalty_scale: float = 1.0, tangential_ratio: float = 1.0,
+                 damping_ratio: float = 0.1, skin: float | None = None,
+                 exclusion_factor: float = 1.5, max_penetration: float = 0.5) -> None:
+        if mode not in MODES:
+            raise ValueError(f"contact.mode = {mode!r}: allowed {sorted(MODES)}")
+        self.mode = mode
+        self.friction = friction or Friction()
+        self.penalty_scale = _check("penalty_scale", penalty_scale, 0.0, lo_open=True)
+        self.tangential_ratio = _check("tangential_ratio", tangential_ratio, 0.0, lo_open=True)
+        self.damping_ratio = _check("damping_ratio", damping_ratio, 0.0, 1.0)
+        self.skin = None if skin is None else _check("skin", skin, 0.0, lo_open=True)
+        self.exclusion_factor = _check("exclusion_factor", exclusion_factor, 0.0)
+        self.max_penetration = _check("max_penetration", max_penetration, 0.0, 1.0,
+                                      lo_open=True)
+        self._ready = False
+        self.n_active = 0
+        self.max_penetration_seen = 0.0
+
+    def _setup(self, sim) -> None:
+        model = sim.model
+        b = sim.beams
+        self.conn = b.conn
+        self.radius = b.radius
+        self.fibre = np.ascontiguousarray(model.fibre, dtype=np.int64)
+        self.arc0, self.arc1 = model.arc_coordinates()
+        self.m_el = 0.5 * b.element_masses() * sim.mass_scale
+        skin = self.skin if self.skin is not None else 0.5 * float(self.radius.min())
+        self.nlist = NeighbourList(skin=skin, exclusion_factor=self.exclusion_factor,
+                                   initial_capacity=max(1024, 4 * model.n_elements))
+        cap = 1024
+        self.keys = np.zeros(cap, dtype=np.int64)
+        self.springs = np.zeros((cap, 3))
+        self.n_keys = 0
+        self.bonds_i = np.zeros(0, dtype=np.int64)
+        self.bonds_j = np.zeros(0, dtype=np.int64)
+        self.bonds_s = np.zeros(0)
+        self.bonds_t = np.zeros(0)
+        self.bonds_rest = np.zeros(0)
+        self.bonds_spring = np.zeros((0, 3))
+        self._bond_keys: set[int] = set()
+        self._ready = True
+
+    def _buffers(self, n: int) -> None:
+        if not hasattr(self, "info") or self.info.shape[0] < n:
+            cap = max(1024, 2 * n)
+            self.info = np.zeros((cap, 8))
+            self.new_keys = np.zeros(cap, dtype=np.int64)
+            self.new_springs = np.zeros((cap, 3))
+
+    def compute(self, sim) -> tuple[float, float]:
+        """Add contact forces into ``sim.state.f_con``; return (stored, dissipated) nJ."""
+        if not self._ready:
+            self._setup(sim)
+        s = sim.state
+        active = s.es["active"]
+        pairs, _ = self.nlist.update(s.x, self.conn, self.radius, active, self.fibre,
+                                     self.arc0, self.arc1)
+        n_pairs = pairs.shape[0]
+        self._buffers(n_pairs)
+        fr = self.friction
+        n_act, stored, dissip, max_pen, worst = beam_contact_forces(
+            s.x, s.v, s.w, self.conn, self.radius, active, self.fibre, self.m_el,
+            pairs, n_pairs, sim.dt, 0.1 * self.penalty_scale, self.tangential_ratio,
+            self.damping_ratio, fr.fs, fr.fd, fr.dc, MODES[self.mode],
+            self.keys, self.springs, self.n_keys, self.new_keys, self.new_springs,
+            self.info, s.f_con)
+        order = np.argsort(self.new_keys[:n_act], kind="stable")
+        if self.keys.shape[0] < n_act:
+            self.keys = np.zeros(2 * n_act, dtype=np.int64)
+            self.springs = np.zeros((2 * n_act, 3))
+        self.keys[:n_act] = self.new_keys[:n_act][order]
+        self.springs[:n_act] = self.new_springs[:n_act][order]
+        self.n_keys = n_act
+        self.n_active = n_act
+        if self.mode == "bonded":
+            self._add_bonds(s.x, n_act)
+            stored += bond_forces(s.x, s.v, s.w, self.conn, self.radius, active, self.m_el,
+                                  self.bonds_i, self.bonds_j, self.bonds_s, self.bonds_t,
+                                  self.bonds_rest, self.bonds_spring, self.bonds_i.shape[0],
+                                  sim.dt, 0.1 * self.penalty_scale, self.tangential_ratio,
+                                  s.f_con)
+        rel = 0.0
+        if n_act:
+            rr = self.radius[self.info[:n_act, 0].astype(np.int64)] + \
+                self.radius[self.info[:n_act, 1].astype(np.int64)]
+            rel = float(np.max(-self.info[:n_act, 4] / rr))
+        self.max_penetration_seen = max(self.max_penetration_seen, rel)
+        if rel > self.max_penetration:
+            self._pen_alarm = rel
+        else:
+            self._pen_alarm = 0.0
+        return stored, dissip
+
+    def _add_bonds(self, x, n_act: int) -> None:
+        info = self.info[:n_act]
+        E = self.conn.shape[0]
+        new = []
+        for row in info:
+            i, j = int(row[0]), int(row[1])
+            key = i * E + j
+            if key not in self._bond_keys:
+                self._bond_keys.add(key)
+                new.append((i, j, row[2], row[3], self.radius[i] + self.radius[j] + row[4]))
+        if new:
+            arr = np.array(new)
+            self.bonds_i = np.concatenate([self.bonds_i, arr[:, 0].astype(np.int64)])
+            self.bonds_j = np.concatenate([self.bonds_j, arr[:, 1].astype(np.int64)])
+            self.bonds_s = np.concatenate([self.bonds_s, arr[:, 2]])
+            self.bonds_t = np.concatenate([self.bonds_t, arr[:, 3]])
+            self.bonds_rest = np.concatenate([self.bonds_rest, arr[:, 4]])
+            self.bonds_spring = np.concatenate([self.bonds_spring, np.zeros((len(new), 3))])
+
+    # ------------------------------------------------------------------ reporting
+    def contacts(self) -> dict[str, np.ndarray]:
+        """Active contacts of the last step: element pair, parameters, gap (µm),
+        normal and tangential force (mN), friction coefficient."""
+        n = self.n_active
+        info = self.info[:n] if n else np.zeros((0, 8))
+        return {"i": info[:, 0].astype(np.int64), "j": info[:, 1].astype(np.int64),
+                "s": info[:, 2], "t": info[:, 3], "gap": info[:, 4], "fn": info[:, 5],
+                "ft": info[:, 6], "mu": info[:, 7]}
+
+    def fibre_contacts(self) -> np.ndarray:
+        """(K, 2) fibre pairs of the active contacts (one row per element pair)."""
+        c = self.contacts()
+        fi = self.fibre[c["i"]]
+        fj = self.fibre[c["j"]]
+        return np.stack([np.minimum(fi, fj), np.maximum(fi, fj)], axis=1)
+
+    def check(self, sim) -> str | None:
+        """A message if the penetration limit was exceeded (the solver stops)."""
+        if getattr(self, "_pen_alarm", 0.0) > 0.0:
+            c = self.contacts()
+            rr = self.radius[c["i"]] + self.radius[c["j"]]
+            k = int(np.argmax(-c["gap"] / rr))
+            return (f"contact penetration {-c['gap'][k]:.3g} µm = {self._pen_alarm:.0%} of "
+                    f"r_i + r_j between elements {c['i'][k]} (fibre {self.fibre[c['i'][k]]}) "
+                    f"and {c['j'][k]} (fibre {self.fibre[c['j'][k]]}), normal force "
+                    f"{c['fn'][k]:.3g} mN")
+        return None
+
+    def diagnose(self, sim) -> dict | None:
+        msg = self.check(sim)
+        if msg is None and self.n_active:
+            c = self.contacts()
+            k = int(np.argmax(c["fn"]))
+            return {"what": f"largest contact force {c['fn'][k]:.3g} mN between elements "
+                            f"{c['i'][k]} and {c['j'][k]}", "i": int(c["i"][k]),
+                    "j": int(c["j"][k])}
+        return None if msg is None else {"what": msg}
+
+
+class RigidPlane:
+    """A rigid plane (e.g. the deposition substrate) that fibres cannot cross.
+
+    ``point`` on the plane, ``normal`` towards the free side (µm). Node-to-plane
+    penalty ``k = 0.1·penalty_scale·m_node/dt²``; the node's contact radius is the
+    largest radius of its fibre elements. ``friction=None`` makes it frictionless.
+    """
+
+    def __init__(self, point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0),
+                 friction: Friction | None = None, penalty_scale: float = 1.0,
+                 tangential_ratio: float = 1.0) -> None:
+        self.point = np.asarray(point, dtype=np.float64)
+        n = np.asarray(normal, dtype=np.float64)
+        nn = float(np.linalg.norm(n))
+        if self.point.shape != (3,) or n.shape != (3,) or not np.isfinite(nn) or nn == 0:
+            raise ValueError(f"plane: point {point!r} and non-zero normal {normal!r} must be 3-vectors")
+        self.normal = n / nn
+        self.friction = friction
+        self.penalty_scale = _check("plane.penalty_scale", penalty_scale, 0.0, lo_open=True)
+        self.tangential_ratio = _check("plane.tangential_ratio", tangential_ratio, 0.0,
+                                       lo_open=True)
+        self._ready = False
+        self.n_active = 0
+
+    def compute(self, sim) -> tuple[float, float]:
+        s = sim.state
+        if not self._ready:
+            n = sim.model.n_nodes
+            self.node_radius = np.zeros(n)
+            for k in range(2):
+                np.maximum.at(self.node_radius, sim.model.conn[:, k], sim.model.radius)
+            self.spring = np.zeros((n, 3))
+            self._ready = True
+        fr = self.friction
+        fs, fd, dc = (fr.fs, fr.fd, fr.dc) if fr is not None else (0.0, 0.0, 0.0)
+        nc, stored, dissip, max_pen, worst = plane_contact_forces(
+            s.x, s.v, self.node_radius, sim.m, self.point, self.normal, sim.dt,
+            0.1 * self.penalty_scale, self.tangential_ratio, fs, fd, dc, fr is not None,
+            self.spring, s.f_con)
+        self.n_active = nc
+        return stored, dissip
