@@ -9,19 +9,22 @@ makes the discrete kinetic energy ½m(v⁻² + v⁺²)/2 balance it exactly.
 
 from __future__ import annotations
 
-from numba import njit, prange
+from numba import njit
 
 
-@njit(cache=True, parallel=True)
-def velocity_update(v, w, f_int, f_con, f_ext, m, J, dt, alpha):
+@njit(cache=True)
+def velocity_update(v, w, f_int, f_con, f_ext, m, J, dt, alpha, v0, w0):
     """In place: v, w (N, 3) from half step n−½ to n+½ under the applied forces
-    ``f_ext + f_con − f_int`` (N, 6); m, J (N,) translational/rotary masses."""
+    ``f_ext + f_con − f_int`` (N, 6); m, J (N,) translational/rotary masses.
+    The old velocities are copied into v0, w0."""
     c = 0.5 * alpha * dt
     inv = 1.0 / (1.0 + c)
-    for n in prange(v.shape[0]):
+    for n in range(v.shape[0]):
         im = dt / m[n]
         iJ = dt / J[n]
         for k in range(3):
+            v0[n, k] = v[n, k]
+            w0[n, k] = w[n, k]
             fa = f_ext[n, k] + f_con[n, k] - f_int[n, k]
             v[n, k] = ((1.0 - c) * v[n, k] + im * fa) * inv
             fr = f_ext[n, 3 + k] + f_con[n, 3 + k] - f_int[n, 3 + k]
@@ -84,3 +87,43 @@ def half_kinetic_energy(v, w, m, J):
         ke += 0.5 * m[n] * (v[n, 0] ** 2 + v[n, 1] ** 2 + v[n, 2] ** 2)
         ke += 0.5 * J[n] * (w[n, 0] ** 2 + w[n, 1] ** 2 + w[n, 2] ** 2)
     return ke
+
+
+@njit(cache=True)
+def apply_prescribed(v, w, c_node, c_dof, c_group, g_val, g_kind):
+    """Impose prescribed velocities: ``v[node, dof] = g_val[group]`` for every entry
+    of a nodal group (``g_kind == 0``); rigid-body entries (kind 1) are set elsewhere."""
+    for k in range(c_node.shape[0]):
+        g = c_group[k]
+        if g_kind[g] != 0:
+            continue
+        n = c_node[k]
+        d = c_dof[k]
+        if d < 3:
+            v[n, d] = g_val[g]
+        else:
+            w[n, d - 3] = g_val[g]
+
+
+@njit(cache=True)
+def accumulate_reactions(react, x, c_node, c_dof, c_group, centres, dt, impulse):
+    """impulse (G, 6) += dt × (reaction force, moment about the group centre)."""
+    for k in range(c_node.shape[0]):
+        g = c_group[k]
+        n = c_node[k]
+        d = c_dof[k]
+        r = dt * react[n, d]
+        impulse[g, d] += r
+        if d < 3:
+            rx = x[n, 0] - centres[g, 0]
+            ry = x[n, 1] - centres[g, 1]
+            rz = x[n, 2] - centres[g, 2]
+            if d == 0:
+                impulse[g, 4] += rz * r
+                impulse[g, 5] -= ry * r
+            elif d == 1:
+                impulse[g, 3] -= rz * r
+                impulse[g, 5] += rx * r
+            else:
+                impulse[g, 3] += ry * r
+                impulse[g, 4] -= rx * r

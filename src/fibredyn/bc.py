@@ -75,8 +75,10 @@ class NodalMotion:
     displacement: Callable[[float], float] | None = None
     name: str = "bc"
     moment_about: Sequence[float] = (0.0, 0.0, 0.0)
+    until: float | None = None
 
     def __post_init__(self) -> None:
+        """``until`` (µs): the constraint is released (the DOFs become free) at that time."""
         self.nodes = _nodes(self.nodes)
         self.dofs = parse_dofs(self.dofs)
         if self.displacement is not None and not callable(self.displacement):
@@ -106,6 +108,7 @@ class RigidBody:
     name: str = "rigid"
     centre: Sequence[float] | None = None
     displacement: dict = field(default_factory=dict)
+    until: float | None = None
 
     def __post_init__(self) -> None:
         self.nodes = _nodes(self.nodes)

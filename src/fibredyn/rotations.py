@@ -66,14 +66,14 @@ def matrix_to_rotvec(R: np.ndarray, out: np.ndarray) -> None:
         y = (R[1, 2] + R[2, 1]) * s
     if w < 0.0:
         w, x, y, z = -w, -x, -y, -z
-    vn = np.sqrt(x * x + y * y + z * z)
-    if vn < 1e-15:
-        out[0] = 2.0 * x
-        out[1] = 2.0 * y
-        out[2] = 2.0 * z
-        return
-    ang = 2.0 * np.arctan2(vn, w)
-    f = ang / vn
+    v2 = x * x + y * y + z * z
+    if v2 < 1e-4 * w * w:
+        # 2·atan(u)/u·(1/w) with u = |v|/w, series to O(u⁸) (relative error < 1e-17)
+        u2 = v2 / (w * w)
+        f = 2.0 / w * (1.0 - u2 * (1.0 / 3.0 - u2 * (0.2 - u2 * (1.0 / 7.0))))
+    else:
+        vn = np.sqrt(v2)
+        f = 2.0 * np.arctan2(vn, w) / vn
     out[0] = f * x
     out[1] = f * y
     out[2] = f * z
@@ -86,8 +86,9 @@ def inv_left_jacobian_T_apply(th: np.ndarray, m: np.ndarray, out: np.ndarray) ->
     ``c = (1 − (t/2)cot(t/2))/t²`` (→ 1/12), so ``J_l^{-T} = I + ½W + c W²``."""
     tx, ty, tz = th[0], th[1], th[2]
     t2 = tx * tx + ty * ty + tz * tz
-    if t2 < 1e-8:
-        c = 1.0 / 12.0 + t2 / 720.0
+    if t2 < 1e-2:
+        # series of (1 − (t/2)cot(t/2))/t², error < 1e-14 for t < 0.1
+        c = 1.0 / 12.0 + t2 * (1.0 / 720.0 + t2 * (1.0 / 30240.0 + t2 / 1209600.0))
     else:
         t = np.sqrt(t2)
         h = 0.5 * t

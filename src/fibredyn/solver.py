@@ -14,7 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._integrator_kernels import (
+    accumulate_reactions,
     advance_positions,
+    apply_prescribed,
     energy_increments,
     half_kinetic_energy,
     velocity_update,
@@ -213,7 +215,9 @@ class Simulation:
         self.history: dict[str, list] = {}
         self.breaks: list[dict] = []
         self.timings = {"run_s": 0.0}
-        self._impulse = {name: np.zeros(6) for name in self.constraint_names}
+        self._impulse = np.zeros((len(self.constraints), 6))
+        self._v0 = np.zeros((model.n_nodes, 3))
+        self._w0 = np.zeros((model.n_nodes, 3))
         self._impulse_t = 0.0
         self._ke_half_prev = 0.0
         self._e0 = 0.0
@@ -244,25 +248,73 @@ class Simulation:
         self.dt = self.integrator.time_step(self.dt_crit)
 
     def _setup_constraints(self) -> None:
-        n = self.model.n_nodes
-        self.cmask = np.zeros((n, 6), dtype=np.bool_)
-        self.constraint_names = []
+        names = []
         for c in self.constraints:
-            if isinstance(c, NodalMotion):
-                self.cmask[np.ix_(c.nodes, c.dofs)] = True
-            elif isinstance(c, RigidBody):
-                self.cmask[c.nodes, :] = True
+            if not isinstance(c, NodalMotion | RigidBody):
+                raise TypeError(f"constraints: unsupported object {type(c).__name__}")
+            if c.name in names:
+                raise ValueError(f"constraints: two constraints are named {c.name!r}")
+            names.append(c.name)
+            if isinstance(c, RigidBody):
                 xc = self.state.x[c.nodes]
                 c._c = (np.asarray(c.centre, dtype=np.float64) if c.centre is not None
                         else xc.mean(axis=0)).copy()
                 c._c0 = c._c.copy()
                 c._V = np.zeros(6)
                 c._mass = float(self.m[c.nodes].sum())
+        self.constraint_names = names
+        self._compile_constraints()
+
+    def _compile_constraints(self) -> None:
+        """Flatten the active constraints into entry arrays for the kernels."""
+        n = self.model.n_nodes
+        self.cmask = np.zeros((n, 6), dtype=np.bool_)
+        nodes, dofs, groups = [], [], []
+        G = len(self.constraints)
+        self._g_kind = np.zeros(G, dtype=np.int64)
+        self._g_val = np.zeros(G)
+        self._g_centre = np.zeros((G, 3))
+        self._dynamic = []
+        for g, c in enumerate(self.constraints):
+            if getattr(c, "_released", False):
+                self._g_kind[g] = 2
+                continue
+            if isinstance(c, NodalMotion):
+                cd = c.dofs
+                self._g_centre[g] = c.moment_about
+                if c.displacement is not None or callable(c.velocity):
+                    self._dynamic.append(g)
+                else:
+                    self._g_val[g] = float(c.velocity)
             else:
-                raise TypeError(f"constraints: unsupported object {type(c).__name__}")
-            if c.name in self.constraint_names:
-                raise ValueError(f"constraints: two constraints are named {c.name!r}")
-            self.constraint_names.append(c.name)
+                cd = (0, 1, 2, 3, 4, 5)
+                self._g_kind[g] = 1
+            for d in cd:
+                nodes.append(c.nodes)
+                dofs.append(np.full(c.nodes.shape, d, dtype=np.int64))
+                groups.append(np.full(c.nodes.shape, g, dtype=np.int64))
+        if nodes:
+            self._c_node = np.concatenate(nodes)
+            self._c_dof = np.concatenate(dofs)
+            self._c_group = np.concatenate(groups)
+        else:
+            self._c_node = np.zeros(0, dtype=np.int64)
+            self._c_dof = np.zeros(0, dtype=np.int64)
+            self._c_group = np.zeros(0, dtype=np.int64)
+        self.cmask[self._c_node, self._c_dof] = True
+        self._rigid = [c for c in self.constraints
+                       if isinstance(c, RigidBody) and not getattr(c, "_released", False)]
+        self._release_times = sorted({c.until for c in self.constraints
+                                      if c.until is not None and not getattr(c, "_released", False)})
+
+    def release(self, name: str) -> None:
+        """Release a constraint now: its DOFs move freely from the next step on."""
+        for c in self.constraints:
+            if c.name == name:
+                c._released = True
+                self._compile_constraints()
+                return
+        raise KeyError(f"no constraint named {name!r}; have {self.constraint_names}")
 
     # ------------------------------------------------------------------ forces
     def _forces(self) -> int:
@@ -296,17 +348,19 @@ class Simulation:
         prev_active[:] = s.es["active"]
 
     def _apply_constraints(self, t: float, dt: float) -> None:
+        if self._release_times and t >= self._release_times[0] - 1e-12 * max(1.0, t):
+            for c in self.constraints:
+                if c.until is not None and t >= c.until - 1e-12 * max(1.0, t):
+                    c._released = True
+            self._compile_constraints()
         s = self.state
-        for c in self.constraints:
-            if isinstance(c, NodalMotion):
-                val = velocity_at(c.velocity, c.displacement, t, dt)
-                for d in c.dofs:
-                    if d < 3:
-                        s.v[c.nodes, d] = val
-                    else:
-                        s.w[c.nodes, d - 3] = val
-            else:
-                self._rigid_body_velocity(c, t, dt)
+        for g in self._dynamic:
+            c = self.constraints[g]
+            self._g_val[g] = velocity_at(c.velocity, c.displacement, t, dt)
+        apply_prescribed(s.v, s.w, self._c_node, self._c_dof, self._c_group, self._g_val,
+                         self._g_kind)
+        for c in self._rigid:
+            self._rigid_body_velocity(c, t, dt)
 
     def _rigid_body_velocity(self, c: RigidBody, t: float, dt: float) -> None:
         s = self.state
@@ -353,9 +407,10 @@ class Simulation:
         s = self.state
         dt = self.dt
         integ = self.integrator
-        v0 = s.v.copy()
-        w0 = s.w.copy()
-        velocity_update(s.v, s.w, s.f_int, s.f_con, s.f_ext, self.m, self.J, dt, integ.damping)
+        v0 = self._v0
+        w0 = self._w0
+        velocity_update(s.v, s.w, s.f_int, s.f_con, s.f_ext, self.m, self.J, dt, integ.damping,
+                        v0, w0)
         self._apply_constraints(s.t, dt)
         if integ.kinetic_damping:
             ke_half = half_kinetic_energy(s.v, s.w, self.m, self.J)
@@ -376,11 +431,11 @@ class Simulation:
         en["reaction_work"] += dWr
         en["damping_work"] += dWd
         en["kinetic"] = ke
-        for c in self.constraints:
-            self._impulse[c.name][:3] += dt * s.react[c.nodes, :3].sum(axis=0)
-            rr = s.x[c.nodes] - (c._c if isinstance(c, RigidBody) else c.moment_about)
-            self._impulse[c.name][3:] += dt * (np.cross(rr, s.react[c.nodes, :3]).sum(axis=0)
-                                               + s.react[c.nodes, 3:].sum(axis=0))
+        for g in range(len(self.constraints)):
+            if self._g_kind[g] == 1:
+                self._g_centre[g] = self.constraints[g]._c
+        accumulate_reactions(s.react, s.x, self._c_node, self._c_dof, self._c_group,
+                             self._g_centre, dt, self._impulse)
         self._impulse_t += dt
         advance_positions(s.x, s.v, dt)
         update_rotations(s.R, s.w, dt)
@@ -517,8 +572,8 @@ class Simulation:
         h.setdefault("energy_error", []).append(self.energy_error() if self._started else 0.0)
         h.setdefault("n_broken", []).append(len(self.breaks))
         span = self._impulse_t
-        for c in self.constraints:
-            imp = self._impulse[c.name]
+        for g, c in enumerate(self.constraints):
+            imp = self._impulse[g]
             avg = imp / span if span > 0 else np.zeros(6)
             for i, lab in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
                 h.setdefault(f"{c.name}.{lab}", []).append(float(avg[i]))

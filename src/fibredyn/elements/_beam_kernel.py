@@ -30,12 +30,194 @@ from ..rotations import inv_left_jacobian_T_apply, matrix_to_rotvec
 from ._plasticity import return_map
 
 
-@njit(cache=True, parallel=True)
-def beam_internal_forces(
-    x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
-    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out,
+@njit(cache=True, inline="always")
+def _beam_element(
+    e, x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
+    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, w2,
 ):
-    """Element internal forces and section state update.
+    """One element of the drivers below; w1 (≥36,) and w2 (4, 3, 3) are scratch.
+    Returns (U_e, W_p,e, 1 if it failed now else 0)."""
+    nq = qw.shape[0]
+    if not active[e]:
+        for k in range(12):
+            f_el[e, k] = 0.0
+        el_out[e, 0] = 0.0
+        el_out[e, 1] = 0.0
+        el_out[e, 3] = 0.0
+        return 0.0, 0.0, 0
+    a = conn[e, 0]
+    b = conn[e, 1]
+    m = mat[e]
+    E_ = props[m, 0]
+    G_ = props[m, 3]
+    r = radius[e]
+    L = L0[e]
+    A = np.pi * r * r
+    Ir = 0.25 * np.pi * r * r * r * r
+    Jp = 2.0 * Ir
+    # --- element frame -----------------------------------------------------
+    dx = x[b, 0] - x[a, 0]
+    dy = x[b, 1] - x[a, 1]
+    dz = x[b, 2] - x[a, 2]
+    l = np.sqrt(dx * dx + dy * dy + dz * dz)
+    e1 = w1[0:3]
+    e1[0] = dx / l
+    e1[1] = dy / l
+    e1[2] = dz / l
+    RaE = w2[0]
+    RbE = w2[1]
+    for i in range(3):
+        for j in range(3):
+            sa = 0.0
+            sb = 0.0
+            for k in range(3):
+                sa += R[a, i, k] * e0[e, k, j]
+                sb += R[b, i, k] * e0[e, k, j]
+            RaE[i, j] = sa
+            RbE[i, j] = sb
+    qa = w1[3:6]
+    qb = w1[6:9]
+    q = w1[9:12]
+    for i in range(3):
+        qa[i] = RaE[i, 1]
+        qb[i] = RbE[i, 1]
+        q[i] = 0.5 * (qa[i] + qb[i])
+    e3 = w1[12:15]
+    e3[0] = e1[1] * q[2] - e1[2] * q[1]
+    e3[1] = e1[2] * q[0] - e1[0] * q[2]
+    e3[2] = e1[0] * q[1] - e1[1] * q[0]
+    n3 = np.sqrt(e3[0] ** 2 + e3[1] ** 2 + e3[2] ** 2)
+    e3[0] /= n3
+    e3[1] /= n3
+    e3[2] /= n3
+    e2 = w1[15:18]
+    e2[0] = e3[1] * e1[2] - e3[2] * e1[1]
+    e2[1] = e3[2] * e1[0] - e3[0] * e1[2]
+    e2[2] = e3[0] * e1[1] - e3[1] * e1[0]
+    q1 = q[0] * e1[0] + q[1] * e1[1] + q[2] * e1[2]
+    q2 = q[0] * e2[0] + q[1] * e2[1] + q[2] * e2[2]
+    Ef = w2[2]
+    for i in range(3):
+        Ef[i, 0] = e1[i]
+        Ef[i, 1] = e2[i]
+        Ef[i, 2] = e3[i]
+    # --- local rotations θ = log(Eᵀ R E0) -----------------------------------
+    Rl = w2[3]
+    tha = w1[18:21]
+    thb = w1[21:24]
+    for i in range(3):
+        for j in range(3):
+            Rl[i, j] = Ef[0, i] * RaE[0, j] + Ef[1, i] * RaE[1, j] + Ef[2, i] * RaE[2, j]
+    matrix_to_rotvec(Rl, tha)
+    for i in range(3):
+        for j in range(3):
+            Rl[i, j] = Ef[0, i] * RbE[0, j] + Ef[1, i] * RbE[1, j] + Ef[2, i] * RbE[2, j]
+    matrix_to_rotvec(Rl, thb)
+    # --- local strains --------------------------------------------------------
+    eps0 = (l - L) / L
+    kx = (thb[0] - tha[0]) / L
+    ky = (thb[1] - tha[1]) / L
+    kz = (thb[2] - tha[2]) / L
+    gy = -0.5 * (tha[2] + thb[2])
+    gz = 0.5 * (tha[1] + thb[1])
+    # --- section integration ----------------------------------------------
+    kap = np.sqrt(ky * ky + kz * kz)
+    sy0 = table[m, 0, 1]
+    Ue = 0.0
+    amax = 0.0
+    wpe = 0.0
+    if (not yielded[e]) and E_ * (abs(eps0) + r * kap) <= sy0:
+        Nf = E_ * A * eps0
+        My = E_ * Ir * ky
+        Mz = E_ * Ir * kz
+        Ue = 0.5 * (E_ * A * eps0 * eps0 + E_ * Ir * kap * kap)
+    else:
+        Nf = 0.0
+        My = 0.0
+        Mz = 0.0
+        r2 = r * r
+        nt = ntab[m]
+        for iq in range(nq):
+            yq = r * qy[iq]
+            zq = r * qz[iq]
+            wq = r2 * qw[iq]
+            eps = eps0 - yq * kz + zq * ky
+            sig, epn, aln, dg = return_map(E_, table[m], nt, eps, eps_p[e, iq], alpha[e, iq])
+            if dg > 0.0:
+                yielded[e] = True
+                wpe += abs(sig) * dg * wq * L
+            eps_p[e, iq] = epn
+            alpha[e, iq] = aln
+            if aln > amax:
+                amax = aln
+            Nf += wq * sig
+            My += wq * zq * sig
+            Mz -= wq * yq * sig
+            Ue += 0.5 * wq * sig * sig / E_
+    Tq = G_ * Jp * kx
+    ksGA = shear_k[m] * G_ * A
+    Vy = ksGA * gy
+    Vz = ksGA * gz
+    Ue += 0.5 * (G_ * Jp * kx * kx + ksGA * (gy * gy + gz * gz))
+    Ue *= L
+    # --- failure (erosion) -------------------------------------------------
+    if check_fail and amax >= props[m, 4]:
+        active[e] = False
+        for k in range(12):
+            f_el[e, k] = 0.0
+        el_out[e, 0] = eps0
+        el_out[e, 1] = 0.0
+        el_out[e, 2] = amax
+        el_out[e, 3] = 0.0
+        return 0.0, wpe, 1
+    # --- local generalised forces (virtual work of the local element) -------
+    ma = w1[24:27]
+    mb = w1[27:30]
+    ma[0] = -Tq
+    ma[1] = -My + 0.5 * L * Vz
+    ma[2] = -Mz - 0.5 * L * Vy
+    mb[0] = Tq
+    mb[1] = My + 0.5 * L * Vz
+    mb[2] = Mz - 0.5 * L * Vy
+    mta = w1[30:33]
+    mtb = w1[33:36]
+    inv_left_jacobian_T_apply(tha, ma, mta)
+    inv_left_jacobian_T_apply(thb, mb, mtb)
+    S1 = mta[0] + mtb[0]
+    S2 = mta[1] + mtb[1]
+    S3 = mta[2] + mtb[2]
+    c3 = (S1 * q1 / q2 + S2) / l
+    c2 = -S3 / l
+    c1 = S1 / (2.0 * q2)
+    # q × e3 for both nodes
+    for i in range(3):
+        g = c3 * e3[i] + c2 * e2[i]
+        fb = Nf * e1[i] + g
+        f_el[e, i] = -fb
+        f_el[e, 6 + i] = fb
+    qa_e3_0 = qa[1] * e3[2] - qa[2] * e3[1]
+    qa_e3_1 = qa[2] * e3[0] - qa[0] * e3[2]
+    qa_e3_2 = qa[0] * e3[1] - qa[1] * e3[0]
+    qb_e3_0 = qb[1] * e3[2] - qb[2] * e3[1]
+    qb_e3_1 = qb[2] * e3[0] - qb[0] * e3[2]
+    qb_e3_2 = qb[0] * e3[1] - qb[1] * e3[0]
+    for i in range(3):
+        f_el[e, 3 + i] = Ef[i, 0] * mta[0] + Ef[i, 1] * mta[1] + Ef[i, 2] * mta[2]
+        f_el[e, 9 + i] = Ef[i, 0] * mtb[0] + Ef[i, 1] * mtb[1] + Ef[i, 2] * mtb[2]
+    f_el[e, 3] -= c1 * qa_e3_0
+    f_el[e, 4] -= c1 * qa_e3_1
+    f_el[e, 5] -= c1 * qa_e3_2
+    f_el[e, 9] -= c1 * qb_e3_0
+    f_el[e, 10] -= c1 * qb_e3_1
+    f_el[e, 11] -= c1 * qb_e3_2
+    el_out[e, 0] = eps0
+    el_out[e, 1] = Nf
+    el_out[e, 2] = amax
+    el_out[e, 3] = Ue
+    return Ue, wpe, 0
+
+
+_DOC = """Element internal forces and section state update.
 
     Parameters (shapes; units µm, GPa, mN)
     ----------
@@ -49,190 +231,44 @@ def beam_internal_forces(
     (global axes; ``[F_a, M_a, F_b, M_b]``). el_out : (E, 4) out,
     ``[ε0, N (mN), max α, strain energy (nJ)]``.
 
+    w1 : (C, 40), w2 : (C, 4, 3, 3) scratch, one row per chunk of elements; the
+    C chunks are shared among the threads.
+
     Returns ``(U, dW_plastic, n_new_failures)``: total elastic strain energy (nJ),
     plastic work of this step (nJ) and the number of elements eroded now.
     """
+
+
+@njit(cache=True, parallel=True)
+def beam_internal_forces(
+    x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
+    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, w2,
+):
     n_el = conn.shape[0]
-    nq = qw.shape[0]
+    n_chunks = w1.shape[0]
     U = 0.0
     dWp = 0.0
     n_fail = 0
-    for e in prange(n_el):
-        if not active[e]:
-            for k in range(12):
-                f_el[e, k] = 0.0
-            el_out[e, 0] = 0.0
-            el_out[e, 1] = 0.0
-            el_out[e, 3] = 0.0
-            continue
-        a = conn[e, 0]
-        b = conn[e, 1]
-        m = mat[e]
-        E_ = props[m, 0]
-        G_ = props[m, 3]
-        r = radius[e]
-        L = L0[e]
-        A = np.pi * r * r
-        Ir = 0.25 * np.pi * r * r * r * r
-        Jp = 2.0 * Ir
-        # --- element frame -----------------------------------------------------
-        dx = x[b, 0] - x[a, 0]
-        dy = x[b, 1] - x[a, 1]
-        dz = x[b, 2] - x[a, 2]
-        l = np.sqrt(dx * dx + dy * dy + dz * dz)
-        e1 = np.empty(3)
-        e1[0] = dx / l
-        e1[1] = dy / l
-        e1[2] = dz / l
-        RaE = np.empty((3, 3))
-        RbE = np.empty((3, 3))
-        for i in range(3):
-            for j in range(3):
-                sa = 0.0
-                sb = 0.0
-                for k in range(3):
-                    sa += R[a, i, k] * e0[e, k, j]
-                    sb += R[b, i, k] * e0[e, k, j]
-                RaE[i, j] = sa
-                RbE[i, j] = sb
-        qa = RaE[:, 1].copy()
-        qb = RbE[:, 1].copy()
-        q = 0.5 * (qa + qb)
-        e3 = np.empty(3)
-        e3[0] = e1[1] * q[2] - e1[2] * q[1]
-        e3[1] = e1[2] * q[0] - e1[0] * q[2]
-        e3[2] = e1[0] * q[1] - e1[1] * q[0]
-        n3 = np.sqrt(e3[0] ** 2 + e3[1] ** 2 + e3[2] ** 2)
-        e3 /= n3
-        e2 = np.empty(3)
-        e2[0] = e3[1] * e1[2] - e3[2] * e1[1]
-        e2[1] = e3[2] * e1[0] - e3[0] * e1[2]
-        e2[2] = e3[0] * e1[1] - e3[1] * e1[0]
-        q1 = q[0] * e1[0] + q[1] * e1[1] + q[2] * e1[2]
-        q2 = q[0] * e2[0] + q[1] * e2[1] + q[2] * e2[2]
-        Ef = np.empty((3, 3))
-        for i in range(3):
-            Ef[i, 0] = e1[i]
-            Ef[i, 1] = e2[i]
-            Ef[i, 2] = e3[i]
-        # --- local rotations θ = log(Eᵀ R E0) -----------------------------------
-        Rl = np.empty((3, 3))
-        tha = np.empty(3)
-        thb = np.empty(3)
-        for i in range(3):
-            for j in range(3):
-                Rl[i, j] = Ef[0, i] * RaE[0, j] + Ef[1, i] * RaE[1, j] + Ef[2, i] * RaE[2, j]
-        matrix_to_rotvec(Rl, tha)
-        for i in range(3):
-            for j in range(3):
-                Rl[i, j] = Ef[0, i] * RbE[0, j] + Ef[1, i] * RbE[1, j] + Ef[2, i] * RbE[2, j]
-        matrix_to_rotvec(Rl, thb)
-        # --- local strains --------------------------------------------------------
-        eps0 = (l - L) / L
-        kx = (thb[0] - tha[0]) / L
-        ky = (thb[1] - tha[1]) / L
-        kz = (thb[2] - tha[2]) / L
-        gy = -0.5 * (tha[2] + thb[2])
-        gz = 0.5 * (tha[1] + thb[1])
-        # --- section integration ----------------------------------------------
-        kap = np.sqrt(ky * ky + kz * kz)
-        sy0 = table[m, 0, 1]
-        Ue = 0.0
-        amax = 0.0
-        wpe = 0.0
-        if (not yielded[e]) and E_ * (abs(eps0) + r * kap) <= sy0:
-            Nf = E_ * A * eps0
-            My = E_ * Ir * ky
-            Mz = E_ * Ir * kz
-            Ue = 0.5 * (E_ * A * eps0 * eps0 + E_ * Ir * kap * kap)
-        else:
-            Nf = 0.0
-            My = 0.0
-            Mz = 0.0
-            r2 = r * r
-            nt = ntab[m]
-            for iq in range(nq):
-                yq = r * qy[iq]
-                zq = r * qz[iq]
-                wq = r2 * qw[iq]
-                eps = eps0 - yq * kz + zq * ky
-                sig, epn, aln, dg = return_map(E_, table[m], nt, eps, eps_p[e, iq], alpha[e, iq])
-                if dg > 0.0:
-                    yielded[e] = True
-                    wpe += abs(sig) * dg * wq * L
-                eps_p[e, iq] = epn
-                alpha[e, iq] = aln
-                if aln > amax:
-                    amax = aln
-                Nf += wq * sig
-                My += wq * zq * sig
-                Mz -= wq * yq * sig
-                Ue += 0.5 * wq * sig * sig / E_
-        Tq = G_ * Jp * kx
-        ksGA = shear_k[m] * G_ * A
-        Vy = ksGA * gy
-        Vz = ksGA * gz
-        Ue += 0.5 * (G_ * Jp * kx * kx + ksGA * (gy * gy + gz * gz))
-        Ue *= L
-        dWp += wpe
-        # --- failure (erosion) -------------------------------------------------
-        if check_fail and amax >= props[m, 4]:
-            active[e] = False
-            n_fail += 1
-            for k in range(12):
-                f_el[e, k] = 0.0
-            el_out[e, 0] = eps0
-            el_out[e, 1] = 0.0
-            el_out[e, 2] = amax
-            el_out[e, 3] = 0.0
-            continue
-        # --- local generalised forces (virtual work of the local element) -------
-        ma = np.empty(3)
-        mb = np.empty(3)
-        ma[0] = -Tq
-        ma[1] = -My + 0.5 * L * Vz
-        ma[2] = -Mz - 0.5 * L * Vy
-        mb[0] = Tq
-        mb[1] = My + 0.5 * L * Vz
-        mb[2] = Mz - 0.5 * L * Vy
-        mta = np.empty(3)
-        mtb = np.empty(3)
-        inv_left_jacobian_T_apply(tha, ma, mta)
-        inv_left_jacobian_T_apply(thb, mb, mtb)
-        S1 = mta[0] + mtb[0]
-        S2 = mta[1] + mtb[1]
-        S3 = mta[2] + mtb[2]
-        c3 = (S1 * q1 / q2 + S2) / l
-        c2 = -S3 / l
-        c1 = S1 / (2.0 * q2)
-        # q × e3 for both nodes
-        for i in range(3):
-            g = c3 * e3[i] + c2 * e2[i]
-            fb = Nf * e1[i] + g
-            f_el[e, i] = -fb
-            f_el[e, 6 + i] = fb
-        qa_e3_0 = qa[1] * e3[2] - qa[2] * e3[1]
-        qa_e3_1 = qa[2] * e3[0] - qa[0] * e3[2]
-        qa_e3_2 = qa[0] * e3[1] - qa[1] * e3[0]
-        qb_e3_0 = qb[1] * e3[2] - qb[2] * e3[1]
-        qb_e3_1 = qb[2] * e3[0] - qb[0] * e3[2]
-        qb_e3_2 = qb[0] * e3[1] - qb[1] * e3[0]
-        for i in range(3):
-            f_el[e, 3 + i] = Ef[i, 0] * mta[0] + Ef[i, 1] * mta[1] + Ef[i, 2] * mta[2]
-            f_el[e, 9 + i] = Ef[i, 0] * mtb[0] + Ef[i, 1] * mtb[1] + Ef[i, 2] * mtb[2]
-        f_el[e, 3] -= c1 * qa_e3_0
-        f_el[e, 4] -= c1 * qa_e3_1
-        f_el[e, 5] -= c1 * qa_e3_2
-        f_el[e, 9] -= c1 * qb_e3_0
-        f_el[e, 10] -= c1 * qb_e3_1
-        f_el[e, 11] -= c1 * qb_e3_2
-        el_out[e, 0] = eps0
-        el_out[e, 1] = Nf
-        el_out[e, 2] = amax
-        el_out[e, 3] = Ue
-        U += Ue
+    for c in prange(n_chunks):
+        lo = (n_el * c) // n_chunks
+        hi = (n_el * (c + 1)) // n_chunks
+        uc = 0.0
+        wc = 0.0
+        fc = 0
+        for e in range(lo, hi):
+            ue, wp, nf = _beam_element(e, x, R, conn, e0, L0, radius, mat, props, table,
+                                       ntab, shear_k, qy, qz, qw, eps_p, alpha, yielded,
+                                       active, check_fail, f_el, el_out, w1[c], w2[c])
+            uc += ue
+            wc += wp
+            fc += nf
+        U += uc
+        dWp += wc
+        n_fail += fc
     return U, dWp, n_fail
 
+
+beam_internal_forces.__doc__ = _DOC
 
 @njit(cache=True)
 def scatter_element_forces(conn, f_el, f):

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..materials import material_arrays
@@ -46,6 +47,9 @@ class BeamForces:
         else:
             self.shear_k = np.full(len(nus), float(self.section.shear_factor))
         self.qy, self.qz, self.qw = self.section.points()
+        n_chunks = int(min(max(1, self.conn.shape[0] // 64), 4 * max(1, numba.config.NUMBA_NUM_THREADS)))
+        self._w1 = np.zeros((n_chunks, 40))
+        self._w2 = np.zeros((n_chunks, 4, 3, 3))
 
     # ------------------------------------------------------------------ state
     def init_state(self) -> dict[str, np.ndarray]:
@@ -70,7 +74,7 @@ class BeamForces:
             x, R, self.conn, self.e0, self.L0, self.radius, self.mat, self.props,
             self.table, self.ntab, self.shear_k, self.qy, self.qz, self.qw,
             es["eps_p"], es["alpha"], es["yielded"], es["active"], self.failure,
-            es["f_el"], es["el_out"])
+            es["f_el"], es["el_out"], self._w1, self._w2)
         f_int[:] = 0.0
         scatter_element_forces(self.conn, es["f_el"], f_int)
         return U, dWp, nf

@@ -1,0 +1,193 @@
+"""Deposition that mimics electrospinning (seed paper §2, Figs 2–3).
+
+Fibres start in parallel planes at distinct heights y (fibre k above fibre k−1).
+One by one, from the lowest up, each fibre's two ends are pulled down by prescribed
+displacement to the lowest plane (the substrate, a rigid plane), with beam contact
+and friction active, and the network is damped to rest before the next fibre
+moves. Deposited fibres keep their ends on the substrate (the paper's "mechanical
+gripping"); fibres still waiting are held in their planes and left out of the
+element and contact loops. The final positions become a new stress-free network:
+residual stresses are dropped, as the paper does.
+
+Acceleration that does not change the outcome: before a fibre's ends are pulled, the
+fibre is translated rigidly down to just above the highest deposited material
+under its footprint (its free fall through empty space has no mechanics in it).
+
+The variant ``mode="simultaneous"`` lowers all fibres together (faster, not the
+paper's procedure).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..bc import NodalMotion
+from ..contact.beam_contact import BeamContact, Friction, RigidPlane
+from ..materials import ElastoPlastic
+from ..model import Model
+from ..network.types import Network
+from ..solver import CentralDifference, MassOptions, Simulation
+
+
+@dataclass
+class DepositionOptions:
+    """Parameters of the deposition stage (units µm, µs).
+
+    velocity : speed at which fibre ends are pulled down, µm/µs (= m/s).
+    damping : mass-proportional damping α during deposition, 1/µs.
+    settle_time : time each fibre is left to come to rest after its ends arrive, µs.
+    rest_tolerance : a stage ends early when the kinetic energy falls below this
+        fraction of the strain energy (and after at least a tenth of settle_time).
+    gap : clearance left by the rigid pre-lowering, µm.
+    mode : "sequential" (the paper's) or "simultaneous".
+    target_dt : mass scaling for the (quasi-static) deposition, µs; None = none.
+    """
+
+    velocity: float = 5.0
+    damping: float = 0.5
+    settle_time: float = 3.0
+    rest_tolerance: float = 1e-3
+    gap: float = 0.05
+    mode: str = "sequential"
+    target_dt: float | None = None
+    friction: Friction = field(default_factory=Friction)
+    contact_mode: str = "frictional"
+    penalty_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("velocity", "settle_time"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"deposition.{name} = {v!r}: must be > 0")
+        if not (self.damping >= 0):
+            raise ValueError(f"deposition.damping = {self.damping!r}: must be >= 0")
+        if self.mode not in ("sequential", "simultaneous"):
+            raise ValueError(f"deposition.mode = {self.mode!r}: allowed 'sequential', "
+                             "'simultaneous'")
+
+
+@dataclass
+class DepositionResult:
+    """The deposited network plus what happened on the way."""
+
+    network: Network
+    n_steps: int
+    sim_time: float
+    wall_time: float
+    n_contacts: int
+    max_penetration: float
+    contact_pairs: np.ndarray
+    stages: list
+    simulation: Simulation | None = None
+
+
+def _ramp(t0: float, dist: float, vel: float):
+    """Displacement history: 0 before t0, then −vel·(t − t0) down to −dist."""
+    def u(t: float) -> float:
+        return -min(dist, max(0.0, t - t0) * vel)
+    return u
+
+
+def deposit(network: Network, materials: list[ElastoPlastic],
+            options: DepositionOptions | None = None, progress: bool = False,
+            y_substrate: float | None = None) -> DepositionResult:
+    """Run the deposition and return the deposited (stress-free) network."""
+    opt = options or DepositionOptions()
+    t_wall = time.perf_counter()
+    model = Model.from_network(network, materials)
+    F = model.n_fibres
+    radius_f = np.array([model.radius[model.fibre_elems[f]] for f in range(F)])
+    ends = model.fibre_end_nodes()
+    y_sub = float(np.min(network.points[:, 1] - np.repeat(
+        radius_f, np.diff(model.fibre_nodes)))) if y_substrate is None else y_substrate
+    order = np.argsort([network.fibre_points(f)[:, 1].mean() for f in range(F)], kind="stable")
+
+    constraints = []
+    waiting: dict[int, str] = {}
+    for f in range(F):
+        nodes_f = np.arange(model.fibre_nodes[f], model.fibre_nodes[f + 1])
+        constraints.append(NodalMotion(ends[f], dofs=("x", "z"), name=f"ends_xz_{f}"))
+        constraints.append(NodalMotion(ends[f], dofs="y", velocity=0.0, name=f"ends_y_{f}"))
+        if opt.mode == "sequential" and f != order[0]:
+            interior = nodes_f[1:-1]
+            if interior.size:
+                constraints.append(NodalMotion(interior, dofs="all", name=f"wait_{f}"))
+                waiting[f] = f"wait_{f}"
+    contact = BeamContact(mode=opt.contact_mode, friction=opt.friction,
+                          penalty_scale=opt.penalty_scale)
+    plane = RigidPlane(point=(0.0, y_sub, 0.0), normal=(0.0, 1.0, 0.0), friction=opt.friction)
+    sim = Simulation(model, CentralDifference(damping=opt.damping, safety=0.8), contact=[contact, plane],
+                     constraints=constraints, failure=False,
+                     mass=MassOptions(target_dt=opt.target_dt), history_every=500)
+    by_name = {c.name: c for c in constraints}
+    active = sim.state.es["active"]
+    if opt.mode == "sequential":
+        for f in range(F):
+            if f != order[0]:
+                active[model.fibre_elems[f]:model.fibre_elems[f + 1]] = False
+
+    def settle(t_min: float, t_max: float) -> None:
+        t_start = sim.state.t
+        def rest(s: Simulation) -> bool:
+            e = s.state.energy
+            el = s.state.t - t_start
+            return el >= t_min and e["kinetic"] <= opt.rest_tolerance * max(e["strain"], 1e-12)
+        sim.run(t_end=t_start + t_max, until=rest, check_every=100)
+
+    stages = []
+    groups = [list(order)] if opt.mode == "simultaneous" else [[f] for f in order]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(groups), desc="deposition", unit="fibre", leave=False)
+    for gi, group in enumerate(groups):
+        t0 = sim.state.t
+        longest = 0.0
+        for f in group:
+            nodes_f = np.arange(model.fibre_nodes[f], model.fibre_nodes[f + 1])
+            r_f = radius_f[f]
+            if opt.mode == "sequential" and gi > 0:
+                # rigid pre-lowering onto the current stack
+                lo = min(model.fibre_elems[f], model.fibre_elems[f + 1])
+                el = np.arange(lo, model.fibre_elems[f + 1])
+                others = np.nonzero(active)[0]
+                x = sim.state.x
+                top = y_sub + r_f
+                if others.size:
+                    pts = x[model.conn[others]].reshape(-1, 3)
+                    rr = np.repeat(model.radius[others], 2)
+                    foot = x[nodes_f]
+                    from scipy.spatial import cKDTree
+                    tree = cKDTree(foot[:, [0, 2]])
+                    near = tree.query_ball_point(pts[:, [0, 2]], r=r_f + rr.max() + 1.0)
+                    hit = np.array([len(q) > 0 for q in near])
+                    if hit.any():
+                        top = max(top, float(np.max(pts[hit, 1] + rr[hit])) + r_f + opt.gap)
+                shift = float(x[nodes_f, 1].min()) - top
+                if shift > 0:
+                    x[nodes_f, 1] -= shift
+                active[el] = True
+                sim.release(waiting[f])
+            dist = float(sim.state.x[ends[f], 1].max() - (y_sub + r_f))
+            dist = max(dist, 0.0)
+            by_name[f"ends_y_{f}"].displacement = _ramp(t0, dist, opt.velocity)
+            by_name[f"ends_y_{f}"].velocity = 0.0
+            longest = max(longest, dist / opt.velocity)
+        sim._compile_constraints()
+        sim.run(t_end=t0 + longest)
+        settle(0.1 * opt.settle_time, opt.settle_time)
+        stages.append({"fibres": [int(f) for f in group], "t_end": sim.state.t,
+                       "steps": sim.state.step, "contacts": contact.n_active})
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    x = sim.state.x.copy()
+    net = network.with_points(x, stage="deposited", deposition_mode=opt.mode,
+                              y_substrate=y_sub)
+    return DepositionResult(net, sim.state.step, sim.state.t, time.perf_counter() - t_wall,
+                            contact.n_active, contact.max_penetration_seen,
+                            contact.fibre_contacts(), stages, sim)
