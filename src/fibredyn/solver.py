@@ -339,11 +339,17 @@ class Simulation:
         s = self.state
         new = np.nonzero(prev_active & ~s.es["active"])[0]
         local = self.model.element_fibre_local_index()
-        for e in new:
+        fib = self.model.fibre[new]
+        for f in np.unique(fib):
+            # all elements of one fibre eroded in the same step are one break, located
+            # at the most strained of them
+            els = new[fib == f]
+            e = int(els[np.argmax(s.es["el_out"][els, 2])])
             a, b = self.model.conn[e]
             p = 0.5 * (s.x[a] + s.x[b])
-            self.breaks.append({"time": s.t, "step": s.step, "fibre": int(self.model.fibre[e]),
-                                "element": int(e), "element_in_fibre": int(local[e]),
+            self.breaks.append({"time": s.t, "step": s.step, "fibre": int(f),
+                                "element": e, "element_in_fibre": int(local[e]),
+                                "n_elements_eroded": int(els.size),
                                 "x": float(p[0]), "y": float(p[1]), "z": float(p[2])})
         prev_active[:] = s.es["active"]
 
@@ -365,10 +371,10 @@ class Simulation:
     def _rigid_body_velocity(self, c: RigidBody, t: float, dt: float) -> None:
         s = self.state
         nodes = c.nodes
-        r = s.x[nodes] - c._c
-        fa = s.f_ext[nodes] + s.f_con[nodes] - s.f_int[nodes]
         free = [d for d in range(6) if d not in c.prescribed]
+        r = s.x[nodes] - c._c
         if free:
+            fa = s.f_ext[nodes] + s.f_con[nodes] - s.f_int[nodes]
             F = fa[:, :3].sum(axis=0)
             M = np.cross(r, fa[:, :3]).sum(axis=0) + fa[:, 3:].sum(axis=0)
             for d in free:
@@ -386,7 +392,10 @@ class Simulation:
         for d, spec in c.prescribed.items():
             c._V[d] = velocity_at(spec, c.displacement.get(d), t, dt)
         V, W = c._V[:3], c._V[3:]
-        s.v[nodes] = V + np.cross(W, r)
+        if W[0] == 0.0 and W[1] == 0.0 and W[2] == 0.0:
+            s.v[nodes] = V
+        else:
+            s.v[nodes] = V + np.cross(W, r)
         s.w[nodes] = W
         c._c = c._c + dt * V
 

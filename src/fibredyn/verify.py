@@ -37,6 +37,7 @@ axial_patch               element strains of an irregular mesh vs F/EA          
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -476,12 +477,16 @@ def _tension_run(quick: bool) -> dict:
     h = sim.histories()
     A = math.pi * D * D / 4.0
     # reactions are averages over each history interval: evaluate the strain at its middle
+    # A reaction in the histories is the mean over the steps n of an interval
+    # (t_{k-1}, t_k], each evaluated at the configuration x_n of the step's start
+    # t_n = t_{k-1}, ..., t_k − dt: its strain is u at the mean of those times.
     tt = h["time"]
-    tm = 0.5 * (tt[1:] + tt[:-1])
+    tm = 0.5 * (tt[1:] + tt[:-1]) - 0.5 * sim.dt
     eps = np.array([u(t) for t in tm]) / L
     sig = h["pull.fx"][1:] / A
-    ke_ratio = float(np.max(h["kinetic"][1:] / np.maximum(h["strain"][1:] + h["plastic_work"][1:],
-                                                           1e-30)))
+    late = eps > 2.0 * mat.yield_strain
+    ke_ratio = float(np.max(h["kinetic"][1:][late]
+                            / (h["strain"][1:][late] + h["plastic_work"][1:][late])))
     return {"mat": mat, "eps": eps, "sig": sig, "breaks": list(sim.breaks), "u": u, "L": L,
             "V": V, "n": n, "ke_ratio": ke_ratio, "wall": time.perf_counter() - t0}
 
@@ -499,7 +504,7 @@ def case_tension_curve(quick: bool = False) -> CaseResult:
     err = np.abs(s_c - s_r) / np.abs(s_r)
     k = int(np.argmax(err))
     note = (f"pull at V={r['V']:g} m/s, {r['n']} elements; worst of {samples.size} strains "
-            f"0.005..0.7 at ε={samples[k]:g} (GPa); max KE/(U+Wp) = {r['ke_ratio']:.1e}")
+            f"0.005..0.7 at ε={samples[k]:g} (GPa); KE/(U+Wp) ≤ {r['ke_ratio']:.1e} past 2ε_y")
     return _result("tension_curve", s_r[k], s_c[k], 0.01, note, rel_error=float(err[k]),
                    strains=samples.tolist(), computed_stress=s_c.tolist(),
                    reference_stress=s_r.tolist())
@@ -521,9 +526,16 @@ def case_tension_break(quick: bool = False) -> CaseResult:
 # ---------------------------------------------------------------------------- 6. plastic bending
 def _plastic_bending_run(quick: bool) -> dict:
     """Short cantilever (L = 4 µm, D = 1 µm, 4 elements) of an elastic–perfectly
-    plastic material; the tip rotation about z is prescribed (smooth ramp to
-    20 κ_y L), tip translations free (pure bending). M = tip reaction moment,
-    κ = tip rotation / L."""
+    plastic material; the tip rotation about z is prescribed (smooth start, then a
+    constant rate up to 20 κ_y L over 120 first-mode periods), tip translations free
+    (pure bending). M = tip reaction moment, κ = tip rotation / L.
+
+    The problem is kept planar (z, rx, ry held at every node): at M ≈ M_p the
+    section's in-plane tangent stiffness vanishes and the round-off asymmetry of the
+    section rule seeds an out-of-plane motion under the fixed-axis end rotation that
+    grows exponentially. No damping: mass-proportional damping forces give the moment
+    a gradient along the beam, and with a flat M(κ) the curvature then localises in
+    the tip element (κ = θ/L would no longer be the section curvature)."""
     E, sy = E_PAN, SIGMA_Y_PAN
     mat = ElastoPlastic(name="EPP", youngs_modulus=E, poisson=NU, density=RHO_PAN,
                         yield_stress=sy, tangent_modulus=0.0)
@@ -534,30 +546,35 @@ def _plastic_bending_run(quick: bool) -> dict:
     Tr = (60.0 if quick else 120.0) * T1
 
     def theta(t):
-        # C1 start (quadratic), then linear; θ(Tr) = th_max
+        # C1 start (quadratic over 10 % of the ramp), then linear; θ(Tr) = th_max
         s = t / Tr
         a = 0.1
-        if s < a:
-            g = s * s / (2.0 * a)
-        else:
-            g = s - 0.5 * a
+        g = s * s / (2.0 * a) if s < a else s - 0.5 * a
         return th_max * g / (1.0 - 0.5 * a)
 
     model = _straight_fibre(L, D, n, mat)
     tip = model.n_nodes - 1
-    sim = Simulation(model, CentralDifference(damping=0.2 * 2.0 * math.pi / T1),
+    section = CircularSection()
+    sim = Simulation(model, CentralDifference(), section=section,
                      constraints=[Fixed([0], name="root"),
+                                  Fixed(np.arange(1, model.n_nodes), dofs=("z", "rx", "ry"),
+                                        name="plane"),
                                   NodalMotion([tip], dofs="rz", displacement=theta, name="rot")],
                      failure=False, history_every=10)
     t0 = time.perf_counter()
     sim.run(t_end=Tr)
     h = sim.histories()
     tt = h["time"]
-    tm = 0.5 * (tt[1:] + tt[:-1])
+    tm = 0.5 * (tt[1:] + tt[:-1]) - 0.5 * sim.dt  # see _tension_run
     kap = np.array([theta(t) for t in tm]) / L
     M = h["rot.mz"][1:]
+    R = sim.state.R
+    ang = np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+    k_el = np.diff(ang) / model.lengths()
+    k_end = theta(sim.state.t) / L
+    spread = float(np.max(np.abs(k_el - k_end)) / k_end)
     return {"E": E, "sy": sy, "D": D, "ky": ky, "kap": kap, "M": M, "n": n, "L": L,
-            "section": CircularSection(), "wall": time.perf_counter() - t0}
+            "section": section, "spread": spread, "wall": time.perf_counter() - t0}
 
 
 def case_plastic_bending_curve(quick: bool = False) -> CaseResult:
@@ -571,7 +588,8 @@ def case_plastic_bending_curve(quick: bool = False) -> CaseResult:
     sec = r["section"]
     note = (f"elastic-perfectly plastic, {r['n']} elements, section {sec.n_rings}×"
             f"{sec.n_angles}; worst of κ/κ_y = {', '.join(f'{x:g}' for x in ratios)} "
-            f"at {ratios[k]:g} (mN·µm)")
+            f"at {ratios[k]:g} (mN·µm); element curvatures within {r['spread']:.1%} of "
+            f"θ/L at the end")
     return _result("plastic_bending_curve", Mr[k], Mc[k], 0.03, note, rel_error=float(err[k]),
                    kappa_ratio=ratios.tolist(), moment=Mc.tolist(), moment_ref=Mr.tolist())
 
@@ -766,6 +784,28 @@ CASES: list[tuple[str, Callable[..., CaseResult]]] = [
 CASE_NAMES = [n for n, _ in CASES]
 
 
+@contextlib.contextmanager
+def single_thread():
+    """Run the Numba kernels on one thread for the duration (restored after).
+
+    The verification models have 1–200 elements: there the parallel kernels' thread
+    hand-off costs more than the work, and on a busy machine far more (measured:
+    19 µs/step on one thread vs 120–2000 µs/step on two threads with one other
+    CPU-bound process)."""
+    try:
+        import numba
+
+        old = numba.get_num_threads()
+        numba.set_num_threads(1)
+    except Exception:  # noqa: BLE001 - no threading layer: nothing to do
+        old = None
+    try:
+        yield
+    finally:
+        if old is not None:
+            numba.set_num_threads(old)
+
+
 def run_case(name: str, quick: bool = False) -> CaseResult:
     """Run one case by name; an exception becomes a failed result naming it."""
     fn = dict(CASES).get(name)
@@ -773,7 +813,8 @@ def run_case(name: str, quick: bool = False) -> CaseResult:
         raise KeyError(f"verification case {name!r} is not known; allowed: {CASE_NAMES}")
     t0 = time.perf_counter()
     try:
-        res = fn(quick=quick)
+        with single_thread():
+            res = fn(quick=quick)
     except Exception as exc:  # noqa: BLE001 - report, don't abort the suite
         res = CaseResult(name, math.nan, math.nan, math.inf, math.nan, False,
                          f"error: {type(exc).__name__}: {exc}")

@@ -38,7 +38,10 @@ class DepositionOptions:
 
     velocity : speed at which fibre ends are pulled down, µm/µs (= m/s).
     damping : mass-proportional damping α during deposition, 1/µs.
-    settle_time : time each fibre is left to come to rest after its ends arrive, µs.
+    settle_time : time each fibre is left to come to rest after its ends arrive, µs
+        (the geometry is rebased stress-free afterwards, so residual motion of earlier
+        fibres only carries on into the next stage).
+    final_settle_time : settling after the last fibre, µs.
     rest_tolerance : a stage ends early when the kinetic energy falls below this
         fraction of the strain energy (and after at least a tenth of settle_time).
     gap : clearance left by the rigid pre-lowering, µm.
@@ -48,7 +51,8 @@ class DepositionOptions:
 
     velocity: float = 5.0
     damping: float = 0.5
-    settle_time: float = 3.0
+    settle_time: float = 1.0
+    final_settle_time: float = 5.0
     rest_tolerance: float = 1e-3
     gap: float = 0.05
     mode: str = "sequential"
@@ -109,7 +113,14 @@ def deposit(network: Network, materials: list[ElastoPlastic],
     waiting: dict[int, str] = {}
     for f in range(F):
         nodes_f = np.arange(model.fibre_nodes[f], model.fibre_nodes[f + 1])
-        constraints.append(NodalMotion(ends[f], dofs=("x", "z"), name=f"ends_xz_{f}"))
+        for k, e in enumerate(ends[f]):
+            # an end may slide along its cell side (so it can slip off a fibre lying
+            # under it near the boundary) but not across it
+            px, pz = network.points[e, 0], network.points[e, 2]
+            Lx, Lz = float(network.cell[0]), float(network.cell[1])
+            on_x_side = min(abs(px), abs(Lx - px)) <= min(abs(pz), abs(Lz - pz))
+            constraints.append(NodalMotion([e], dofs="x" if on_x_side else "z",
+                                           name=f"end_side_{f}_{k}"))
         constraints.append(NodalMotion(ends[f], dofs="y", velocity=0.0, name=f"ends_y_{f}"))
         if opt.mode == "sequential" and f != order[0]:
             interior = nodes_f[1:-1]
@@ -178,7 +189,11 @@ def deposit(network: Network, materials: list[ElastoPlastic],
             longest = max(longest, dist / opt.velocity)
         sim._compile_constraints()
         sim.run(t_end=t0 + longest)
-        settle(0.1 * opt.settle_time, opt.settle_time)
+        for f in group:  # ends have arrived: hold them (no per-step callable any more)
+            by_name[f"ends_y_{f}"].displacement = None
+        sim._compile_constraints()
+        last = gi == len(groups) - 1
+        settle(0.1 * opt.settle_time, (opt.final_settle_time if last else opt.settle_time))
         stages.append({"fibres": [int(f) for f in group], "t_end": sim.state.t,
                        "steps": sim.state.step, "contacts": contact.n_active})
         if bar is not None:
