@@ -27,25 +27,33 @@ def hermans_from_positions(x: np.ndarray, conn: np.ndarray, active: np.ndarray |
     return float(2.0 * (ln * c2).sum() / tot - 1.0)
 
 
-def yield_strain(strain: np.ndarray, force: np.ndarray, tol: float = 0.2) -> float | None:
-    """Strain where the curve leaves its initial slope: the first point whose secant
-    stiffness falls below (1 − tol) × the initial tangent stiffness (fitted on the
-    first 2 % of the peak force). None if the curve never departs."""
-    if strain.size < 5:
+def yield_strain(strain: np.ndarray, force: np.ndarray) -> float | None:
+    """Strain at which the network "effectively yields" (seed paper §3): the knee of a
+    continuous bilinear least-squares fit to the curve from 0 to the maximum force
+    (first segment through the origin). None if the curve is too short or has no knee
+    (the second slope is not below the first)."""
+    ip = int(np.argmax(force))
+    e = np.asarray(strain[: ip + 1], dtype=float)
+    f = np.asarray(force[: ip + 1], dtype=float)
+    if e.size < 6 or f[-1] <= 0:
         return None
-    fmax = float(np.max(force))
-    if fmax <= 0:
+    best = None
+    for k in range(2, e.size - 2):
+        ek = e[k]
+        if ek <= 0:
+            continue
+        # model: f = a·e (e <= ek), a·ek + b·(e − ek) (e > ek); linear least squares in a, b
+        A = np.stack([np.minimum(e, ek), np.maximum(e - ek, 0.0)], axis=1)
+        coef, *_ = np.linalg.lstsq(A, f, rcond=None)
+        res = float(np.sum((A @ coef - f) ** 2))
+        if best is None or res < best[0]:
+            best = (res, ek, coef)
+    if best is None:
         return None
-    init = (force > 0.02 * fmax) & (force < 0.25 * fmax)
-    idx = np.nonzero(init)[0]
-    if idx.size < 2:
-        idx = np.arange(1, min(6, strain.size))
-    k0 = np.polyfit(strain[idx], force[idx], 1)[0]
-    if not np.isfinite(k0) or k0 <= 0:
+    _, ek, (a, b) = best
+    if not (a > 0 and b < a):
         return None
-    sec = np.where(strain > 0, force / np.maximum(strain, 1e-300), np.inf)
-    past = np.nonzero((sec < (1.0 - tol) * k0) & (strain > strain[idx[-1]]))[0]
-    return float(strain[past[0]]) if past.size else None
+    return float(ek)
 
 
 def total_failure_strain(strain: np.ndarray, force: np.ndarray, frac: float = 0.02,

@@ -28,6 +28,9 @@ from .errors import InstabilityError
 from .model import Model
 from .rotations import update_rotations
 
+#: axial-wave transit times of a fibre that group its erosions into one break event
+BREAK_WINDOW = 10.0
+
 ENERGY_KEYS = (
     "kinetic", "strain", "plastic_work", "internal_work", "external_work",
     "reaction_work", "contact_work", "contact_stored", "friction_work", "damping_work",
@@ -341,9 +344,15 @@ class Simulation:
         local = self.model.element_fibre_local_index()
         fib = self.model.fibre[new]
         for f in np.unique(fib):
-            # all elements of one fibre eroded in the same step are one break, located
-            # at the most strained of them
+            # elements of one fibre eroded within BREAK_WINDOW axial-wave transits of
+            # the fibre after its last break belong to the same rupture event (the
+            # snap-back of the released fibre erodes a few more elements): one
+            # break, located at its first element
             els = new[fib == f]
+            last = self._last_break.get(int(f))
+            if last is not None and s.t - last["time"] <= self._break_window[f]:
+                last["n_elements_eroded"] += int(els.size)
+                continue
             e = int(els[np.argmax(s.es["el_out"][els, 2])])
             a, b = self.model.conn[e]
             p = 0.5 * (s.x[a] + s.x[b])
@@ -351,6 +360,7 @@ class Simulation:
                                 "element": e, "element_in_fibre": int(local[e]),
                                 "n_elements_eroded": int(els.size),
                                 "x": float(p[0]), "y": float(p[1]), "z": float(p[2])})
+            self._last_break[int(f)] = self.breaks[-1]
         prev_active[:] = s.es["active"]
 
     def _apply_constraints(self, t: float, dt: float) -> None:
@@ -401,6 +411,12 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def _start(self) -> None:
+        b = self.beams
+        c = np.sqrt(b.props[b.mat, 0] / (b.props[b.mat, 2] * self.mass_scale))
+        t_el = b.L0 / c
+        self._break_window = np.zeros(self.model.n_fibres)
+        np.add.at(self._break_window, self.model.fibre, BREAK_WINDOW * t_el)
+        self._last_break: dict[int, dict] = {}
         self._forces()
         self._prev_active = self.state.es["active"].copy()
         self._e0 = self.total_energy_now()
