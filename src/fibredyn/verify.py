@@ -307,8 +307,9 @@ def _free_vibration(quick: bool) -> dict:
     tip = model.n_nodes - 1
     f_ref = vr.cantilever_first_frequency(E_PAN, RHO_PAN, D, L)
     probe = _Probe(lambda s: s.state.x[tip, 1], every=2)
+    energies = _Probe(lambda s: (s.state.energy["kinetic"], s.state.energy["strain"]))
     sim = Simulation(model, CentralDifference(), constraints=[Fixed([0], name="root")],
-                     failure=False, outputs=[probe], history_every=50)
+                     failure=False, outputs=[probe, energies], history_every=50)
     X = model.x0[:, 0].copy()
     amp = 1e-3 * L
     w, _ = _mode1_shape(X, L)
@@ -321,7 +322,11 @@ def _free_vibration(quick: bool) -> dict:
     sim.run(t_end=n_periods / f_ref)
     h = sim.histories()
     e0 = h["strain"][0] + h["kinetic"][0]
-    return {"f_ref": f_ref, "probe": probe, "h": h, "e0": e0, "n": n, "L": L,
+    # After step n the state holds KE_n (¼m(v_{n−½}² + v_{n+½}²)) but U(x_{n+1}): pair
+    # each KE_n with the strain energy recorded one step earlier, U(x_n).
+    ek = np.asarray(energies.v)
+    e_sync = ek[1:, 0] + ek[:-1, 1]
+    return {"f_ref": f_ref, "probe": probe, "h": h, "e0": e0, "n": n, "L": L, "e_sync": e_sync,
             "wall": time.perf_counter() - t0, "steps": sim.state.step}
 
 
@@ -343,12 +348,15 @@ def case_energy_balance(quick: bool = False) -> CaseResult:
 
 
 def case_energy_conservation(quick: bool = False) -> CaseResult:
+    """KE + U constancy with both taken at the same instant t_n (every step)."""
     r = _cached(("vib", quick), lambda: _free_vibration(quick))
     h = r["h"]
-    tot = h["kinetic"] + h["strain"]
-    err = float(np.max(np.abs(tot - r["e0"])) / r["e0"])
+    err = float(np.max(np.abs(r["e_sync"] - r["e0"])) / r["e0"])
+    lag = float(np.max(np.abs(h["kinetic"] + h["strain"] - r["e0"])) / r["e0"])
     return _result("energy_conservation", 0.0, err, 0.01,
-                   "max |KE + U − E0| / E0 over 10 periods of free vibration", rel_error=err)
+                   "max |KE_n + U(x_n) − E0| / E0 over 10 periods, every step (the state's "
+                   f"own KE + U pairs KE_n with U(x_n+1): {lag:.1e})", rel_error=err,
+                   lagged=lag)
 
 
 # ---------------------------------------------------------------------------- 3. elastica
@@ -543,7 +551,7 @@ def _plastic_bending_run(quick: bool) -> dict:
     ky = 2.0 * sy / (E * D)
     th_max = 20.0 * ky * L
     T1 = 1.0 / vr.cantilever_first_frequency(E, RHO_PAN, D, L)
-    Tr = (60.0 if quick else 120.0) * T1
+    Tr = 120.0 * T1  # ~15k steps, cheap: no quick variant
 
     def theta(t):
         # C1 start (quadratic over 10 % of the ramp), then linear; θ(Tr) = th_max

@@ -20,6 +20,9 @@ from ._forces import (
     plane_contact_forces,
 )
 
+#: penalty stiffness k = PENALTY_BASE · penalty_scale · m_eff / dt²
+PENALTY_BASE = 0.5
+
 MODES = {"frictional": MODE_FRICTIONAL, "frictionless": MODE_FRICTIONLESS,
          "bonded": MODE_BONDED}
 
@@ -64,9 +67,11 @@ class BeamContact:
         contact: cross-links that carry tension and shear, never break).
     friction : Friction (eq. 1 parameters).
     penalty_scale : SFS-like factor on the default penalty stiffness
-        ``k = 0.1·m_i m_j/(m_i + m_j)/dt²`` (m = half element mass): ≤ 1 keeps the
-        stable time step; larger values reduce penetration but may need a lower
-        integrator safety factor.
+        ``k = 0.5·m_i m_j/(m_i + m_j)/dt²`` (m = half element mass; the factor 0.5 is
+        PENALTY_BASE). Up to 1 it keeps the step stable with an integrator safety factor
+        of 0.8 (the contact spring alone has ω·dt ≈ 1, so ω·dt of element and contact
+        together stays below 2); larger values reduce penetration but need a lower
+        safety factor.
     tangential_ratio : k_t / k_n.
     damping_ratio : fraction of critical damping of the normal contact spring.
     skin : Verlet skin of the neighbour list, µm (default: 0.5 × smallest radius).
@@ -139,7 +144,7 @@ class BeamContact:
         fr = self.friction
         n_act, stored, dissip, max_pen, worst = beam_contact_forces(
             s.x, s.v, s.w, self.conn, self.radius, active, self.fibre, self.m_el,
-            pairs, n_pairs, sim.dt, 0.1 * self.penalty_scale, self.tangential_ratio,
+            pairs, n_pairs, sim.dt, PENALTY_BASE * self.penalty_scale, self.tangential_ratio,
             self.damping_ratio, fr.fs, fr.fd, fr.dc, MODES[self.mode],
             self.keys, self.springs, self.n_keys, self.new_keys, self.new_springs,
             self.info, s.f_con)
@@ -156,7 +161,7 @@ class BeamContact:
             stored += bond_forces(s.x, s.v, s.w, self.conn, self.radius, active, self.m_el,
                                   self.bonds_i, self.bonds_j, self.bonds_s, self.bonds_t,
                                   self.bonds_rest, self.bonds_spring, self.bonds_i.shape[0],
-                                  sim.dt, 0.1 * self.penalty_scale, self.tangential_ratio,
+                                  sim.dt, PENALTY_BASE * self.penalty_scale, self.tangential_ratio,
                                   s.f_con)
         rel = 0.0
         if n_act:
@@ -233,7 +238,7 @@ class RigidPlane:
     """A rigid plane (e.g. the deposition substrate) that fibres cannot cross.
 
     ``point`` on the plane, ``normal`` towards the free side (µm). Node-to-plane
-    penalty ``k = 0.1·penalty_scale·m_node/dt²``; the node's contact radius is the
+    penalty ``k = 0.5·penalty_scale·m_node/dt²``; the node's contact radius is the
     largest radius of its fibre elements. ``friction=None`` makes it frictionless.
     """
 
@@ -266,7 +271,7 @@ class RigidPlane:
         fs, fd, dc = (fr.fs, fr.fd, fr.dc) if fr is not None else (0.0, 0.0, 0.0)
         nc, stored, dissip, max_pen, worst = plane_contact_forces(
             s.x, s.v, self.node_radius, sim.m, self.point, self.normal, sim.dt,
-            0.1 * self.penalty_scale, self.tangential_ratio, fs, fd, dc, fr is not None,
+            PENALTY_BASE * self.penalty_scale, self.tangential_ratio, fs, fd, dc, fr is not None,
             self.spring, s.f_con)
         self.n_active = nc
         return stored, dissip

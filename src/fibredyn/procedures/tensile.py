@@ -40,7 +40,9 @@ class TensileOptions:
     max_strain : stop at this engineering strain.
     stop_at_failure : also stop once the network has failed completely (force below
         2 % of its peak for a further strain of 0.05).
-    velocity : frame speed, µm/µs (= m/s).
+    strain_rate : engineering strain rate, 1/µs (default 0.1 = 10 m/s on the paper's
+        100 µm cell; quasi-static for these networks, see docs/validation.md).
+    velocity : frame speed, µm/µs (= m/s); when given it overrides strain_rate.
     ramp_strain : strain over which the speed ramps up smoothly from 0.
     damping : mass-proportional damping α, 1/µs (0 = none).
     target_dt : mass scaling to this time step, µs (None = none).
@@ -53,7 +55,8 @@ class TensileOptions:
     load: str = "tension"
     max_strain: float = 1.6
     stop_at_failure: bool = True
-    velocity: float = 10.0
+    strain_rate: float = 0.1
+    velocity: float | None = None
     ramp_strain: float = 0.005
     damping: float = 0.0
     target_dt: float | None = None
@@ -72,8 +75,10 @@ class TensileOptions:
         if self.contact not in ("frictional", "frictionless", "bonded", "none"):
             raise ValueError(f"test.contact = {self.contact!r}: allowed 'frictional', "
                              "'frictionless', 'bonded', 'none'")
-        for name in ("max_strain", "velocity"):
+        for name in ("max_strain", "velocity", "strain_rate"):
             v = getattr(self, name)
+            if v is None and name == "velocity":
+                continue
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"test.{name} = {v!r}: must be > 0")
         if not (0 <= self.ramp_strain < self.max_strain):
@@ -135,19 +140,20 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
             raise ValueError(f"network: no fibre end on the frame part '{name}'; "
                              "the test needs fibres tied to every part of the frame")
     L_main = float(lengths["right"])
-    t_ramp = opt.ramp_strain * L_main / opt.velocity
+    vel = opt.velocity if opt.velocity is not None else opt.strain_rate * L_main
+    t_ramp = opt.ramp_strain * L_main / vel
     constraints = []
     for name in fixed:
         constraints.append(RigidBody.clamped(sides[name], name=name))
     for name, dof in movers.items():
-        disp = {dof: _smooth_displacement(opt.velocity, t_ramp)}
+        disp = {dof: _smooth_displacement(vel, t_ramp)}
         pres = {d: 0.0 for d in range(6) if d != dof}
         constraints.append(RigidBody(sides[name], prescribed=pres, displacement=disp, name=name))
     contact = []
     if opt.contact != "none":
         contact.append(BeamContact(mode=opt.contact, friction=opt.friction,
                                    penalty_scale=opt.penalty_scale))
-    t_end = opt.max_strain * L_main / opt.velocity + 0.5 * t_ramp
+    t_end = opt.max_strain * L_main / vel + 0.5 * t_ramp
     n_out = max(10, int(opt.output_points))
     sim = Simulation(model, CentralDifference(safety=opt.safety, damping=opt.damping),
                      contact=contact, constraints=constraints, section=opt.section,
@@ -227,7 +233,7 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
         rbm = next(c for c in sim.constraints if c.name == "right")
         del rbm
         # strain at the break from the time (prescribed motion)
-        u = _smooth_displacement(opt.velocity, t_ramp)(b["time"])
+        u = _smooth_displacement(vel, t_ramp)(b["time"])
         br.append({"strain": u / L_main, **b})
     internal = arrays["strain_energy_nJ"] + arrays["plastic_work_nJ"]
     summ = curve_summary(arrays["strain"], arrays["force_mN"],
@@ -237,7 +243,7 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     summ.update({"n_fibres": model.n_fibres, "n_elements": model.n_elements,
                  "n_bridging_fibres": int(bridging.sum()),
                  "n_contacts": int(arrays["n_contacts"][0]) if arrays["n_contacts"].size else 0,
-                 "load": opt.load, "velocity_m_per_s": opt.velocity, "dt_us": sim.dt,
+                 "load": opt.load, "velocity_m_per_s": vel, "dt_us": sim.dt,
                  "added_mass_fraction": sim.added_mass / sim.physical_mass,
                  "n_steps": sim.state.step, "final_energy_error": sim.energy_error()})
     return TensileResult(arrays, br, summ, snaps, model, bridging,

@@ -1,0 +1,1056 @@
+"""Case configuration: one typed, validated parameter set for a whole run.
+
+A case is generation → deposition → mechanical test → outputs. Its parameters live in
+one TOML file with the sections ``[network]``, ``[material]``, ``[section]``,
+``[contact]``, ``[deposition]``, ``[test]`` and ``[output]`` (see
+:func:`default_config_text` for a commented template; ``fibredyn init`` writes it).
+
+Units everywhere: µm, µs, µg, so force in mN, stress in GPa, energy in nJ and
+velocity in µm/µs (= m/s); densities in µg/µm³ (1180 kg/m³ = 1.18e-6); the friction
+decay DC in µs/µm (= s/m, the same number as in an SI LS-DYNA deck). Angles in the
+configuration are in degrees.
+
+Rules
+-----
+* Unknown keys are rejected (a typo never silently falls back to a default).
+* Types are strict: a number where a string is expected (or ``true`` where a number is
+  expected) is an error; an integer is accepted where a real number is expected.
+* TOML has no null: an optional value is switched off with the string ``"none"``
+  (``failure_strain = "none"`` is the paper's case 1 material, ``plane_spacing =
+  "none"`` means automatic). Leaving a key out means its default.
+* Exactly one of ``network.n_fibres`` / ``length_density`` / ``basis_weight``: giving
+  one of the last two in a file (or as an override) drops the default ``n_fibres``.
+  Likewise a ``material.hardening_table`` drops the default ``tangent_modulus``.
+* Every error names the dotted field, the value given and what is allowed; a file
+  with several problems reports all of them, one line each (:class:`ConfigError`).
+
+Defaults reproduce the seed paper's case 2 (Table 1 PAN material with failure, the
+frictional contact of eq. 1, a 100 µm × 100 µm cell, the tensile test through
+failure). Deposition and test defaults are read from
+:class:`~fibredyn.procedures.deposit.DepositionOptions` and
+:class:`~fibredyn.procedures.tensile.TensileOptions` at import time, so they are
+never duplicated here. Choices the paper leaves open (the number of fibres, the
+element length, the plane spacing) are documented on the fields.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+import tomli_w
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from fibredyn.contact.beam_contact import Friction
+from fibredyn.elements.section import CircularSection
+from fibredyn.errors import ConfigError
+from fibredyn.materials import ElastoPlastic
+from fibredyn.procedures.deposit import DepositionOptions
+from fibredyn.procedures.tensile import TensileOptions
+
+__all__ = [
+    "CaseConfig",
+    "NetworkConfig",
+    "DiameterDistribution",
+    "VonMisesOrientation",
+    "TableOrientationConfig",
+    "IsotropicOrientation",
+    "MaterialConfig",
+    "SectionConfig",
+    "ContactConfig",
+    "DepositionConfig",
+    "TestConfig",
+    "OutputConfig",
+    "ConfigError",
+    "load_config",
+    "loads_config",
+    "config_from_dict",
+    "dump_config",
+    "dumps_config",
+    "default_config_text",
+    "apply_overrides",
+    "parse_override",
+    "format_validation_error",
+    "SMOKE_OVERRIDES",
+    "PAPER_N_FIBRES",
+]
+
+#: Number of fibres of the default case. The paper does not state it; its Fig. 6 shows
+#: 15 fibre breaks accumulated at strain 1.15, so the network has clearly more than 15
+#: fibres, and a dilute network with a peak force of ~0.14 mN (about one fibre's
+#: failure load, 0.17 mN for D = 0.6 µm) has only a few fibres bridging the cut at any
+#: time. 20 straight fibres in the 100 µm cell is our choice (length density ≈ 0.2 µm⁻¹).
+PAPER_N_FIBRES = 20
+#: Element length of the default case, µm (≈ 1.7 diameters; the paper gives none).
+PAPER_ELEMENT_LENGTH = 1.0
+#: Number of ParaView frames of the default case.
+DEFAULT_VTK_FRAMES = 25
+
+_NONE_STRINGS = ("none",)
+_MAX_FIBRES = 1_000_000
+
+
+# ============================================================================ defaults
+def _dc_defaults(cls: type) -> dict[str, Any]:
+    """Field defaults of a dataclass (default factories called)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+            out[f.name] = f.default_factory()  # type: ignore[misc]
+    return out
+
+
+_DEP = _dc_defaults(DepositionOptions)
+_TEN = _dc_defaults(TensileOptions)
+_SEC = _dc_defaults(CircularSection)
+_FRI = _dc_defaults(Friction)
+_PAN = ElastoPlastic.pan_table1()
+
+
+def _d(table: dict[str, Any], key: str, fallback: Any) -> Any:
+    """Default ``key`` from a dataclass's defaults, else ``fallback`` (if the lead
+    renames or drops a field the config still imports)."""
+    v = table.get(key, fallback)
+    if isinstance(v, tuple):
+        v = list(v)
+    return v
+
+
+# ============================================================================ base model
+def _custom(field: str, value: Any, allowed: str) -> PydanticCustomError:
+    """A physical-consistency error; the formatter prefixes the section path."""
+    return PydanticCustomError(
+        "fibredyn", "{field} = {value}: {allowed}",
+        {"field": field, "value": _show(value), "allowed": allowed},
+    )
+
+
+def _nullable(annotation: Any) -> bool:
+    """True if ``None`` is an allowed value of the annotation."""
+    origin = typing.get_origin(annotation)
+    if origin is Annotated:
+        return _nullable(typing.get_args(annotation)[0])
+    if origin is Union or origin is types.UnionType:
+        return any(a is type(None) or _nullable(a) for a in typing.get_args(annotation))
+    return annotation is type(None)
+
+
+class _Section(BaseModel):
+    """Common settings: unknown keys rejected, strict types, finite numbers, frozen."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True,
+                              validate_default=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _none_strings(cls, data: Any) -> Any:
+        # "none" (TOML has no null) switches an optional value off
+        if isinstance(data, Mapping):
+            data = dict(data)
+            for name, info in cls.model_fields.items():
+                v = data.get(name)
+                if isinstance(v, str) and v.strip().lower() in _NONE_STRINGS \
+                        and _nullable(info.annotation):
+                    data[name] = None
+        return data
+
+
+PosFloat = Annotated[float, Field(gt=0)]
+NonNegFloat = Annotated[float, Field(ge=0)]
+
+
+# ============================================================================ network
+class DiameterDistribution(_Section):
+    """Fibre diameter drawn per fibre (µm): ``{dist = "lognormal", mean, std}``
+    (mean and std of the diameter itself) or ``{dist = "normal", mean, std}``
+    (truncated to positive values)."""
+
+    dist: Literal["lognormal", "normal"]
+    mean: PosFloat = Field(description="mean diameter, µm")
+    std: NonNegFloat = Field(description="standard deviation of the diameter, µm")
+
+
+class IsotropicOrientation(_Section):
+    """Uniform in-plane angle (the table form of ``"isotropic"``)."""
+
+    dist: Literal["isotropic"]
+
+
+class VonMisesOrientation(_Section):
+    """Aligned fibres: axial von Mises distribution around ``angle_deg`` (from +x towards
+    +z) with concentration ``kappa`` (0 = isotropic; angular spread ≈ 1/(2√κ) rad)."""
+
+    dist: Literal["von_mises"]
+    angle_deg: float = Field(0.0, description="preferred angle, degrees from +x towards +z")
+    kappa: Annotated[float, Field(ge=0, le=1e8)] = Field(
+        description="concentration (0 = isotropic)")
+
+
+class TableOrientationConfig(_Section):
+    """User table of angles (degrees) with weights; ``mode = "discrete"`` gives each
+    fibre one of the angles, ``"histogram"`` treats them as bin centres."""
+
+    dist: Literal["table"]
+    angles_deg: list[float] = Field(min_length=1, max_length=100_000,
+                                    description="angles, degrees from +x towards +z")
+    weights: list[NonNegFloat] = Field(min_length=1, max_length=100_000,
+                                       description="relative weights (any scale)")
+    mode: Literal["discrete", "histogram"] = "discrete"
+
+    @model_validator(mode="after")
+    def _check(self) -> TableOrientationConfig:
+        if len(self.weights) != len(self.angles_deg):
+            raise _custom("weights", self.weights,
+                          f"as many weights as angles_deg ({len(self.angles_deg)})")
+        if not math.fsum(self.weights) > 0:
+            raise _custom("weights", self.weights, "non-negative with a positive sum")
+        red = [round(math.fmod(a, 180.0) % 180.0, 9) % 180.0 for a in self.angles_deg]
+        if len(set(red)) != len(red):
+            raise _custom("angles_deg", self.angles_deg, "distinct angles modulo 180°")
+        return self
+
+
+def _diameter_tag(v: Any) -> str:
+    return "<distribution>" if isinstance(v, (Mapping, BaseModel)) else "<number>"
+
+
+def _orientation_tag(v: Any) -> str | None:
+    if isinstance(v, str):
+        return "<name>"
+    if isinstance(v, BaseModel):
+        v = {"dist": getattr(v, "dist", None)}
+    if isinstance(v, Mapping):
+        return {"isotropic": "<isotropic>", "von_mises": "<von_mises>",
+                "table": "<table>"}.get(v.get("dist"))  # type: ignore[arg-type]
+    return None
+
+
+_UNION_TAGS = {"<distribution>", "<number>", "<name>", "<isotropic>", "<von_mises>",
+               "<table>"}
+
+DiameterSpec = Annotated[
+    Annotated[PosFloat, Tag("<number>")]
+    | Annotated[DiameterDistribution, Tag("<distribution>")],
+    Discriminator(
+        _diameter_tag, custom_error_type="fibredyn_union",
+        custom_error_message="must be a diameter > 0 in µm or a table "
+                             "{dist = 'lognormal'|'normal', mean, std}"),
+]
+OrientationSpec = Annotated[
+    Annotated[Literal["isotropic"], Tag("<name>")]
+    | Annotated[IsotropicOrientation, Tag("<isotropic>")]
+    | Annotated[VonMisesOrientation, Tag("<von_mises>")]
+    | Annotated[TableOrientationConfig, Tag("<table>")],
+    Discriminator(
+        _orientation_tag, custom_error_type="fibredyn_union",
+        custom_error_message="must be 'isotropic', {dist = 'von_mises', angle_deg, kappa} "
+                             "or {dist = 'table', angles_deg, weights}"),
+]
+
+
+class NetworkConfig(_Section):
+    """The random fibre network (seed paper §2; :func:`fibredyn.network.generate.generate_network`)."""
+
+    cell: list[PosFloat] = Field(
+        default_factory=lambda: [100.0, 100.0], min_length=2, max_length=2,
+        description="[Lx, Lz], µm: the cell in the x–z plane (paper: 100 × 100)")
+    n_fibres: Annotated[int, Field(ge=1, le=_MAX_FIBRES)] | None = Field(
+        PAPER_N_FIBRES,
+        description="number of fibres (exactly one of n_fibres / length_density / "
+                    "basis_weight; the paper does not state it)")
+    length_density: PosFloat | None = Field(
+        None, description="µm of fibre per µm² of cell", json_schema_extra={"example": 0.2})
+    basis_weight: PosFloat | None = Field(
+        None, description="g/m² (uses material.density)", json_schema_extra={"example": 0.05})
+    diameter: DiameterSpec = Field(
+        0.6, description="µm, or {dist = \"lognormal\", mean = 0.6, std = 0.1} "
+                         "(paper: 600 nm)")
+    orientation: OrientationSpec = Field(
+        "isotropic",
+        description="\"isotropic\", {dist = \"von_mises\", angle_deg = 0, kappa = 2} or "
+                    "{dist = \"table\", angles_deg = [0, 90], weights = [1, 1]}")
+    waviness_amplitude: NonNegFloat = Field(
+        0.0, description="in-plane sinusoidal waviness amplitude, µm (0 = straight)")
+    waviness_wavelength: PosFloat = Field(
+        20.0, description="waviness wavelength, µm (>= 4 element lengths when wavy)")
+    element_length: PosFloat = Field(
+        PAPER_ELEMENT_LENGTH, description="target beam element length, µm")
+    plane_spacing: PosFloat | None = Field(
+        None, description="vertical spacing of the initial fibre planes, µm "
+                          "(\"none\" = 1.5 × the largest diameter)",
+        json_schema_extra={"example": 0.9})
+    seed: Annotated[int, Field(ge=0)] = Field(
+        0, description="random seed (same seed, same network, bit for bit)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _amount_default(cls, data: Any) -> Any:
+        # giving length_density or basis_weight replaces the default n_fibres
+        if isinstance(data, Mapping) and "n_fibres" not in data:
+            if any(data.get(k) is not None and not _is_none_str(data.get(k))
+                   for k in ("length_density", "basis_weight")):
+                data = dict(data)
+                data["n_fibres"] = None
+        return data
+
+    @model_validator(mode="after")
+    def _check(self) -> NetworkConfig:
+        given = [k for k in ("n_fibres", "length_density", "basis_weight")
+                 if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise _custom("n_fibres / length_density / basis_weight",
+                          {k: getattr(self, k) for k in given} or "none",
+                          "exactly one of them (the others \"none\" or left out)")
+        lmin = min(self.cell)
+        if not self.element_length < 0.5 * lmin:
+            raise _custom("element_length", self.element_length,
+                          f"must be < min(cell)/2 = {0.5 * lmin:g} µm (fibres need at least "
+                          "two elements)")
+        if self.waviness_amplitude > 0 and self.waviness_wavelength < 4 * self.element_length:
+            raise _custom("waviness_wavelength", self.waviness_wavelength,
+                          f"must be >= 4 × element_length = {4 * self.element_length:g} µm "
+                          "when waviness_amplitude > 0")
+        if self.plane_spacing is not None:
+            d = self.diameter if isinstance(self.diameter, float) else self.diameter.mean
+            what = "the fibre diameter" if isinstance(self.diameter, float) else \
+                "the mean diameter (the largest sampled one is checked at generation)"
+            if self.plane_spacing < d:
+                raise _custom("plane_spacing", self.plane_spacing,
+                              f"must be >= {what} = {d:g} µm (otherwise fibres "
+                              "interpenetrate)")
+        return self
+
+    # ---------------------------------------------------------------- conversion
+    def generator_kwargs(self, fibre_density: float) -> dict[str, Any]:
+        """Keyword arguments of :func:`~fibredyn.network.generate.generate_network`."""
+        if isinstance(self.diameter, DiameterDistribution):
+            diam: Any = {"kind": self.diameter.dist, "mean": self.diameter.mean,
+                         "std": self.diameter.std}
+        else:
+            diam = float(self.diameter)
+        o = self.orientation
+        if isinstance(o, VonMisesOrientation):
+            orient: Any = {"kind": "von_mises", "mean_angle": math.radians(o.angle_deg),
+                           "kappa": o.kappa}
+        elif isinstance(o, TableOrientationConfig):
+            orient = {"kind": "table", "angles": [math.radians(a) for a in o.angles_deg],
+                      "weights": list(o.weights), "mode": o.mode}
+        else:
+            orient = "isotropic"
+        return {
+            "cell": tuple(self.cell), "n_fibres": self.n_fibres,
+            "length_density": self.length_density, "basis_weight": self.basis_weight,
+            "fibre_density": fibre_density, "diameter": diam, "orientation": orient,
+            "waviness_amplitude": self.waviness_amplitude,
+            "waviness_wavelength": self.waviness_wavelength,
+            "element_length": self.element_length, "plane_spacing": self.plane_spacing,
+            "seed": self.seed,
+        }
+
+
+def _is_none_str(v: Any) -> bool:
+    return isinstance(v, str) and v.strip().lower() in _NONE_STRINGS
+
+
+# ============================================================================ material
+class MaterialConfig(_Section):
+    """Elasto-plastic fibre material (nominal stress vs engineering strain; see
+    :mod:`fibredyn.materials`). Defaults: the seed paper's Table 1 (PAN, D = 600 nm)."""
+
+    name: Annotated[str, Field(min_length=1, max_length=200)] = Field(
+        _PAN.name, description="label")
+    youngs_modulus: PosFloat = Field(_PAN.youngs_modulus, description="E, GPa")
+    poisson: Annotated[float, Field(ge=0, lt=0.5)] = Field(
+        _PAN.poisson, description="Poisson's ratio (torsion only; assumed)")
+    density: PosFloat = Field(
+        _PAN.density, description="µg/µm³ (1180 kg/m³ = 1.18e-6; assumed)")
+    yield_stress: Annotated[float, Field(gt=0, allow_inf_nan=True)] = Field(
+        _PAN.yield_stress, description="initial yield stress σ_y, GPa (inf = elastic)")
+    tangent_modulus: NonNegFloat | None = Field(
+        _PAN.tangent_modulus,
+        description="bilinear post-yield slope E_t, GPa, < E (or give hardening_table)")
+    hardening_table: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None \
+        = Field(None, max_length=10_000,
+                description="[[α, σ], ...]: yield stress GPa vs equivalent plastic strain, "
+                            "α from 0, σ from yield_stress (instead of tangent_modulus)",
+                json_schema_extra={"example": [[0.0, 0.46307], [0.5, 0.56]]})
+    failure_strain: PosFloat | None = Field(
+        _PAN.failure_strain,
+        description="engineering strain at failure (\"none\" = no failure)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _exclusive_defaults(cls, data: Any) -> Any:
+        if not isinstance(data, Mapping):
+            return data
+        data = dict(data)
+        table = data.get("hardening_table")
+        if table is not None and not _is_none_str(table) and "tangent_modulus" not in data:
+            data["tangent_modulus"] = None
+        ys = data.get("yield_stress")
+        if isinstance(ys, float) and math.isinf(ys) and ys > 0:  # elastic
+            for k in ("tangent_modulus", "failure_strain"):
+                data.setdefault(k, None)
+        return data
+
+    @model_validator(mode="after")
+    def _check(self) -> MaterialConfig:
+        if math.isnan(self.yield_stress):
+            raise _custom("yield_stress", self.yield_stress, "must be > 0 (or inf for elastic)")
+        E = self.youngs_modulus
+        if self.tangent_modulus is not None and self.hardening_table is not None:
+            raise _custom("tangent_modulus", self.tangent_modulus,
+                          "give either tangent_modulus or hardening_table, not both")
+        if self.tangent_modulus is not None and not self.tangent_modulus < E:
+            raise _custom("tangent_modulus", self.tangent_modulus,
+                          f"must be < youngs_modulus = {E:g} GPa")
+        if self.failure_strain is not None and not math.isinf(self.yield_stress):
+            ey = self.yield_stress / E
+            if not self.failure_strain > ey:
+                raise _custom("failure_strain", self.failure_strain,
+                              f"must be > the yield strain yield_stress/youngs_modulus = "
+                              f"{ey:.6g}")
+        try:
+            self.to_material()
+        except ValueError as exc:
+            msg = str(exc)
+            field = next((f for f in ("hardening_table", "failure_strain", "tangent_modulus",
+                                      "yield_stress") if f in msg), "material")
+            if "; allowed: " in msg:
+                msg = "allowed: " + msg.split("; allowed: ", 1)[1]
+            raise _custom(field, getattr(self, field, None), msg) from None
+        return self
+
+    def to_material(self) -> ElastoPlastic:
+        """The :class:`~fibredyn.materials.ElastoPlastic` record."""
+        return ElastoPlastic(
+            name=self.name, youngs_modulus=self.youngs_modulus, poisson=self.poisson,
+            density=self.density, yield_stress=self.yield_stress,
+            tangent_modulus=self.tangent_modulus,
+            hardening_table=None if self.hardening_table is None
+            else [tuple(r) for r in self.hardening_table],
+            failure_strain=self.failure_strain)
+
+
+# ============================================================================ section, contact
+class SectionConfig(_Section):
+    """Cross-section integration of the circular beam section."""
+
+    n_rings: Annotated[int, Field(ge=1, le=10)] = Field(
+        _d(_SEC, "n_rings", 3), description="radial Gauss points")
+    n_angles: Annotated[int, Field(ge=4, le=64)] = Field(
+        _d(_SEC, "n_angles", 12), description="angular points per ring")
+    shear_factor: Annotated[float, Field(gt=0, le=1)] | None = Field(
+        _d(_SEC, "shear_factor", None),
+        description="Timoshenko shear factor (\"none\" = Cowper's 6(1+ν)/(7+6ν))",
+        json_schema_extra={"example": 0.9})
+
+    def to_section(self) -> CircularSection:
+        return CircularSection(n_rings=self.n_rings, n_angles=self.n_angles,
+                               shear_factor=self.shear_factor)
+
+
+class ContactConfig(_Section):
+    """Interfibre contact of the mechanical test, friction of seed-paper eq. (1):
+    μ = FD + (FS − FD)·exp(−DC·|v_rel|). The friction also applies during deposition."""
+
+    mode: Literal["frictional", "frictionless", "bonded", "none"] = Field(
+        _d(_TEN, "contact", "frictional"),
+        description="\"frictional\", \"frictionless\", \"bonded\" (welded crossings) or "
+                    "\"none\"")
+    fs: NonNegFloat = Field(_d(_FRI, "fs", 1.0), description="static friction coefficient FS")
+    fd: NonNegFloat = Field(_d(_FRI, "fd", 0.7), description="dynamic friction coefficient FD")
+    dc: NonNegFloat = Field(_d(_FRI, "dc", 100.0),
+                            description="exponential decay DC, µs/µm (= s/m)")
+    penalty_scale: PosFloat = Field(
+        _d(_TEN, "penalty_scale", 1.0), description="factor on the default penalty stiffness")
+
+    @model_validator(mode="after")
+    def _check(self) -> ContactConfig:
+        if self.fd > self.fs:
+            raise _custom("fd", self.fd, f"must be <= fs = {self.fs:g} (the dynamic "
+                          "coefficient must not exceed the static one)")
+        return self
+
+    def to_friction(self) -> Friction:
+        return Friction(fs=self.fs, fd=self.fd, dc=self.dc)
+
+
+# ============================================================================ procedures
+class DepositionConfig(_Section):
+    """The deposition stage (:class:`~fibredyn.procedures.deposit.DepositionOptions`)."""
+
+    mode: Literal["sequential", "simultaneous"] = Field(
+        _d(_DEP, "mode", "sequential"),
+        description="\"sequential\" (the paper's: one fibre after the other) or "
+                    "\"simultaneous\" (faster variant)")
+    velocity: PosFloat = Field(_d(_DEP, "velocity", 5.0),
+                               description="speed of the fibre ends pulled down, m/s")
+    damping: NonNegFloat = Field(_d(_DEP, "damping", 0.5),
+                                 description="mass-proportional damping, 1/µs")
+    settle_time: PosFloat = Field(_d(_DEP, "settle_time", 1.0),
+                                  description="settling after each fibre, µs")
+    final_settle_time: NonNegFloat = Field(_d(_DEP, "final_settle_time", 5.0),
+                                           description="settling after the last fibre, µs")
+    rest_tolerance: PosFloat = Field(
+        _d(_DEP, "rest_tolerance", 1e-3),
+        description="at rest when kinetic energy < this × strain energy")
+    gap: NonNegFloat = Field(_d(_DEP, "gap", 0.05),
+                             description="clearance of the rigid pre-lowering, µm")
+    target_dt: PosFloat | None = Field(
+        _d(_DEP, "target_dt", None), description="mass scaling time step, µs (\"none\" = off)",
+        json_schema_extra={"example": 1e-3})
+    contact_mode: Literal["frictional", "frictionless", "bonded"] = Field(
+        _d(_DEP, "contact_mode", "frictional"), description="contact during deposition")
+    penalty_scale: PosFloat = Field(_d(_DEP, "penalty_scale", 1.0),
+                                    description="contact penalty factor during deposition")
+
+
+class TestConfig(_Section):
+    """The mechanical test (:class:`~fibredyn.procedures.tensile.TensileOptions`).
+
+    Engineering strain = frame displacement / initial cell length in the loading
+    direction; force = reaction on the moving frame part, mN."""
+
+    __test__ = False  # not a pytest test class
+
+    load: Literal["tension", "shear", "biaxial"] = Field(
+        _d(_TEN, "load", "tension"),
+        description="\"tension\" (the paper's), \"shear\" or \"biaxial\"")
+    max_strain: PosFloat = Field(_d(_TEN, "max_strain", 1.6),
+                                 description="stop at this engineering strain")
+    stop_at_failure: bool = Field(_d(_TEN, "stop_at_failure", True),
+                                  description="also stop once the network has failed")
+    velocity: PosFloat = Field(_d(_TEN, "velocity", 10.0),
+                               description="frame speed, m/s (= µm/µs)")
+    ramp_strain: NonNegFloat = Field(_d(_TEN, "ramp_strain", 0.005),
+                                     description="strain over which the speed ramps up")
+    damping: NonNegFloat = Field(_d(_TEN, "damping", 0.0),
+                                 description="mass-proportional damping, 1/µs")
+    target_dt: PosFloat | None = Field(
+        _d(_TEN, "target_dt", None), description="mass scaling time step, µs (\"none\" = off)",
+        json_schema_extra={"example": 1e-3})
+    safety: Annotated[float, Field(gt=0, le=1)] = Field(
+        _d(_TEN, "safety", 0.8), description="fraction of the critical time step")
+    failure: bool = Field(_d(_TEN, "failure", True),
+                          description="fibre breaks at material.failure_strain (case 2) "
+                                      "or none (case 1)")
+    snapshot_strains: list[NonNegFloat] = Field(
+        default_factory=lambda: list(_d(_TEN, "snapshot_strains", [0.0, 0.6, 1.2])),
+        max_length=1000,
+        description="strains of the structure snapshots (those beyond max_strain are "
+                    "skipped)")
+    output_points: Annotated[int, Field(ge=10, le=1_000_000)] = Field(
+        _d(_TEN, "output_points", 600), description="points of the force–strain curve")
+
+    @model_validator(mode="after")
+    def _check(self) -> TestConfig:
+        if not self.ramp_strain < self.max_strain:
+            raise _custom("ramp_strain", self.ramp_strain,
+                          f"must be < max_strain = {self.max_strain:g}")
+        return self
+
+
+class OutputConfig(_Section):
+    """What :func:`fibredyn.case.run_case` writes besides the curve and summary."""
+
+    vtk_frames: Annotated[int, Field(ge=0, le=10_000)] = Field(
+        DEFAULT_VTK_FRAMES,
+        description="ParaView frames (fields.pvd), evenly spaced in strain; 0 = none")
+    plots: bool = Field(True, description="write the PNG figures")
+    lsdyna: bool = Field(True, description="write the LS-DYNA deck network.k")
+    checkpoint_every_us: PosFloat | None = Field(
+        None, description="flush the curve so far to curve.csv every this many µs of "
+                          "simulated time (\"none\" = only at the end)",
+        json_schema_extra={"example": 2.0})
+
+
+# ============================================================================ the case
+class CaseConfig(_Section):
+    """All parameters of one case. Build with :func:`load_config`, :meth:`smoke`,
+    ``CaseConfig()`` (the paper's case 2) or :func:`apply_overrides`."""
+
+    name: Annotated[str, Field(min_length=1, max_length=200)] = Field(
+        "paper-case-2", description="label of the case")
+    network: NetworkConfig = Field(default_factory=NetworkConfig)
+    material: MaterialConfig = Field(default_factory=MaterialConfig)
+    section: SectionConfig = Field(default_factory=SectionConfig)
+    contact: ContactConfig = Field(default_factory=ContactConfig)
+    deposition: DepositionConfig = Field(default_factory=DepositionConfig)
+    test: TestConfig = Field(default_factory=TestConfig)
+    output: OutputConfig = Field(default_factory=OutputConfig)
+
+    @model_validator(mode="after")
+    def _check(self) -> CaseConfig:
+        if self.test.failure and self.material.failure_strain is None:
+            raise PydanticCustomError(
+                "fibredyn", "{field} = {value}: {allowed}",
+                {"field": "test.failure", "value": "true",
+                 "allowed": "needs material.failure_strain (it is \"none\"); set test.failure "
+                            "= false for a run without breaks (the paper's case 1)"})
+        return self
+
+    # ---------------------------------------------------------------- presets
+    @classmethod
+    def smoke(cls) -> CaseConfig:
+        """A tiny, fast case for tests (4 fibres in a 40 µm cell, short strain)."""
+        return apply_overrides(cls(), SMOKE_OVERRIDES)
+
+    @classmethod
+    def paper_case(cls, case: int = 2) -> CaseConfig:
+        """The seed paper's case 1 (no fibre breaks, to strain 1.2) or case 2 (breaks)."""
+        if case == 2:
+            return cls()
+        if case == 1:
+            return apply_overrides(cls(), {"name": "paper-case-1", "test.failure": False,
+                                           "test.max_strain": 1.2,
+                                           "test.stop_at_failure": False})
+        raise ConfigError(f"case = {case!r}: allowed 1 or 2")
+
+    # ---------------------------------------------------------------- conversion
+    def to_materials(self) -> list[ElastoPlastic]:
+        """Material list of the case (index 0 is every fibre's material)."""
+        return [self.material.to_material()]
+
+    def to_deposition_options(self) -> DepositionOptions:
+        """:class:`DepositionOptions` with this case's deposition and friction settings."""
+        names = {f.name for f in dataclasses.fields(DepositionOptions)}
+        kw = {k: v for k, v in self.deposition.model_dump().items() if k in names}
+        if "friction" in names:
+            kw["friction"] = self.contact.to_friction()
+        return _construct(DepositionOptions, kw, "deposition")
+
+    def to_tensile_options(self, extra_snapshot_strains: Any = ()) -> TensileOptions:
+        """:class:`TensileOptions` of the test. The snapshot strains are the configured
+        ones, plus ``output.vtk_frames`` evenly spaced strains for the ParaView series,
+        plus ``extra_snapshot_strains``."""
+        names = {f.name for f in dataclasses.fields(TensileOptions)}
+        t = self.test
+        kw = {k: v for k, v in t.model_dump().items() if k in names}
+        snaps = set(round(float(s), 12) for s in t.snapshot_strains)
+        snaps.update(round(float(s), 12) for s in self.frame_strains())
+        snaps.update(round(float(s), 12) for s in extra_snapshot_strains)
+        kw["snapshot_strains"] = tuple(sorted(snaps))
+        extra = {"contact": self.contact.mode, "friction": self.contact.to_friction(),
+                 "penalty_scale": self.contact.penalty_scale,
+                 "section": self.section.to_section()}
+        kw.update({k: v for k, v in extra.items() if k in names})
+        return _construct(TensileOptions, kw, "test")
+
+    def frame_strains(self) -> list[float]:
+        """Strains of the ``output.vtk_frames`` ParaView frames: evenly spaced from 0;
+        the last one sits 1.5 curve intervals below ``test.max_strain`` so that the run
+        (whose last recorded point lies up to one interval below it) reaches it."""
+        n = self.output.vtk_frames
+        if n <= 0:
+            return []
+        top = self.test.max_strain * (1.0 - 1.5 / self.test.output_points)
+        if n == 1:
+            return [0.0]
+        return [float(s) for s in np.linspace(0.0, top, n)]
+
+    def generate_network(self):
+        """Generate the case's (not yet deposited) network."""
+        from fibredyn.network.generate import generate_network
+
+        try:
+            return generate_network(**self.network.generator_kwargs(self.material.density))
+        except ValueError as exc:
+            raise ConfigError(f"network: {exc}") from None
+
+    def to_toml(self) -> str:
+        """The resolved configuration as TOML (every value written out)."""
+        return dumps_config(self)
+
+
+def _construct(cls: type, kw: dict[str, Any], section: str) -> Any:
+    try:
+        return cls(**kw)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{section}: {exc}") from None
+
+
+# ============================================================================ errors
+def _show(v: Any) -> str:
+    """A value as the user wrote it (TOML-ish)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return repr(v) if len(v) <= 60 else repr(v[:57] + "...")
+    if isinstance(v, Mapping):
+        inner = ", ".join(f"{k} = {_show(x)}" for k, x in list(v.items())[:8])
+        return "{" + inner + (", ..." if len(v) > 8 else "") + "}"
+    if isinstance(v, (list, tuple)):
+        inner = ", ".join(_show(x) for x in list(v)[:8])
+        return "[" + inner + (", ..." if len(v) > 8 else "") + "]"
+    if isinstance(v, BaseModel):
+        return _show(v.model_dump())
+    if v is None:
+        return "none"
+    if isinstance(v, float):
+        return f"{v:.12g}"
+    return str(v)
+
+
+def _allowed_keys(loc: tuple) -> list[str] | None:
+    """Allowed keys of the table at ``loc`` (a path of field names)."""
+    model: Any = CaseConfig
+    for part in loc:
+        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+            return None
+        info = model.model_fields.get(part)
+        if info is None:
+            return None
+        model = info.annotation
+        # unwrap Optional / Annotated / Union to a single model class
+        for _ in range(4):
+            args = typing.get_args(model)
+            origin = typing.get_origin(model)
+            if origin is Annotated:
+                model = args[0]
+            elif origin in (Union, types.UnionType):
+                models = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
+                model = models[0] if len(models) == 1 else None
+            else:
+                break
+    if isinstance(model, type) and issubclass(model, BaseModel):
+        return list(model.model_fields)
+    return None
+
+
+_MESSAGES = {
+    "greater_than": "must be > {gt}",
+    "greater_than_equal": "must be >= {ge}",
+    "less_than": "must be < {lt}",
+    "less_than_equal": "must be <= {le}",
+    "finite_number": "must be a finite number",
+    "float_type": "must be a number",
+    "float_parsing": "must be a number",
+    "int_type": "must be an integer",
+    "int_parsing": "must be an integer",
+    "int_from_float": "must be an integer",
+    "bool_type": "must be true or false",
+    "bool_parsing": "must be true or false",
+    "string_type": "must be a string",
+    "list_type": "must be an array",
+    "model_type": "must be a table",
+    "dict_type": "must be a table",
+    "model_attributes_type": "must be a table",
+    "missing": "is required",
+    "literal_error": "allowed: {expected}",
+    "too_short": "must have at least {min_length} item(s)",
+    "too_long": "must have at most {max_length} item(s)",
+    "string_too_short": "must not be empty",
+    "string_too_long": "must have at most {max_length} characters",
+}
+
+
+def _format_one(err: Mapping[str, Any], *, section_prefix: tuple = ()) -> str:
+    loc = tuple(p for p in (section_prefix + tuple(err.get("loc", ()))) if p not in _UNION_TAGS)
+    typ = err.get("type", "")
+    ctx = err.get("ctx") or {}
+    if typ == "fibredyn":
+        path = ".".join(str(p) for p in loc + (ctx.get("field", ""),) if p != "")
+        return f"{path} = {ctx.get('value')}: {ctx.get('allowed')}"
+    path = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in loc).replace(".[", "[")
+    path = path or "<top level>"
+    if typ == "extra_forbidden":
+        allowed = _allowed_keys(tuple(p for p in loc[:-1] if isinstance(p, str)))
+        tail = f"; allowed keys: {', '.join(allowed)}" if allowed else ""
+        return f"{path}: unknown key{tail}"
+    if typ == "missing":
+        return f"{path}: is required"
+    if typ == "fibredyn_union":
+        return f"{path} = {_show(err.get('input'))}: {err.get('msg')}"
+    template = _MESSAGES.get(typ)
+    if template is not None:
+        try:
+            what = template.format(**{k: _show(v) for k, v in ctx.items()})
+        except (KeyError, IndexError, ValueError):
+            what = str(err.get("msg", typ))
+        if typ == "literal_error":
+            what = f"allowed: {ctx.get('expected')}"
+    else:
+        what = str(err.get("msg", typ))
+        if what.startswith("Value error, "):
+            what = what[len("Value error, "):]
+    return f"{path} = {_show(err.get('input'))}: {what}"
+
+
+def format_validation_error(exc: ValidationError, source: str | None = None) -> str:
+    """One line per problem: ``dotted.path = value: what is allowed``."""
+    lines = []
+    for err in exc.errors(include_url=False):
+        line = _format_one(err)
+        if line not in lines:
+            lines.append(line)
+    head = f"invalid configuration{f' {source}' if source else ''} ({len(lines)} problem" \
+           f"{'s' if len(lines) != 1 else ''}):"
+    return "\n".join([head] + ["  " + ln for ln in lines])
+
+
+# ============================================================================ load / dump
+def config_from_dict(data: Any, source: str | None = None) -> CaseConfig:
+    """Validate a nested dict (as read from TOML) into a :class:`CaseConfig`.
+
+    Raises :class:`ConfigError` listing every problem."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"configuration{f' {source}' if source else ''}: must be a table, "
+                          f"got {type(data).__name__}")
+    try:
+        return CaseConfig.model_validate(dict(data))
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, source)) from None
+    except RecursionError:
+        raise ConfigError(f"configuration{f' {source}' if source else ''}: nested too "
+                          "deeply") from None
+
+
+def loads_config(text: str, source: str | None = None) -> CaseConfig:
+    """Parse TOML text into a :class:`CaseConfig` (ConfigError on any problem)."""
+    where = source or "<string>"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"configuration {where}: TOML syntax error: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"configuration {where}: nested too deeply") from None
+    return config_from_dict(data, source)
+
+
+def load_config(path: str | Path) -> CaseConfig:
+    """Read and validate a case configuration file (TOML).
+
+    Missing or unreadable files, TOML syntax errors and invalid values all raise
+    :class:`ConfigError` (the message names the file, each field, value and what is
+    allowed)."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"configuration file {str(p)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ConfigError(f"configuration file {str(p)!r} is a directory") from None
+    except OSError as exc:
+        raise ConfigError(f"configuration file {str(p)!r} cannot be read: "
+                          f"{exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"configuration file {str(p)!r} is not UTF-8 text "
+                          f"(byte {exc.start})") from None
+    return loads_config(text, repr(str(p)))
+
+
+def _to_toml_data(obj: Any) -> Any:
+    """JSON-mode dump with ``None`` written as the string "none"."""
+    if obj is None:
+        return "none"
+    if isinstance(obj, Mapping):
+        return {k: _to_toml_data(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_to_toml_data(v) for v in obj]
+    return obj
+
+
+def dumps_config(cfg: CaseConfig) -> str:
+    """The configuration as TOML text, every value written out (``None`` as "none")."""
+    data = _to_toml_data(cfg.model_dump(mode="python"))
+    head = ("# fibredyn case configuration (resolved: every value written out).\n"
+            "# Units: µm, µs, µg -> mN, GPa, nJ; velocities m/s (= µm/µs); angles degrees.\n")
+    return head + tomli_w.dumps(data)
+
+
+def dump_config(cfg: CaseConfig, path: str | Path) -> None:
+    """Write the resolved configuration to ``path`` atomically."""
+    from fibredyn.io.network_file import atomic_output
+
+    text = dumps_config(cfg)
+    with atomic_output(path, "w") as fh:
+        fh.write(text)
+
+
+# ============================================================================ template
+def _toml_value(v: Any) -> str:
+    if v is None:
+        return '"none"'
+    line = tomli_w.dumps({"v": v}).strip()
+    if line.startswith("[v]") or "\n" in line:  # a table or a long array: inline it
+        return _inline(v)
+    return line.split("=", 1)[1].strip()
+
+
+def _inline(v: Any) -> str:
+    if isinstance(v, Mapping):
+        return "{ " + ", ".join(f"{k} = {_inline(x)}" for k, x in v.items()) + " }"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_inline(x) for x in v) + "]"
+    return _toml_value(v)
+
+
+_SECTION_HEADERS = {
+    "network": "Random network of straight continuous fibres in the x–z cell (y vertical).",
+    "material": "Fibre material, nominal stress vs engineering strain (paper Table 1: PAN).",
+    "section": "Cross-section integration of the solid circular section.",
+    "contact": "Interfibre contact; friction mu = FD + (FS - FD) exp(-DC |v_rel|) (eq. 1).",
+    "deposition": "Fibres pulled down one by one onto the substrate (paper Figs 2-3).",
+    "test": "Frame cut at x = Lx/2, left half clamped, right half pulled (paper Fig. 4).",
+    "output": "Extra outputs of `fibredyn run`.",
+}
+
+
+def _commented(line: str, desc: str, width: int = 100) -> list[str]:
+    """``line  # desc`` if it fits in ``width`` characters, else the comment above."""
+    if not desc:
+        return [line]
+    if len(line) + 4 + len(desc) <= width:
+        return [f"{line}    # {desc}"]
+    return [f"# {desc}", line]
+
+
+def default_config_text(cfg: CaseConfig | None = None) -> str:
+    """A commented TOML template of ``cfg`` (default: the paper's case 2), for
+    ``fibredyn init``. Loading it gives back ``cfg``."""
+    cfg = cfg or CaseConfig()
+    out = [
+        "# fibredyn case configuration",
+        "# Defaults reproduce the seed paper's case 2 (Table 1 material with failure).",
+        "# Units: length µm, time µs, mass µg -> force mN, stress GPa, energy nJ;",
+        "#        velocities m/s (= µm/µs); densities µg/µm³ (1180 kg/m³ = 1.18e-6);",
+        "#        angles in degrees. TOML has no null: write \"none\" to switch an",
+        "#        optional value off; a key left out takes its default.",
+        "",
+        f"name = {_toml_value(cfg.name)}",
+    ]
+    for sec_name in ("network", "material", "section", "contact", "deposition", "test",
+                     "output"):
+        sec = getattr(cfg, sec_name)
+        out += ["", f"# {_SECTION_HEADERS[sec_name]}", f"[{sec_name}]"]
+        for fname, info in type(sec).model_fields.items():
+            v = getattr(sec, fname)
+            desc = info.description or ""
+            if isinstance(v, BaseModel):
+                v = v.model_dump()
+            if v is None:
+                ex = (info.json_schema_extra or {}).get("example") \
+                    if isinstance(info.json_schema_extra, dict) else None
+                shown = _toml_value(ex) if ex is not None else '"none"'
+                out += _commented(f"# {fname} = {shown}", desc)
+                continue
+            out += _commented(f"{fname} = {_toml_value(v)}", desc)
+    return "\n".join(out) + "\n"
+
+
+# ============================================================================ overrides
+#: Overrides that turn any case into the tiny smoke case (:meth:`CaseConfig.smoke`).
+SMOKE_OVERRIDES: dict[str, Any] = {
+    "name": "smoke",
+    "network.cell": [40.0, 40.0],
+    "network.n_fibres": 4,
+    "network.element_length": 2.0,
+    "network.seed": 1,
+    "test.max_strain": 0.25,
+    "test.snapshot_strains": [0.0, 0.1, 0.2],
+    "test.output_points": 60,
+    "output.vtk_frames": 4,
+}
+
+_EXCLUSIVE = [
+    ("network", ("n_fibres", "length_density", "basis_weight")),
+    ("material", ("tangent_modulus", "hardening_table")),
+]
+
+
+def _plain(v: Any) -> Any:
+    """NumPy scalars/arrays and tuples to plain Python (strict validation wants them)."""
+    if isinstance(v, np.ndarray):
+        return _plain(v.tolist())
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, Mapping):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, BaseModel):
+        return v.model_dump()
+    return v
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``"key=value"`` → (key, value), the value read as a TOML value (``12``, ``0.5``,
+    ``true``, ``[50, 50]``, ``{dist = "lognormal", mean = 0.6, std = 0.1}``), else taken
+    as a bare string (``test.load=shear``)."""
+    if "=" not in text:
+        raise ConfigError(f"override {text!r}: expected key=value (e.g. network.n_fibres=12)")
+    key, raw = text.split("=", 1)
+    key, raw = key.strip(), raw.strip()
+    if not key:
+        raise ConfigError(f"override {text!r}: the key is empty")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def apply_overrides(cfg: CaseConfig, overrides: Mapping[str, Any]) -> CaseConfig:
+    """A new, re-validated config with dotted keys replaced
+    (``{"network.n_fibres": 12, "test.velocity": 5.0}``).
+
+    Setting one of an exclusive group (``network.n_fibres`` / ``length_density`` /
+    ``basis_weight``; ``material.tangent_modulus`` / ``hardening_table``) to a value
+    clears the others. Unknown keys and invalid values raise :class:`ConfigError`."""
+    data = cfg.model_dump(mode="python")
+    for key, value in overrides.items():
+        if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
+            raise ConfigError(f"override key {key!r}: expected a dotted name like "
+                              "network.n_fibres")
+        parts = key.split(".")
+        node: Any = data
+        for i, part in enumerate(parts[:-1]):
+            where = ".".join(parts[: i + 1])
+            if not isinstance(node, dict) or part not in node:
+                allowed = list(node) if isinstance(node, dict) else []
+                raise ConfigError(f"override {key}: {where} is not a known table"
+                                  + (f"; allowed: {', '.join(allowed)}" if allowed else ""))
+            if not isinstance(node[part], dict):
+                raise ConfigError(f"override {key}: {where} = {_show(node[part])} is not a "
+                                  f"table; set {where} as a whole (e.g. {where} = "
+                                  "{...})")
+            node = node[part]
+        last = parts[-1]
+        if isinstance(node, dict) and last not in node:
+            allowed = _allowed_keys(tuple(parts[:-1])) or list(node)
+            if last not in allowed:
+                raise ConfigError(f"override {key}: unknown key; allowed keys of "
+                                  f"{'.'.join(parts[:-1]) or 'the top level'}: "
+                                  f"{', '.join(allowed)}")
+        value = _plain(value)
+        if _is_none_str(value):
+            value = None
+        node[last] = value
+        if len(parts) == 2 and value is not None:
+            for sec, group in _EXCLUSIVE:
+                if parts[0] == sec and last in group:
+                    for other in group:
+                        if other != last:
+                            node[other] = None
+    return config_from_dict(data, "(after overrides)")

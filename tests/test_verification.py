@@ -1,0 +1,88 @@
+"""The verification suite (fibredyn.verify): every case as a test, and its CLI.
+
+The whole suite takes ~10 s on one core (after the first Numba compilation), so no
+case is marked slow; cases that share one simulation (free vibration, tension,
+plastic bending, the bent state) run it once per session through verify's cache.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from fibredyn import verify
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _fresh_cache():
+    verify.clear_cache()
+    yield
+    verify.clear_cache()
+
+
+@pytest.mark.parametrize("name", verify.CASE_NAMES)
+def test_case(name):
+    r = verify.run_case(name)
+    assert r.name == name
+    assert math.isfinite(r.rel_error), r.note
+    assert r.passed, (f"{name}: computed {r.computed:.6g} vs reference {r.reference:.6g}, "
+                      f"rel. error {r.rel_error:.3e} > tol {r.tolerance:.1e}; {r.note}")
+
+
+def test_quick_mode_passes_too():
+    results = verify.run_all(quick=True, names=["cantilever_frequency", "elastica_1",
+                                                "tension_break", "objectivity_spin"])
+    assert all(r.passed for r in results), verify.format_table(results, notes=True)
+
+
+def test_required_tolerances():
+    """The tolerances are requirements: guard them against loosening."""
+    tol = {n: None for n in verify.CASE_NAMES}
+    expected = {"axial_wave_speed": 0.02, "cantilever_frequency": 0.02, "elastica_1": 0.015,
+                "elastica_3": 0.015, "elastica_10": 0.015, "circle_rollup": 0.01,
+                "tension_curve": 0.01, "tension_break": 0.01, "plastic_bending_curve": 0.03,
+                "plastic_bending_yield": 0.03, "plastic_bending_plastic": 0.03,
+                "energy_balance": 0.01, "energy_conservation": 0.01,
+                "objectivity_static": 1e-9}
+    for name in expected:
+        tol[name] = verify.run_case(name).tolerance
+        assert tol[name] <= expected[name], name
+
+
+def test_format_table_and_main(capsys, tmp_path, monkeypatch):
+    rs = [verify.CaseResult("a", 1.0, 1.01, 0.01, 0.02, True, "note a"),
+          verify.CaseResult("b", 0.0, 0.5, 0.5, 0.01, False, "note b")]
+    text = verify.format_table(rs, notes=True)
+    head = text.splitlines()[0]
+    for col in ("case", "reference", "computed", "rel. error", "tol", "pass/fail"):
+        assert col in head
+    assert "FAIL" in text and "pass" in text and "note b" in text and "1/2 passed" in text
+
+    out = tmp_path / "r.json"
+    assert verify.main(["--case", "torsion", "--case", "axial_patch", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "torsion" in printed and "2/2 passed" in printed
+    data = json.loads(out.read_text())
+    assert [d["name"] for d in data] == ["torsion", "axial_patch"]
+
+    def bad(quick=False):
+        return verify.CaseResult("torsion", 1.0, 2.0, 1.0, 0.01, False, "forced failure")
+
+    monkeypatch.setattr(verify, "CASES",
+                        [(n, bad if n == "torsion" else f) for n, f in verify.CASES])
+    assert verify.main(["--case", "torsion"]) == 1
+    assert verify.main(["--case", "nope"]) == 2
+    assert verify.main(["--list"]) == 0
+
+
+def test_exception_in_a_case_becomes_a_failed_result(monkeypatch):
+    def boom(quick=False):
+        raise RuntimeError("kaboom")
+
+    monkeypatch.setattr(verify, "CASES", [("x", boom)])
+    r = verify.run_case("x")
+    assert not r.passed and "kaboom" in r.note
+    with pytest.raises(KeyError):
+        verify.run_case("no-such-case")
