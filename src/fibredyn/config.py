@@ -539,8 +539,14 @@ class TestConfig(_Section):
                                  description="stop at this engineering strain")
     stop_at_failure: bool = Field(_d(_TEN, "stop_at_failure", True),
                                   description="also stop once the network has failed")
-    velocity: PosFloat = Field(_d(_TEN, "velocity", 10.0),
-                               description="frame speed, m/s (= µm/µs)")
+    strain_rate: PosFloat = Field(
+        _d(_TEN, "strain_rate", 0.1),
+        description="engineering strain rate, 1/µs (0.1 = 10 m/s on a 100 µm cell)")
+    velocity: PosFloat | None = Field(
+        _d(_TEN, "velocity", None),
+        description="frame speed, m/s (= µm/µs); overrides strain_rate (\"none\" = from "
+                    "strain_rate)",
+        json_schema_extra={"example": 10.0})
     ramp_strain: NonNegFloat = Field(_d(_TEN, "ramp_strain", 0.005),
                                      description="strain over which the speed ramps up")
     damping: NonNegFloat = Field(_d(_TEN, "damping", 0.0),
