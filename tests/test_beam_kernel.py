@@ -270,7 +270,8 @@ def test_return_map_bilinear_after_yield(eps):
     assert abs(s) == pytest.approx(yield_stress(tab, n, al), rel=1e-12)  # on the yield surface
     # compression: odd
     s2, ep2, al2, _ = return_map(E, tab, n, -eps, 0.0, 0.0)
-    assert s2 == pytest.approx(-s, rel=1e-12) and ep2 == pytest.approx(-ep) and al2 == pytest.approx(al)
+    assert s2 == pytest.approx(-s, rel=1e-12)
+    assert ep2 == pytest.approx(-ep) and al2 == pytest.approx(al)
 
 
 def test_return_map_incremental_equals_one_step_and_unloads_elastically():

@@ -159,10 +159,6 @@ def test_prescribed_rigid_spin_keeps_strain_energy():
                                atol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "solver bug: Simulation._rigid_body_velocity sets v = V + W×r, so x += dt·v is a "
-    "first-order (radially growing) rotation while R is rotated exactly; a rigid body "
-    "spun by 3 rad with ω·dt = 2e-3 changes the strain energy by ~30 %"))
 def test_rigid_body_spin_keeps_strain_energy():
     rng = np.random.default_rng(7)
     x_ref = curved_points(rng)
@@ -254,10 +250,6 @@ def test_energy_conserved_random_velocities(vel, rot_vel):
     assert sync < 1e-2
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "solver bug: energy_error compares KE_n (at t_n) with U, W_p, E_c, W_f at x_{n+1} "
-    "(computed by _forces after the position update): a first-order error "
-    "≈ 1.2·safety for high-frequency content (0.06 here), 1.4 at the default safety"))
 def test_energy_error_history_random_velocities():
     rng = np.random.default_rng(0)
     sim, sync = _random_velocity_run(rng.normal(size=(4, 3)) * 0.01,
@@ -266,10 +258,6 @@ def test_energy_error_history_random_velocities():
     assert sim.histories()["energy_error"].max() < 1e-2  # ... the solver's does not
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "solver weakness: Simulation._start takes E0 from state.energy['kinetic'] = 0, so "
-    "velocities set on sim.state before the first step are not in the energy reference "
-    "(energy_error ~ 1; the runaway guard stops the run after 10 steps)"))
 def test_initial_velocity_enters_energy_reference():
     m = Model()
     m.add_fibre(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]), 1.0,
@@ -278,3 +266,39 @@ def test_initial_velocity_enters_energy_reference():
     sim.state.v[:, 1] = 0.01  # rigid translation: nothing deforms
     sim.run(n_steps=100)
     assert sim.energy_error() < 1e-6
+
+
+# ------------------------------------------------------------------ kinetic damping
+def _kinetic_damping_run(safety):
+    """Cantilever L/D = 50 (10 elements) under a suddenly applied dead tip load
+    PL²/EI = 1, settled by kinetic damping for 3 first-mode periods."""
+    from fibredyn import verify_refs as vr
+    from fibredyn.bc import Fixed, PointLoad
+
+    L, D, n = 50.0, 1.0, 10
+    EI = E * math.pi * D**4 / 64
+    m = Model()
+    m.add_fibre(np.array([[0.0, 0.0, 0.0], [L, 0.0, 0.0]]), D,
+                ElastoPlastic.elastic(E, poisson=NU), element_length=L / n)
+    T1 = 1.0 / vr.cantilever_first_frequency(E, 1.18e-6, D, L)
+    sim = Simulation(m, CentralDifference(safety=safety, kinetic_damping=True),
+                     constraints=[Fixed([0])], loads=[PointLoad([n], "y", EI / L**2)],
+                     failure=False, history_every=20)
+    sim.run(t_end=3.0 * T1)
+    return sim, vr.elastica_cantilever_tip(1.0)
+
+
+def test_kinetic_damping_is_dissipative_and_settles():
+    sim, (u_ref, w_ref) = _kinetic_damping_run(safety=0.5)
+    h = sim.histories()
+    # dissipative: KE + U never above the work of the load (1e-3: the histories pair
+    # KE_n with U(x_{n+1}), see test_energy_error_history_random_velocities)
+    assert np.all(h["kinetic"] + h["strain"] <= h["external_work"] * (1 + 1e-3) + 1e-18)
+    assert sim.state.energy["kinetic"] < 1e-12 * sim.state.energy["strain"]
+    w = sim.state.x[-1, 1] / 50.0
+    assert w == pytest.approx(w_ref, rel=5e-3)  # 10 elements: −0.18 % (1/(4n²))
+
+
+def test_kinetic_damping_stable_at_default_safety():
+    sim, (u_ref, w_ref) = _kinetic_damping_run(safety=0.9)
+    assert sim.state.x[-1, 1] / 50.0 == pytest.approx(w_ref, rel=5e-3)

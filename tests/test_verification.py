@@ -26,6 +26,7 @@ def _fresh_cache():
 def test_case(name):
     r = verify.run_case(name)
     assert r.name == name
+    assert r.tolerance == verify.TOLERANCES[name]
     assert math.isfinite(r.rel_error), r.note
     assert r.passed, (f"{name}: computed {r.computed:.6g} vs reference {r.reference:.6g}, "
                       f"rel. error {r.rel_error:.3e} > tol {r.tolerance:.1e}; {r.note}")
@@ -38,17 +39,16 @@ def test_quick_mode_passes_too():
 
 
 def test_required_tolerances():
-    """The tolerances are requirements: guard them against loosening."""
-    tol = {n: None for n in verify.CASE_NAMES}
-    expected = {"axial_wave_speed": 0.02, "cantilever_frequency": 0.02, "elastica_1": 0.015,
+    """The tolerances are requirements of the issue: guard them against loosening."""
+    required = {"axial_wave_speed": 0.02, "cantilever_frequency": 0.02, "elastica_1": 0.015,
                 "elastica_3": 0.015, "elastica_10": 0.015, "circle_rollup": 0.01,
                 "tension_curve": 0.01, "tension_break": 0.01, "plastic_bending_curve": 0.03,
                 "plastic_bending_yield": 0.03, "plastic_bending_plastic": 0.03,
                 "energy_balance": 0.01, "energy_conservation": 0.01,
                 "objectivity_static": 1e-9}
-    for name in expected:
-        tol[name] = verify.run_case(name).tolerance
-        assert tol[name] <= expected[name], name
+    assert set(verify.TOLERANCES) == set(verify.CASE_NAMES)
+    for name, tol in required.items():
+        assert verify.TOLERANCES[name] <= tol, name
 
 
 def test_format_table_and_main(capsys, tmp_path, monkeypatch):

@@ -199,7 +199,7 @@ class VonMisesOrientation(_Section):
     +z) with concentration ``kappa`` (0 = isotropic; angular spread ≈ 1/(2√κ) rad)."""
 
     dist: Literal["von_mises"]
-    angle_deg: float = Field(0.0, description="preferred angle, degrees from +x towards +z")
+    angle_deg: float = Field(default=0.0, description="preferred angle, degrees from +x towards +z")
     kappa: Annotated[float, Field(ge=0, le=1e8)] = Field(
         description="concentration (0 = isotropic)")
 
@@ -273,32 +273,32 @@ class NetworkConfig(_Section):
         default_factory=lambda: [100.0, 100.0], min_length=2, max_length=2,
         description="[Lx, Lz], µm: the cell in the x–z plane (paper: 100 × 100)")
     n_fibres: Annotated[int, Field(ge=1, le=_MAX_FIBRES)] | None = Field(
-        PAPER_N_FIBRES,
+        default=PAPER_N_FIBRES,
         description="number of fibres (exactly one of n_fibres / length_density / "
                     "basis_weight; the paper does not state it)")
     length_density: PosFloat | None = Field(
-        None, description="µm of fibre per µm² of cell", json_schema_extra={"example": 0.2})
+        default=None, description="µm of fibre per µm² of cell", json_schema_extra={"example": 0.2})
     basis_weight: PosFloat | None = Field(
-        None, description="g/m² (uses material.density)", json_schema_extra={"example": 0.05})
+        default=None, description="g/m² (uses material.density)", json_schema_extra={"example": 0.05})
     diameter: DiameterSpec = Field(
-        0.6, description="µm, or {dist = \"lognormal\", mean = 0.6, std = 0.1} "
+        default=0.6, description="µm, or {dist = \"lognormal\", mean = 0.6, std = 0.1} "
                          "(paper: 600 nm)")
     orientation: OrientationSpec = Field(
-        "isotropic",
+        default="isotropic",
         description="\"isotropic\", {dist = \"von_mises\", angle_deg = 0, kappa = 2} or "
                     "{dist = \"table\", angles_deg = [0, 90], weights = [1, 1]}")
     waviness_amplitude: NonNegFloat = Field(
-        0.0, description="in-plane sinusoidal waviness amplitude, µm (0 = straight)")
+        default=0.0, description="in-plane sinusoidal waviness amplitude, µm (0 = straight)")
     waviness_wavelength: PosFloat = Field(
-        20.0, description="waviness wavelength, µm (>= 4 element lengths when wavy)")
+        default=20.0, description="waviness wavelength, µm (>= 4 element lengths when wavy)")
     element_length: PosFloat = Field(
-        PAPER_ELEMENT_LENGTH, description="target beam element length, µm")
+        default=PAPER_ELEMENT_LENGTH, description="target beam element length, µm")
     plane_spacing: PosFloat | None = Field(
-        None, description="vertical spacing of the initial fibre planes, µm "
+        default=None, description="vertical spacing of the initial fibre planes, µm "
                           "(\"none\" = 1.5 × the largest diameter)",
         json_schema_extra={"example": 0.9})
     seed: Annotated[int, Field(ge=0)] = Field(
-        0, description="random seed (same seed, same network, bit for bit)")
+        default=0, description="random seed (same seed, same network, bit for bit)")
 
     @model_validator(mode="before")
     @classmethod
@@ -376,24 +376,24 @@ class MaterialConfig(_Section):
     :mod:`fibredyn.materials`). Defaults: the seed paper's Table 1 (PAN, D = 600 nm)."""
 
     name: Annotated[str, Field(min_length=1, max_length=200)] = Field(
-        _PAN.name, description="label")
-    youngs_modulus: PosFloat = Field(_PAN.youngs_modulus, description="E, GPa")
+        default=_PAN.name, description="label")
+    youngs_modulus: PosFloat = Field(default=_PAN.youngs_modulus, description="E, GPa")
     poisson: Annotated[float, Field(ge=0, lt=0.5)] = Field(
-        _PAN.poisson, description="Poisson's ratio (torsion only; assumed)")
+        default=_PAN.poisson, description="Poisson's ratio (torsion only; assumed)")
     density: PosFloat = Field(
-        _PAN.density, description="µg/µm³ (1180 kg/m³ = 1.18e-6; assumed)")
+        default=_PAN.density, description="µg/µm³ (1180 kg/m³ = 1.18e-6; assumed)")
     yield_stress: Annotated[float, Field(gt=0, allow_inf_nan=True)] = Field(
-        _PAN.yield_stress, description="initial yield stress σ_y, GPa (inf = elastic)")
+        default=_PAN.yield_stress, description="initial yield stress σ_y, GPa (inf = elastic)")
     tangent_modulus: NonNegFloat | None = Field(
-        _PAN.tangent_modulus,
+        default=_PAN.tangent_modulus,
         description="bilinear post-yield slope E_t, GPa, < E (or give hardening_table)")
     hardening_table: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None \
-        = Field(None, max_length=10_000,
+        = Field(default=None, max_length=10_000,
                 description="[[α, σ], ...]: yield stress GPa vs equivalent plastic strain, "
                             "α from 0, σ from yield_stress (instead of tangent_modulus)",
                 json_schema_extra={"example": [[0.0, 0.46307], [0.5, 0.56]]})
     failure_strain: PosFloat | None = Field(
-        _PAN.failure_strain,
+        default=_PAN.failure_strain,
         description="engineering strain at failure (\"none\" = no failure)")
 
     @model_validator(mode="before")
@@ -455,11 +455,11 @@ class SectionConfig(_Section):
     """Cross-section integration of the circular beam section."""
 
     n_rings: Annotated[int, Field(ge=1, le=10)] = Field(
-        _d(_SEC, "n_rings", 3), description="radial Gauss points")
+        default=_d(_SEC, "n_rings", 3), description="radial Gauss points")
     n_angles: Annotated[int, Field(ge=4, le=64)] = Field(
-        _d(_SEC, "n_angles", 12), description="angular points per ring")
+        default=_d(_SEC, "n_angles", 12), description="angular points per ring")
     shear_factor: Annotated[float, Field(gt=0, le=1)] | None = Field(
-        _d(_SEC, "shear_factor", None),
+        default=_d(_SEC, "shear_factor", None),
         description="Timoshenko shear factor (\"none\" = Cowper's 6(1+ν)/(7+6ν))",
         json_schema_extra={"example": 0.9})
 
@@ -473,15 +473,15 @@ class ContactConfig(_Section):
     μ = FD + (FS − FD)·exp(−DC·|v_rel|). The friction also applies during deposition."""
 
     mode: Literal["frictional", "frictionless", "bonded", "none"] = Field(
-        _d(_TEN, "contact", "frictional"),
+        default=_d(_TEN, "contact", "frictional"),
         description="\"frictional\", \"frictionless\", \"bonded\" (welded crossings) or "
                     "\"none\"")
-    fs: NonNegFloat = Field(_d(_FRI, "fs", 1.0), description="static friction coefficient FS")
-    fd: NonNegFloat = Field(_d(_FRI, "fd", 0.7), description="dynamic friction coefficient FD")
-    dc: NonNegFloat = Field(_d(_FRI, "dc", 100.0),
+    fs: NonNegFloat = Field(default=_d(_FRI, "fs", 1.0), description="static friction coefficient FS")
+    fd: NonNegFloat = Field(default=_d(_FRI, "fd", 0.7), description="dynamic friction coefficient FD")
+    dc: NonNegFloat = Field(default=_d(_FRI, "dc", 100.0),
                             description="exponential decay DC, µs/µm (= s/m)")
     penalty_scale: PosFloat = Field(
-        _d(_TEN, "penalty_scale", 1.0), description="factor on the default penalty stiffness")
+        default=_d(_TEN, "penalty_scale", 1.0), description="factor on the default penalty stiffness")
 
     @model_validator(mode="after")
     def _check(self) -> ContactConfig:
@@ -499,28 +499,28 @@ class DepositionConfig(_Section):
     """The deposition stage (:class:`~fibredyn.procedures.deposit.DepositionOptions`)."""
 
     mode: Literal["sequential", "simultaneous"] = Field(
-        _d(_DEP, "mode", "sequential"),
+        default=_d(_DEP, "mode", "sequential"),
         description="\"sequential\" (the paper's: one fibre after the other) or "
                     "\"simultaneous\" (faster variant)")
-    velocity: PosFloat = Field(_d(_DEP, "velocity", 5.0),
+    velocity: PosFloat = Field(default=_d(_DEP, "velocity", 5.0),
                                description="speed of the fibre ends pulled down, m/s")
-    damping: NonNegFloat = Field(_d(_DEP, "damping", 0.5),
+    damping: NonNegFloat = Field(default=_d(_DEP, "damping", 0.5),
                                  description="mass-proportional damping, 1/µs")
-    settle_time: PosFloat = Field(_d(_DEP, "settle_time", 1.0),
+    settle_time: PosFloat = Field(default=_d(_DEP, "settle_time", 1.0),
                                   description="settling after each fibre, µs")
-    final_settle_time: NonNegFloat = Field(_d(_DEP, "final_settle_time", 5.0),
+    final_settle_time: NonNegFloat = Field(default=_d(_DEP, "final_settle_time", 5.0),
                                            description="settling after the last fibre, µs")
     rest_tolerance: PosFloat = Field(
-        _d(_DEP, "rest_tolerance", 1e-3),
+        default=_d(_DEP, "rest_tolerance", 1e-3),
         description="at rest when kinetic energy < this × strain energy")
-    gap: NonNegFloat = Field(_d(_DEP, "gap", 0.05),
+    gap: NonNegFloat = Field(default=_d(_DEP, "gap", 0.05),
                              description="clearance of the rigid pre-lowering, µm")
     target_dt: PosFloat | None = Field(
-        _d(_DEP, "target_dt", None), description="mass scaling time step, µs (\"none\" = off)",
+        default=_d(_DEP, "target_dt", None), description="mass scaling time step, µs (\"none\" = off)",
         json_schema_extra={"example": 1e-3})
     contact_mode: Literal["frictional", "frictionless", "bonded"] = Field(
-        _d(_DEP, "contact_mode", "frictional"), description="contact during deposition")
-    penalty_scale: PosFloat = Field(_d(_DEP, "penalty_scale", 1.0),
+        default=_d(_DEP, "contact_mode", "frictional"), description="contact during deposition")
+    penalty_scale: PosFloat = Field(default=_d(_DEP, "penalty_scale", 1.0),
                                     description="contact penalty factor during deposition")
 
 
@@ -533,30 +533,30 @@ class TestConfig(_Section):
     __test__ = False  # not a pytest test class
 
     load: Literal["tension", "shear", "biaxial"] = Field(
-        _d(_TEN, "load", "tension"),
+        default=_d(_TEN, "load", "tension"),
         description="\"tension\" (the paper's), \"shear\" or \"biaxial\"")
-    max_strain: PosFloat = Field(_d(_TEN, "max_strain", 1.6),
+    max_strain: PosFloat = Field(default=_d(_TEN, "max_strain", 1.6),
                                  description="stop at this engineering strain")
-    stop_at_failure: bool = Field(_d(_TEN, "stop_at_failure", True),
+    stop_at_failure: bool = Field(default=_d(_TEN, "stop_at_failure", True),
                                   description="also stop once the network has failed")
     strain_rate: PosFloat = Field(
-        _d(_TEN, "strain_rate", 0.1),
+        default=_d(_TEN, "strain_rate", 0.1),
         description="engineering strain rate, 1/µs (0.1 = 10 m/s on a 100 µm cell)")
     velocity: PosFloat | None = Field(
-        _d(_TEN, "velocity", None),
+        default=_d(_TEN, "velocity", None),
         description="frame speed, m/s (= µm/µs); overrides strain_rate (\"none\" = from "
                     "strain_rate)",
         json_schema_extra={"example": 10.0})
-    ramp_strain: NonNegFloat = Field(_d(_TEN, "ramp_strain", 0.005),
+    ramp_strain: NonNegFloat = Field(default=_d(_TEN, "ramp_strain", 0.005),
                                      description="strain over which the speed ramps up")
-    damping: NonNegFloat = Field(_d(_TEN, "damping", 0.0),
+    damping: NonNegFloat = Field(default=_d(_TEN, "damping", 0.0),
                                  description="mass-proportional damping, 1/µs")
     target_dt: PosFloat | None = Field(
-        _d(_TEN, "target_dt", None), description="mass scaling time step, µs (\"none\" = off)",
+        default=_d(_TEN, "target_dt", None), description="mass scaling time step, µs (\"none\" = off)",
         json_schema_extra={"example": 1e-3})
     safety: Annotated[float, Field(gt=0, le=1)] = Field(
-        _d(_TEN, "safety", 0.8), description="fraction of the critical time step")
-    failure: bool = Field(_d(_TEN, "failure", True),
+        default=_d(_TEN, "safety", 0.8), description="fraction of the critical time step")
+    failure: bool = Field(default=_d(_TEN, "failure", True),
                           description="fibre breaks at material.failure_strain (case 2) "
                                       "or none (case 1)")
     snapshot_strains: list[NonNegFloat] = Field(
@@ -565,7 +565,7 @@ class TestConfig(_Section):
         description="strains of the structure snapshots (those beyond max_strain are "
                     "skipped)")
     output_points: Annotated[int, Field(ge=10, le=1_000_000)] = Field(
-        _d(_TEN, "output_points", 600), description="points of the force–strain curve")
+        default=_d(_TEN, "output_points", 600), description="points of the force–strain curve")
 
     @model_validator(mode="after")
     def _check(self) -> TestConfig:
@@ -579,12 +579,12 @@ class OutputConfig(_Section):
     """What :func:`fibredyn.case.run_case` writes besides the curve and summary."""
 
     vtk_frames: Annotated[int, Field(ge=0, le=10_000)] = Field(
-        DEFAULT_VTK_FRAMES,
+        default=DEFAULT_VTK_FRAMES,
         description="ParaView frames (fields.pvd), evenly spaced in strain; 0 = none")
-    plots: bool = Field(True, description="write the PNG figures")
-    lsdyna: bool = Field(True, description="write the LS-DYNA deck network.k")
+    plots: bool = Field(default=True, description="write the PNG figures")
+    lsdyna: bool = Field(default=True, description="write the LS-DYNA deck network.k")
     checkpoint_every_us: PosFloat | None = Field(
-        None, description="flush the curve so far to curve.csv every this many µs of "
+        default=None, description="flush the curve so far to curve.csv every this many µs of "
                           "simulated time (\"none\" = only at the end)",
         json_schema_extra={"example": 2.0})
 
@@ -595,7 +595,7 @@ class CaseConfig(_Section):
     ``CaseConfig()`` (the paper's case 2) or :func:`apply_overrides`."""
 
     name: Annotated[str, Field(min_length=1, max_length=200)] = Field(
-        "paper-case-2", description="label of the case")
+        default="paper-case-2", description="label of the case")
     network: NetworkConfig = Field(default_factory=NetworkConfig)
     material: MaterialConfig = Field(default_factory=MaterialConfig)
     section: SectionConfig = Field(default_factory=SectionConfig)
@@ -716,29 +716,46 @@ def _show(v: Any) -> str:
     return str(v)
 
 
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    """Model classes an annotation can hold (through Optional/Union/Annotated)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    out: list[type[BaseModel]] = []
+    origin = typing.get_origin(annotation)
+    if origin is Annotated:
+        return _models_in(typing.get_args(annotation)[0])
+    if origin in (Union, types.UnionType):
+        for a in typing.get_args(annotation):
+            out += _models_in(a)
+    return out
+
+
+_TAG_MODELS: dict[str, type[BaseModel]] = {
+    "<distribution>": DiameterDistribution, "<isotropic>": IsotropicOrientation,
+    "<von_mises>": VonMisesOrientation, "<table>": TableOrientationConfig,
+}
+
+
 def _allowed_keys(loc: tuple) -> list[str] | None:
-    """Allowed keys of the table at ``loc`` (a path of field names)."""
-    model: Any = CaseConfig
+    """Allowed keys of the table at ``loc`` (field names and union tags, as pydantic
+    reports them), or None if it is not a table."""
+    candidates: list[type[BaseModel]] = [CaseConfig]
     for part in loc:
-        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+        if part in _TAG_MODELS:
+            candidates = [_TAG_MODELS[part]]
+            continue
+        if part in _UNION_TAGS or isinstance(part, int):
+            continue
+        nxt: list[type[BaseModel]] = []
+        for m in candidates:
+            info = m.model_fields.get(part)
+            if info is not None:
+                nxt += _models_in(info.annotation)
+        candidates = nxt
+        if not candidates:
             return None
-        info = model.model_fields.get(part)
-        if info is None:
-            return None
-        model = info.annotation
-        # unwrap Optional / Annotated / Union to a single model class
-        for _ in range(4):
-            args = typing.get_args(model)
-            origin = typing.get_origin(model)
-            if origin is Annotated:
-                model = args[0]
-            elif origin in (Union, types.UnionType):
-                models = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
-                model = models[0] if len(models) == 1 else None
-            else:
-                break
-    if isinstance(model, type) and issubclass(model, BaseModel):
-        return list(model.model_fields)
+    if len(candidates) == 1:
+        return list(candidates[0].model_fields)
     return None
 
 
@@ -779,7 +796,8 @@ def _format_one(err: Mapping[str, Any], *, section_prefix: tuple = ()) -> str:
     path = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in loc).replace(".[", "[")
     path = path or "<top level>"
     if typ == "extra_forbidden":
-        allowed = _allowed_keys(tuple(p for p in loc[:-1] if isinstance(p, str)))
+        raw = tuple(section_prefix) + tuple(err.get("loc", ()))
+        allowed = _allowed_keys(raw[:-1])
         tail = f"; allowed keys: {', '.join(allowed)}" if allowed else ""
         return f"{path}: unknown key{tail}"
     if typ == "missing":

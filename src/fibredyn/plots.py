@@ -123,7 +123,7 @@ def _break_strains(breaks: Any) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- snapshots
 def snapshots_figure(snapshots: Sequence[Mapping[str, Any]], conn: np.ndarray,
-                     radius: np.ndarray, cell: Sequence[float], *,
+                     radius: np.ndarray, cell: Any, *,
                      max_panels: int = 6, title: str | None = None) -> Figure:
     """Planar (x–z) structure at each snapshot strain, as the paper's Figs 5–6.
 
@@ -147,9 +147,9 @@ def snapshots_figure(snapshots: Sequence[Mapping[str, Any]], conn: np.ndarray,
         if snaps else np.zeros(0)
     vmax = float(np.max(np.abs(vals))) if vals.size else 1.0
     vmax = vmax if vmax > 0 else 1.0
-    norm = Normalize(-vmax, vmax) if vals.size and vals.min() < -0.05 * vmax \
-        else Normalize(0.0, vmax)
-    cmap = "coolwarm" if norm.vmin < 0 else "viridis"
+    signed = bool(vals.size and vals.min() < -0.05 * vmax)
+    norm = Normalize(-vmax, vmax) if signed else Normalize(0.0, vmax)
+    cmap = "coolwarm" if signed else "viridis"
     xs = [np.asarray(s["x"], dtype=np.float64) for s in snaps]
     if xs:
         allx = np.concatenate([x[:, 0] for x in xs] + [np.array([0.0, lx])])

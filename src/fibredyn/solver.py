@@ -26,7 +26,7 @@ from .elements.beam import BeamForces
 from .elements.section import CircularSection
 from .errors import InstabilityError
 from .model import Model
-from .rotations import update_rotations
+from .rotations import rotvec_to_matrix, update_rotations
 
 #: axial-wave transit times of a fibre that group its erosions into one break event
 BREAK_WINDOW = 10.0
@@ -248,7 +248,12 @@ class Simulation:
         self.physical_mass = float(b.element_masses().sum())
         self.added_mass = float((b.element_masses() * (ms - 1.0)).sum())
         self.dt_crit = float(dt_e.min())
-        self.dt = self.integrator.time_step(self.dt_crit)
+        if self.integrator.kinetic_damping and self.integrator.dt is None:
+            # resets at kinetic-energy peaks pump energy into the highest modes when
+            # ω·dt is close to 2: kinetic damping runs at safety <= 0.7
+            self.dt = min(self.integrator.safety, 0.7) * self.dt_crit
+        else:
+            self.dt = self.integrator.time_step(self.dt_crit)
 
     def _setup_constraints(self) -> None:
         names = []
@@ -405,7 +410,11 @@ class Simulation:
         if W[0] == 0.0 and W[1] == 0.0 and W[2] == 0.0:
             s.v[nodes] = V
         else:
-            s.v[nodes] = V + np.cross(W, r)
+            # exact rigid rotation of the offsets over the step (not V + W × r, which
+            # would stretch the body by √(1 + (ω dt)²) per step)
+            Q = np.empty((3, 3))
+            rotvec_to_matrix(W[0] * dt, W[1] * dt, W[2] * dt, Q)
+            s.v[nodes] = V + (r @ Q.T - r) / dt
         s.w[nodes] = W
         c._c = c._c + dt * V
 
@@ -418,6 +427,10 @@ class Simulation:
         np.add.at(self._break_window, self.model.fibre, BREAK_WINDOW * t_el)
         self._last_break: dict[int, dict] = {}
         self._forces()
+        st = self.state
+        # initial velocities written into the state count as initial kinetic energy
+        st.energy["kinetic"] = half_kinetic_energy(st.v, st.w, self.m, self.J)
+        self._save_potentials()
         self._prev_active = self.state.es["active"].copy()
         self._e0 = self.total_energy_now()
         self._record_history(force=True)
@@ -437,11 +450,15 @@ class Simulation:
         velocity_update(s.v, s.w, s.f_int, s.f_con, s.f_ext, self.m, self.J, dt, integ.damping,
                         v0, w0)
         self._apply_constraints(s.t, dt)
+        removed = 0.0
         if integ.kinetic_damping:
             ke_half = half_kinetic_energy(s.v, s.w, self.m, self.J)
             if ke_half < self._ke_half_prev:
                 free_v = ~self.cmask[:, :3]
                 free_w = ~self.cmask[:, 3:]
+                # energy taken out by the reset, Σ m (v_pred − 0)·(v⁻ + 0)/2
+                removed = 0.5 * float(np.sum(self.m[:, None] * s.v * v0 * free_v)
+                                      + np.sum(self.J[:, None] * s.w * w0 * free_w))
                 s.v[free_v] = 0.0
                 s.w[free_w] = 0.0
                 ke_half = half_kinetic_energy(s.v, s.w, self.m, self.J)
@@ -454,7 +471,7 @@ class Simulation:
         en["contact_work"] += dWc
         en["external_work"] += dWe
         en["reaction_work"] += dWr
-        en["damping_work"] += dWd
+        en["damping_work"] += dWd + removed
         en["kinetic"] = ke
         for g in range(len(self.constraints)):
             if self._g_kind[g] == 1:
@@ -466,6 +483,7 @@ class Simulation:
         update_rotations(s.R, s.w, dt)
         s.t += dt
         s.step += 1
+        self._save_potentials()
         nf = self._forces()
         if nf:
             self._record_breaks(self._prev_active)
@@ -515,10 +533,17 @@ class Simulation:
         return self
 
     # ------------------------------------------------------------------ guards
-    def total_energy_now(self) -> float:
+    def _save_potentials(self) -> None:
+        """Keep the potential terms at x_n before the forces move on to x_{n+1}, so that
+        the balance pairs them with the kinetic energy and works of the same instant."""
         e = self.state.energy
-        return (e["kinetic"] + e["strain"] + e["plastic_work"] + e["contact_stored"]
-                + e["friction_work"] + e["damping_work"] - e["external_work"]
+        self._pot = (e["strain"], e["plastic_work"], e["contact_stored"], e["friction_work"])
+
+    def total_energy_now(self) -> float:
+        """KE + U + W_p + E_c + W_f + W_d − W_ext − W_r at the last completed step."""
+        e = self.state.energy
+        U, Wp, Ec, Wf = self._pot
+        return (e["kinetic"] + U + Wp + Ec + Wf + e["damping_work"] - e["external_work"]
                 - e["reaction_work"])
 
     def energy_error(self) -> float:

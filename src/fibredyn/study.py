@@ -85,6 +85,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import difflib
+import inspect
 import itertools
 import json
 import math
@@ -93,14 +94,17 @@ import pickle
 import re
 import socket
 import sys
+import textwrap
+import threading
 import time
 import tomllib
 import traceback
 import types
 import typing
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -144,8 +148,8 @@ _RUN_SPEC_FILE = "study_run.json"
 _RUN_STATUS_FILE = "study_status.json"
 _PLAN_FILE = "study.json"
 _LOCK_FILE = ".sweep.lock"
-_FIXED_COLUMNS = ("run_id", "point", "seed", "status", "error", "wall_s")
-_KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)+$")
+_FIXED_COLUMNS = ("run_id", "point", "seed", "status", "error", "wall_s", "warnings")
+_KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 
 
 # ============================================================================ helpers
@@ -198,6 +202,14 @@ def _label_value(value: Any) -> str:
     return str(v)
 
 
+def _cell_label(value: Any) -> str:
+    """Label of a table cell (JSON text of a table value is read back first)."""
+    if isinstance(value, str) and value[:1] in "{[":
+        with contextlib.suppress(ValueError):
+            return _label_value(json.loads(value))
+    return _label_value(value)
+
+
 def _table_value(value: Any) -> Any:
     """A table cell: scalars as they are, anything else as canonical JSON text."""
     v = _jsonable(value)
@@ -227,7 +239,7 @@ def _read_json(path: Path) -> Any:
 
 
 def _now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def _one_line(exc: BaseException, limit: int = 500) -> str:
@@ -702,6 +714,43 @@ def _complete_outputs(run_dir: Path, result: Any) -> None:
         _write_json(run_dir / "manifest.json", {"finished": True, "written_by": "fibredyn.study"})
 
 
+@contextlib.contextmanager
+def _captured_warnings(into: list[str], enabled: bool) -> Iterable[None]:
+    """Collect warnings of a run (they go to study_status.json and the table instead
+    of scrolling through the progress bar). Not in Dask worker threads: the warnings
+    machinery is process-global."""
+    if not enabled:
+        yield
+        return
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        try:
+            yield
+        finally:
+            for w in rec:
+                text = f"{w.category.__name__}: {w.message}"
+                if text not in into:
+                    into.append(text)
+
+
+def _call_run_fn(run_fn: Callable[..., Any], config: Any, rd: Path) -> Any:
+    """``run_fn(config, rd, progress=False)``; a folder left by an earlier attempt is
+    resumed (``resume=True``: run_case reuses a finished deposition) when the run
+    function supports it."""
+    try:
+        accepts_resume = "resume" in inspect.signature(run_fn).parameters
+    except (TypeError, ValueError):
+        accepts_resume = False
+    if accepts_resume and (rd / "manifest.json").exists():
+        try:
+            return run_fn(config, rd, progress=False, resume=True)
+        except ConfigError as exc:
+            if not str(exc).startswith("resume"):
+                raise
+            # the earlier attempt's files cannot be reused: start from scratch
+    return run_fn(config, rd, progress=False)
+
+
 def _run_one(run_id: str, config: Any, run_dir: str, run_fn: Callable[..., Any],
              threads: int | None = None) -> dict[str, Any]:
     """Run one case into ``run_dir`` and record its status there; never raises for a
@@ -711,14 +760,17 @@ def _run_one(run_id: str, config: Any, run_dir: str, run_fn: Callable[..., Any],
     with contextlib.suppress(FileNotFoundError):
         (rd / "error.txt").unlink()
     status: dict[str, Any] = {"run_id": run_id, "status": "running", "host": socket.gethostname(),
-                              "pid": os.getpid(), "started": _now()}
+                              "pid": os.getpid(), "started": _now(), "started_ts": time.time()}
     _write_json(rd / _RUN_STATUS_FILE, status)
     prev = None
     if threads and not _IN_POOL_WORKER:
         prev = _limit_numba_threads(threads, import_it=True)
     t0 = time.perf_counter()
+    caught: list[str] = []
     try:
-        result = run_fn(config, rd, progress=False)
+        with _captured_warnings(caught, enabled=_IN_POOL_WORKER or threading.current_thread()
+                                is threading.main_thread()):
+            result = _call_run_fn(run_fn, config, rd)
         _complete_outputs(rd, result)
         if not _manifest_finished(rd):
             raise FibredynError("the run returned but its manifest.json does not say "
@@ -736,6 +788,8 @@ def _run_one(run_id: str, config: Any, run_dir: str, run_fn: Callable[..., Any],
                 import numba
 
                 numba.set_num_threads(prev)
+    if caught:
+        status["warnings"] = caught
     status.update(ended=_now(), wall_s=round(time.perf_counter() - t0, 3))
     with contextlib.suppress(OSError):
         _write_json(rd / _RUN_STATUS_FILE, status)
@@ -759,7 +813,7 @@ class StudyResult:
     table : one row per run (:func:`collect`); summary : :func:`aggregate` of it.
     n_run : runs executed now; n_skipped : already finished before (resume);
     failed : run id → error message for the runs that failed now.
-    files : the report files written.
+    files : the report files written; report : the :class:`ReportResult`.
     """
 
     study: Study
@@ -775,6 +829,7 @@ class StudyResult:
     wall_s: float
     files: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    report: Any = None
 
     @property
     def ok(self) -> bool:
@@ -866,10 +921,14 @@ def run_study(study: Study, out_dir: str | os.PathLike, workers: int | None = No
         workers > 1 (it is pickled).
     threads_per_worker : Numba threads per run (default 1 with a pool or Dask,
         unchanged in-process).
-    experiment : measured curves (CSV paths) for the report's comparison.
+    experiment : measured curves (CSV paths or Curve objects) for the report's
+        comparison; read before any run starts.
+    make_report : rebuild tables and plots at the end (:func:`report`); without it
+        only ``results.csv``/``.parquet`` are written.
     max_pool_restarts : when a worker process dies (out of memory, a crash), the runs
-        it took down are retried in a new pool up to this many times, then recorded
-        as failed.
+        it took down are retried (those that had started: one at a time, to find the
+        culprit); a run whose worker died more than this many times is recorded as
+        failed.
 
     A failing run is recorded (``runs/<id>/error.txt``, status "failed") and the
     others go on. The tables and plots are rebuilt from the run folders at the end
@@ -887,6 +946,13 @@ def run_study(study: Study, out_dir: str | os.PathLike, workers: int | None = No
     if scheduler is not None and workers is not None:
         raise ConfigError("workers and scheduler exclude each other: with a Dask scheduler "
                           "the cluster's workers run the study")
+    if isinstance(max_pool_restarts, bool) or not isinstance(max_pool_restarts, int) \
+            or max_pool_restarts < 0:
+        raise ConfigError(f"max_pool_restarts = {max_pool_restarts!r}: must be an integer >= 0")
+    if experiment is not None:  # a bad curve file fails before anything runs
+        from .experiment import load_curves
+
+        experiment = load_curves(experiment)
     specs = study.runs()
     out = Path(out_dir)
     try:
@@ -925,7 +991,7 @@ def run_study(study: Study, out_dir: str | os.PathLike, workers: int | None = No
                 pass
             elif scheduler is not None:
                 _run_dask(pending, runs_dir, run_fn, scheduler,
-                          1 if threads_per_worker is None else threads_per_worker, note)
+                          1 if threads_per_worker is None else threads_per_worker, note, notes)
             else:
                 n_workers = min(_local_cores() if workers is None else workers, len(pending))
                 if n_workers <= 1:
@@ -941,20 +1007,21 @@ def run_study(study: Study, out_dir: str | os.PathLike, workers: int | None = No
                 bar.close()
 
     files: list[Path] = []
-    table = summary = None
+    table = summary = rep = None
     if make_report:
         rep = report(out, experiment=experiment)
         table, summary, files = rep.table, rep.summary, rep.files
         notes.extend(rep.notes)
     else:
-        table = collect(out, write=False)
+        table = collect(out, write=True)
         summary = aggregate(table)
     n_finished = int((table["status"] == "finished").sum()) if len(table) else 0
     n_failed = int((table["status"] == "failed").sum()) if len(table) else 0
     return StudyResult(study=study, out_dir=out, table=table, summary=summary,
                        n_runs=len(specs), n_run=n_run, n_skipped=n_skipped,
                        n_finished=n_finished, n_failed=n_failed, failed=failed,
-                       wall_s=time.perf_counter() - t_start, files=files, notes=notes)
+                       wall_s=time.perf_counter() - t_start, files=files, notes=notes,
+                       report=rep)
 
 
 @contextlib.contextmanager
@@ -983,20 +1050,34 @@ def _run_pool(pending: list[RunSpec], runs_dir: Path, run_fn, n_workers: int, th
         raise ConfigError(f"run_fn {run_fn!r} cannot be sent to worker processes ({exc}); "
                           "use a module-level function, or workers=1") from None
     ctx = mp.get_context("spawn")
-    todo = list(pending)
-    restarts = 0
     tv = str(threads)
-    while todo:
+    # A worker that dies (out of memory, a crash in compiled code) breaks the whole
+    # pool and every run in it. Runs that had not started are innocent and go back
+    # to the queue; runs that had started are suspects and are retried one at a time
+    # (a one-worker pool), where a death names the culprit. A culprit is recorded as
+    # failed after max_restarts + 1 deaths.
+    todo = list(pending)
+    suspects: list[RunSpec] = []
+    deaths: dict[str, int] = {}
+    while todo or suspects:
+        isolate = bool(suspects)
+        batch = suspects if isolate else todo
+        if isolate:
+            suspects = []
+        else:
+            todo = []
+        round_start = time.time()
         broken: list[RunSpec] = []
         # children inherit the environment at start: Numba reads its thread count
         # when it is first imported there
         with _env(NUMBA_NUM_THREADS=tv, OMP_NUM_THREADS=tv, OPENBLAS_NUM_THREADS=tv,
                   MKL_NUM_THREADS=tv):
-            ex = ProcessPoolExecutor(max_workers=min(n_workers, len(todo)), mp_context=ctx,
-                                     initializer=_init_worker, initargs=(threads,))
+            ex = ProcessPoolExecutor(max_workers=1 if isolate else min(n_workers, len(batch)),
+                                     mp_context=ctx, initializer=_init_worker,
+                                     initargs=(threads,))
             try:
                 futs = {ex.submit(_run_one, s.run_id, s.config, str(runs_dir / s.run_id),
-                                  run_fn, threads): s for s in todo}
+                                  run_fn, threads): s for s in batch}
             except BaseException:
                 ex.shutdown(wait=False, cancel_futures=True)
                 raise
@@ -1016,22 +1097,30 @@ def _run_pool(pending: list[RunSpec], runs_dir: Path, run_fn, n_workers: int, th
             ex.shutdown(wait=False, cancel_futures=True)
             raise
         ex.shutdown(wait=True)
-        todo = []
-        for spec in broken:
-            if _manifest_finished(runs_dir / spec.run_id):
-                note(_read_json(runs_dir / spec.run_id / _RUN_STATUS_FILE)
-                     or {"run_id": spec.run_id, "status": "finished"})
+        for spec in sorted(broken, key=lambda sp: sp.run_id):
+            rd = runs_dir / spec.run_id
+            if _manifest_finished(rd):
+                note(_read_json(rd / _RUN_STATUS_FILE) or {"run_id": spec.run_id,
+                                                           "status": "finished"})
+                continue
+            st = _read_json(rd / _RUN_STATUS_FILE) or {}
+            started = st.get("status") == "running" and \
+                float(st.get("started_ts") or 0.0) >= round_start - 1.0
+            if not started:
+                (suspects if isolate else todo).append(spec)
+            elif not isolate:
+                suspects.append(spec)
             else:
-                todo.append(spec)
-        if todo:
-            restarts += 1
-            if restarts > max_restarts:
-                msg = ("a worker process died while this run was queued or running (out of "
-                       f"memory, or a crash in compiled code) {restarts} times; rerun the "
-                       "study to retry it")
-                for spec in todo:
-                    note(_record_failure(runs_dir / spec.run_id, spec.run_id, msg))
-                return
+                deaths[spec.run_id] = deaths.get(spec.run_id, 0) + 1
+                if deaths[spec.run_id] > max_restarts:
+                    n = deaths[spec.run_id]
+                    note(_record_failure(
+                        rd, spec.run_id,
+                        f"its worker process died while running it ({n} time"
+                        f"{'s' if n > 1 else ''}: out of memory, or a crash in compiled "
+                        "code); rerun the study to retry it"))
+                else:
+                    suspects.append(spec)
 
 
 def _dask_client(scheduler: Any):
@@ -1054,12 +1143,20 @@ def _dask_client(scheduler: Any):
 
 
 def _run_dask(pending: list[RunSpec], runs_dir: Path, run_fn, scheduler: Any, threads: int,
-              note: Callable[[dict], None]) -> None:
+              note: Callable[[dict], None], notes: list[str]) -> None:
     from dask.distributed import as_completed
 
     client, owned = _dask_client(scheduler)
     futs = {}
     try:
+        with contextlib.suppress(Exception):
+            per_worker = client.nthreads()
+            if per_worker and max(per_worker.values()) > 1:
+                notes.append(
+                    f"Dask workers have up to {max(per_worker.values())} threads, so several "
+                    "runs share one process (each limited to "
+                    f"{threads} Numba thread(s)); for isolated runs start the workers with "
+                    "--nthreads 1 (Numba's workqueue threading layer is not thread-safe)")
         for s in pending:
             f = client.submit(_run_one, s.run_id, s.config, str(runs_dir / s.run_id),
                               run_fn, threads, pure=False, key=f"fibredyn-run-{s.run_id}-"
@@ -1124,7 +1221,9 @@ def _plan_of(out: Path) -> dict[str, Any] | None:
 def collect(out_dir: str | os.PathLike, write: bool = True) -> Any:
     """One row per run of the study in ``out_dir``, rebuilt from the run folders:
     run_id, point, seed, every study parameter (dotted names), status ("finished",
-    "failed", "incomplete", "pending"), error, wall_s, then every summary.json metric.
+    "failed", "incomplete", "pending"), error, wall_s (the run's own time), warnings
+    (those the run emitted, e.g. not quasi-static), then every summary.json metric
+    (nested tables flattened with ``_``).
 
     With ``write``: ``results.csv`` and, when pyarrow is importable,
     ``results.parquet`` (``df.attrs["parquet"]`` says which)."""
@@ -1156,7 +1255,9 @@ def collect(out_dir: str | os.PathLike, write: bool = True) -> Any:
         status, error = _run_status(rd)
         st = _read_json(rd / _RUN_STATUS_FILE) or {}
         row.update(status=status, error=error,
-                   wall_s=st.get("wall_s") if status == "finished" else None)
+                   wall_s=st.get("wall_s") if status == "finished" else None,
+                   warnings="; ".join(st.get("warnings") or []) or None
+                   if status == "finished" else None)
         if status == "finished":
             metrics = _flat_metrics(_read_json(rd / "summary.json") or {})
             for k in metrics:
@@ -1166,7 +1267,8 @@ def collect(out_dir: str | os.PathLike, write: bool = True) -> Any:
         rows.append(row)
     metric_order = [m for m in TABLE_METRICS if m in metric_order] + \
                    [m for m in metric_order if m not in TABLE_METRICS and m not in _FIXED_COLUMNS]
-    cols = ["run_id", "point", "seed", *params, "status", "error", "wall_s", *metric_order]
+    cols = ["run_id", "point", "seed", *params, "status", "error", "wall_s", "warnings",
+            *metric_order]
     df = pd.DataFrame(rows, columns=cols)
     for c in params + metric_order:  # one type per column (Parquet needs it)
         vals = [v for v in df[c] if v is not None and not (isinstance(v, float) and math.isnan(v))]
@@ -1243,7 +1345,7 @@ def format_table(agg: Any, metrics: Sequence[str] = ("max_force_mN", "total_fail
     heads = ["point", *by, "runs", *metrics]
     lines = []
     for _, r in agg.iterrows():
-        cells = [str(r.get("point", "")), *[_label_value(r[b]) for b in by],
+        cells = [str(r.get("point", "")), *[_cell_label(r[b]) for b in by],
                  f"{r['n_finished']}/{r['n_runs']}"]
         for m in metrics:
             mu, sd, n = r.get(f"{m}_mean"), r.get(f"{m}_std"), r.get(f"{m}_count", 0)
@@ -1299,13 +1401,11 @@ def mean_curve(curves: Sequence[Any], failed: Sequence[bool] | None = None, n: i
         if failed[i]:
             ys[i, grid > s[-1]] = 0.0
     count = np.sum(np.isfinite(ys), axis=0)
-    with np.errstate(invalid="ignore"), contextlib.suppress(RuntimeWarning):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            mean = np.nanmean(ys, axis=0)
-            std = np.where(count > 1, np.nanstd(ys, axis=0, ddof=1), 0.0)
+    safe = np.where(np.isfinite(ys), ys, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(count > 0, safe.sum(axis=0) / np.maximum(count, 1), np.nan)
+        dev = np.where(np.isfinite(ys), ys - mean, 0.0)
+        std = np.where(count > 1, np.sqrt((dev * dev).sum(axis=0) / np.maximum(count - 1, 1)), 0.0)
     return {"strain": grid, "mean": mean, "std": std, "count": count}
 
 
@@ -1336,7 +1436,7 @@ def plot_curves(curves: Sequence[Any], path: str | os.PathLike, title: str = "")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     if title:
-        ax.set_title(title, fontsize=9)
+        ax.set_title(textwrap.fill(title, 80), fontsize=8)
     if 0 < len(curves) <= 12:
         ax.legend(fontsize=7, frameon=False)
     fig.tight_layout()
@@ -1358,7 +1458,7 @@ def plot_mean_curve(mc: Mapping[str, np.ndarray], path: str | os.PathLike, title
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, frameon=False)
     if title:
-        ax.set_title(title, fontsize=9)
+        ax.set_title(textwrap.fill(title, 80), fontsize=8)
     fig.tight_layout()
     return _save(fig, Path(path))
 
@@ -1385,7 +1485,7 @@ def plot_metric_vs_param(agg: Any, param: str, path: str | os.PathLike,
         ax = fig.add_subplot(nrow, ncol, im + 1)
         for key, g in groups:
             key = key if isinstance(key, tuple) else (key,)
-            label = ", ".join(f"{o}={_label_value(k)}" for o, k in zip(others, key, strict=True))
+            label = ", ".join(f"{o}={_cell_label(k)}" for o, k in zip(others, key, strict=True))
             if numeric:
                 g = g.sort_values(param)
                 x = g[param].astype(float).to_numpy()
@@ -1399,13 +1499,18 @@ def plot_metric_vs_param(agg: Any, param: str, path: str | os.PathLike,
                         marker="o", ms=4, capsize=3, lw=1, label=label or None)
         if not numeric:
             ax.set_xticks(range(len(xs_all)))
-            ax.set_xticklabels([_label_value(x) for x in xs_all], fontsize=7, rotation=15)
+            ax.set_xticklabels([textwrap.fill(_cell_label(x), 22) for x in xs_all], fontsize=7)
         ax.set_xlabel(param, fontsize=8)
         ax.set_ylabel(m, fontsize=8)
         ax.grid(alpha=0.3)
-        if im == 0 and others and len(groups) <= 8:
-            ax.legend(fontsize=6, frameon=False)
-    fig.tight_layout()
+    bottom = 0.0
+    if others and len(groups) <= 12:
+        handles, labels = fig.axes[0].get_legend_handles_labels()
+        ncol = 2 if len(handles) > 3 else 1
+        fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=7, frameon=False)
+        bottom = min(0.35, (0.035 * math.ceil(len(handles) / ncol) + 0.02) * 2 / nrow)
+    fig.suptitle(f"metrics vs {param} (mean ± 1 std)", fontsize=10)
+    fig.tight_layout(rect=(0, bottom, 1, 1))
     return _save(fig, Path(path))
 
 
@@ -1447,7 +1552,7 @@ def report(out_dir: str | os.PathLike, experiment: Any = None) -> ReportResult:
     table = collect(out, write=True)
     files = [out / "results.csv"]
     notes: list[str] = []
-    if table.attrs.get("parquet", "").startswith("not written"):
+    if str(table.attrs.get("parquet") or "").startswith("not written"):
         notes.append(f"results.parquet {table.attrs['parquet']}")
     else:
         files.append(out / "results.parquet")
@@ -1522,10 +1627,10 @@ def _cli_errors(fn: Callable[[], int]) -> int:
         return 130
 
 
-def sweep_main(argv: Sequence[str] | None = None) -> int:
+def sweep_main(argv: Sequence[str] | None = None, run_fn: Callable[..., Any] | None = None) -> int:
     """``fibredyn sweep STUDY -o DIR [--workers N] [--scheduler ADDRESS]
     [--experiment CSV ...]``. Exit 0: all runs finished; 1: some runs failed (listed);
-    2: bad input (message, no traceback)."""
+    2: bad input (message, no traceback). ``run_fn`` replaces run_case (tests)."""
     ap = argparse.ArgumentParser(
         prog="fibredyn sweep",
         description="Run a study (realizations and parameter grid) into DIR; rerun to resume.")
@@ -1543,18 +1648,26 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     def go() -> int:
+        from .experiment import load_curves
+
         study = load_study(args.study)
+        exp = load_curves(args.experiment) if args.experiment else None  # fail before running
         n = len(study.runs())
         print(f"study {study.name!r}: {len(study.points)} point(s) × {len(study.seeds)} "
               f"seed(s) = {n} run(s) -> {args.out}", file=sys.stderr)
         res = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler,
                         progress=not args.no_progress, threads_per_worker=args.threads_per_worker,
-                        experiment=args.experiment or None)
-        rep_text = ReportResult(res.out_dir, res.table, res.summary, files=res.files,
-                                notes=res.notes)
-        if args.experiment:
-            rep_text = report(res.out_dir, experiment=args.experiment)
+                        experiment=exp, run_fn=run_fn)
+        rep_text = res.report or ReportResult(res.out_dir, res.table, res.summary,
+                                              files=res.files, notes=res.notes)
         print(rep_text.text())
+        for extra in res.notes:
+            if extra not in rep_text.notes:
+                print(extra)
+        if len(res.table) and res.table["warnings"].notna().any():
+            n_w = int(res.table["warnings"].notna().sum())
+            print(f"\n{n_w} run(s) emitted warnings (column 'warnings' of "
+                  f"{res.out_dir / 'results.csv'})")
         print(f"\n{res.n_finished}/{res.n_runs} runs finished ({res.n_skipped} from before, "
               f"{res.n_run} run now, {res.wall_s:.1f} s); {res.n_failed} failed. Output: {res.out_dir}")
         if res.n_failed:
@@ -1581,7 +1694,7 @@ def report_main(argv: Sequence[str] | None = None) -> int:
         rep = report(args.dir, experiment=args.experiment or None)
         print(rep.text())
         counts = rep.table["status"].value_counts().to_dict() if len(rep.table) else {}
-        print(f"\nruns: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
+        print("\nruns: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
         print("written: " + ", ".join(p.name for p in rep.files))
         return 0
 

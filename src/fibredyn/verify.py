@@ -6,7 +6,13 @@ conditions of :mod:`fibredyn.bc`) and compares one number with a closed-form or
 semi-analytic reference of :mod:`fibredyn.verify_refs`. A case returns a
 :class:`CaseResult`; :func:`run_all` runs the list :data:`CASES`,
 :func:`format_table` prints them and :func:`main` is the ``fibredyn verify``
-command (exit code 1 if any case fails).
+command (exit code 1 if any case fails). Cases that read one simulation share it
+through a cache (:func:`clear_cache`); the kernels run on one thread
+(:func:`single_thread`). The whole suite takes ~10 s after the Numba compilation.
+
+Initial conditions: a case that starts from a deformed shape writes
+``sim.state.x`` / ``sim.state.R`` before the first step (the solver has no
+initial-condition API); the strain energy of that state is in the energy reference.
 
 Units: µm, µs, µg → mN, GPa, nJ; frequencies in MHz, speeds in µm/µs (= m/s).
 
@@ -24,9 +30,9 @@ tension_curve             F/A vs ε of a PAN (Table 1) fibre vs bilinear law    
 tension_break             strain at the break vs ε_f = 0.726                           1 %
 plastic_bending_curve     M(κ) of an elastic–perfectly plastic circle vs exact          3 %
 plastic_bending_yield     M at κ_y vs M_y = σ_y πD³/32                                 3 %
-plastic_bending_plastic   M at κ = 20 κ_y vs M_p = σ_y D³/6                             3 %
-energy_balance            max energy-balance error, free vibration, 10 periods          1 %
-energy_conservation       max |KE + U − E0| / E0 over the same run                      1 %
+plastic_bending_plastic   M at κ = 19 κ_y vs M_p = σ_y D³/6                             3 %
+energy_balance            max histories()['energy_error'], free vibration, 10 periods  1 %
+energy_conservation       max |KE_n + U(x_n) − E0| / E0 over the same run, every step  1 %
 objectivity_static        internal forces after a rigid rotation vs rotated forces     1e-9
 objectivity_spin          strain-energy drift under a prescribed rigid spin            1e-8
 torsion                   tip twist vs TL/GJ                                           1 %
@@ -52,13 +58,37 @@ from .bc import Fixed, NodalMotion, PointLoad
 from .elements.section import CircularSection
 from .materials import ElastoPlastic, pan_table1
 from .model import Model
-from .solver import CentralDifference, MassOptions, Simulation
+from .solver import CentralDifference, Simulation
 
 # PAN elastic constants (Table 1 of the seed paper; ν and ρ assumed, see pan_table1)
 E_PAN = 20.77
 RHO_PAN = 1.18e-6
 NU = 0.3
 SIGMA_Y_PAN = 0.46307
+
+
+#: Pass tolerances (relative errors; for reference-0 cases the normalised measure of
+#: the case's note). Those of the issue that asked for the suite are requirements.
+TOLERANCES: dict[str, float] = {
+    "axial_wave_speed": 0.02,
+    "axial_wave_front": 0.02,
+    "cantilever_frequency": 0.02,
+    "elastica_1": 0.015,
+    "elastica_3": 0.015,
+    "elastica_10": 0.015,
+    "circle_rollup": 0.01,
+    "tension_curve": 0.01,
+    "tension_break": 0.01,
+    "plastic_bending_curve": 0.03,
+    "plastic_bending_yield": 0.03,
+    "plastic_bending_plastic": 0.03,
+    "energy_balance": 0.01,
+    "energy_conservation": 0.01,
+    "objectivity_static": 1e-9,
+    "objectivity_spin": 1e-8,
+    "torsion": 0.01,
+    "axial_patch": 1e-3,
+}
 
 
 # ---------------------------------------------------------------------------- results
@@ -259,7 +289,7 @@ def case_axial_wave_speed(quick: bool = False) -> CaseResult:
     sim.run(t_end=(3 if quick else 6) * 4.0 * L / c_ref)
     T, nper = _period(*probe.arrays())
     c = 4.0 * L / T
-    return _result("axial_wave_speed", c_ref, c, 0.02,
+    return _result("axial_wave_speed", c_ref, c, TOLERANCES["axial_wave_speed"],
                    f"fixed-free bar L={L:g} µm, {n} elements, period over {nper} cycles; "
                    f"c in µm/µs", T_us=T)
 
@@ -292,14 +322,15 @@ def case_axial_wave_front(quick: bool = False) -> CaseResult:
         t_prev = sim.state.t - 0.5 * sim.dt
     dx = (model.x0[s2, 0] - model.x0[s1, 0])
     c = dx / (arrival[s2] - arrival[s1])
-    return _result("axial_wave_front", c_ref, c, 0.02,
+    return _result("axial_wave_front", c_ref, c, TOLERANCES["axial_wave_front"],
                    f"free bar L={L:g} µm, {n} elements, velocity step at one end, front "
                    f"(v = V/2) timed at X = {model.x0[s1, 0]:g} and {model.x0[s2, 0]:g} µm")
 
 
 # ---------------------------------------------------------------------------- 2./7. vibration
 def _free_vibration(quick: bool) -> dict:
-    """Cantilever L/D = 50 released from its first mode shape (tip amplitude 1e-3 L)."""
+    """Cantilever L/D = 50 released at rest from its first mode shape (tip amplitude
+    1e-3 L; nodal rotations condensed, see :func:`_condensed_rotations`), 10 periods."""
     L, D = 50.0, 1.0
     n = 10 if quick else 20
     mat = _elastic()
@@ -331,18 +362,22 @@ def _free_vibration(quick: bool) -> dict:
 
 
 def case_cantilever_frequency(quick: bool = False) -> CaseResult:
+    """First bending frequency of a cantilever (L/D = 50) from the zero crossings of
+    its tip deflection in free vibration, vs Euler–Bernoulli."""
     r = _cached(("vib", quick), lambda: _free_vibration(quick))
     t, y = r["probe"].arrays()
     T, nper = _period(t, y)
-    return _result("cantilever_frequency", r["f_ref"], 1.0 / T, 0.02,
+    return _result("cantilever_frequency", r["f_ref"], 1.0 / T,
+                   TOLERANCES["cantilever_frequency"],
                    f"cantilever L/D=50, {r['n']} elements, released from mode 1, period over "
                    f"{nper} cycles; MHz; rotary_scale auto")
 
 
 def case_energy_balance(quick: bool = False) -> CaseResult:
+    """The solver's own energy-balance error over 10 periods of free vibration."""
     r = _cached(("vib", quick), lambda: _free_vibration(quick))
     err = float(np.max(r["h"]["energy_error"]))
-    return _result("energy_balance", 0.0, err, 0.01,
+    return _result("energy_balance", 0.0, err, TOLERANCES["energy_balance"],
                    "max of histories()['energy_error'] over 10 periods of free vibration",
                    rel_error=err)
 
@@ -353,7 +388,7 @@ def case_energy_conservation(quick: bool = False) -> CaseResult:
     h = r["h"]
     err = float(np.max(np.abs(r["e_sync"] - r["e0"])) / r["e0"])
     lag = float(np.max(np.abs(h["kinetic"] + h["strain"] - r["e0"])) / r["e0"])
-    return _result("energy_conservation", 0.0, err, 0.01,
+    return _result("energy_conservation", 0.0, err, TOLERANCES["energy_conservation"],
                    "max |KE_n + U(x_n) − E0| / E0 over 10 periods, every step (the state's "
                    f"own KE + U pairs KE_n with U(x_n+1): {lag:.1e})", rel_error=err,
                    lagged=lag)
@@ -362,10 +397,12 @@ def case_energy_conservation(quick: bool = False) -> CaseResult:
 # ---------------------------------------------------------------------------- 3. elastica
 def _static_cantilever(L: float, D: float, n: int, loads_fn, ramp_periods: float,
                        tol: float, material: ElastoPlastic | None = None,
-                       watch_dofs: str = "xyz") -> tuple[Simulation, dict]:
-    """Cantilever (clamped at X = 0) under loads ramped smoothly over ``ramp_periods``
-    first-mode periods with mass-proportional damping α = 2ω1 (critical for mode 1),
-    then settled until the tip moves less than ``tol`` µm per half period."""
+                       ) -> tuple[Simulation, dict]:
+    """Cantilever (clamped at X = 0) under loads ``loads_fn(tip, history)`` ramped
+    smoothly over ``ramp_periods`` first-mode periods with mass-proportional damping
+    α = 2ω1 (critical for mode 1; it does not change the static solution), then
+    settled until the tip moves less than ``tol`` µm per half period and no node
+    faster than ``tol`` per half period (see :func:`_settle`)."""
     mat = material or _elastic()
     model = _straight_fibre(L, D, n, mat)
     tip = model.n_nodes - 1
@@ -379,12 +416,7 @@ def _static_cantilever(L: float, D: float, n: int, loads_fn, ramp_periods: float
                      history_every=500)
     sim.run(t_end=Tr)
 
-    def watch(s):
-        if watch_dofs == "rot":
-            return s.state.R[tip].ravel() * L
-        return s.state.x[tip]
-
-    ok, k = _settle(sim, watch, 0.5 * T1, tol, 40, length=L)
+    ok, k = _settle(sim, lambda s: s.state.x[tip], 0.5 * T1, tol, 40, length=L)
     return sim, {"converged": ok, "chunks": k, "tip": tip, "T1": T1}
 
 
@@ -411,21 +443,25 @@ def _case_elastica(lam: float, quick: bool) -> CaseResult:
             f"err {eu:.2%}), w/L={w:.5f} (ref {w_ref:.5f}, err {ew:.2%}); row shows {which}")
     if not info["converged"]:
         note += "; NOT settled"
-    res = _result(f"elastica_{lam:g}", ref, comp, 0.015, note, rel_error=max(eu, ew),
-                  u=u, w=w, u_ref=u_ref, w_ref=w_ref, err_u=eu, err_w=ew)
+    res = _result(f"elastica_{lam:g}", ref, comp, TOLERANCES[f"elastica_{lam:g}"], note,
+                  rel_error=max(eu, ew), u=u, w=w, u_ref=u_ref, w_ref=w_ref, err_u=eu,
+                  err_w=ew)
     res.passed = res.passed and info["converged"]
     return res
 
 
 def case_elastica_1(quick: bool = False) -> CaseResult:
+    """Large-deflection cantilever under a dead tip load PL²/EI = 1 vs the elastica."""
     return _case_elastica(1.0, quick)
 
 
 def case_elastica_3(quick: bool = False) -> CaseResult:
+    """Large-deflection cantilever under a dead tip load PL²/EI = 3 vs the elastica."""
     return _case_elastica(3.0, quick)
 
 
 def case_elastica_10(quick: bool = False) -> CaseResult:
+    """Large-deflection cantilever under a dead tip load PL²/EI = 10 vs the elastica."""
     return _case_elastica(10.0, quick)
 
 
@@ -449,7 +485,7 @@ def case_circle_rollup(quick: bool = False) -> CaseResult:
             f"{ang:.2e} rad from the root's (full turn)")
     if not info["converged"]:
         note += "; NOT settled"
-    res = _result("circle_rollup", 0.0, gap, 0.01, note, rel_error=gap)
+    res = _result("circle_rollup", 0.0, gap, TOLERANCES["circle_rollup"], note, rel_error=gap)
     res.passed = res.passed and info["converged"]
     return res
 
@@ -500,6 +536,8 @@ def _tension_run(quick: bool) -> dict:
 
 
 def case_tension_curve(quick: bool = False) -> CaseResult:
+    """Nominal stress (pull reaction / A0) vs engineering strain of a single PAN fibre
+    vs the bilinear law, at 13 strains from 0.005 to 0.7."""
     r = _cached(("tension", quick), lambda: _tension_run(quick))
     mat = r["mat"]
     eps, sig = r["eps"], r["sig"]
@@ -513,22 +551,25 @@ def case_tension_curve(quick: bool = False) -> CaseResult:
     k = int(np.argmax(err))
     note = (f"pull at V={r['V']:g} m/s, {r['n']} elements; worst of {samples.size} strains "
             f"0.005..0.7 at ε={samples[k]:g} (GPa); KE/(U+Wp) ≤ {r['ke_ratio']:.1e} past 2ε_y")
-    return _result("tension_curve", s_r[k], s_c[k], 0.01, note, rel_error=float(err[k]),
+    return _result("tension_curve", s_r[k], s_c[k], TOLERANCES["tension_curve"], note,
+                   rel_error=float(err[k]),
                    strains=samples.tolist(), computed_stress=s_c.tolist(),
                    reference_stress=s_r.tolist())
 
 
 def case_tension_break(quick: bool = False) -> CaseResult:
+    """Engineering strain (end displacement / L) at the first break vs ε_f = 0.726."""
     r = _cached(("tension", quick), lambda: _tension_run(quick))
     ef = r["mat"].failure_strain
     if not r["breaks"]:
-        return _result("tension_break", ef, math.nan, 0.01, "no break recorded",
+        return _result("tension_break", ef, math.nan, TOLERANCES["tension_break"],
+                       "no break recorded",
                        rel_error=math.inf)
     b = r["breaks"][0]
     eb = r["u"](b["time"]) / r["L"]
-    return _result("tension_break", ef, eb, 0.01,
+    return _result("tension_break", ef, eb, TOLERANCES["tension_break"],
                    f"first break: element {b['element']} at t={b['time']:.4g} µs; "
-                   f"strain = end displacement / L; {len(r['breaks'])} element(s) eroded")
+                   f"strain = end displacement / L; {len(r['breaks'])} break event(s)")
 
 
 # ---------------------------------------------------------------------------- 6. plastic bending
@@ -586,6 +627,8 @@ def _plastic_bending_run(quick: bool) -> dict:
 
 
 def case_plastic_bending_curve(quick: bool = False) -> CaseResult:
+    """Moment–curvature of an elastic–perfectly plastic circular section in pure
+    bending vs the exact integral, at κ/κ_y = 0.5 … 19."""
     r = _cached(("pbend", quick), lambda: _plastic_bending_run(quick))
     ratios = np.array([0.5, 1.0, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 19.0])
     ks = ratios * r["ky"]
@@ -598,25 +641,28 @@ def case_plastic_bending_curve(quick: bool = False) -> CaseResult:
             f"{sec.n_angles}; worst of κ/κ_y = {', '.join(f'{x:g}' for x in ratios)} "
             f"at {ratios[k]:g} (mN·µm); element curvatures within {r['spread']:.1%} of "
             f"θ/L at the end")
-    return _result("plastic_bending_curve", Mr[k], Mc[k], 0.03, note, rel_error=float(err[k]),
+    return _result("plastic_bending_curve", Mr[k], Mc[k], TOLERANCES["plastic_bending_curve"],
+                   note, rel_error=float(err[k]),
                    kappa_ratio=ratios.tolist(), moment=Mc.tolist(), moment_ref=Mr.tolist())
 
 
 def case_plastic_bending_yield(quick: bool = False) -> CaseResult:
+    """Moment at the first-yield curvature vs M_y = σ_y πD³/32."""
     r = _cached(("pbend", quick), lambda: _plastic_bending_run(quick))
     My = vr.circular_yield_moment(r["D"], r["sy"])
     Mc = float(np.interp(r["ky"], r["kap"], r["M"]))
-    return _result("plastic_bending_yield", My, Mc, 0.03,
+    return _result("plastic_bending_yield", My, Mc, TOLERANCES["plastic_bending_yield"],
                    "moment at first-yield curvature κ_y = 2σ_y/(ED) vs M_y = σ_y πD³/32")
 
 
 def case_plastic_bending_plastic(quick: bool = False) -> CaseResult:
+    """Moment at κ = 19 κ_y vs the fully plastic moment M_p = σ_y D³/6."""
     r = _cached(("pbend", quick), lambda: _plastic_bending_run(quick))
     Mp = vr.circular_plastic_moment(r["D"], r["sy"])
     k = 19.0 * r["ky"]
     Mc = float(np.interp(k, r["kap"], r["M"]))
     exact = float(vr.circular_section_moment_curvature(k, r["D"], r["E"], r["sy"]))
-    return _result("plastic_bending_plastic", Mp, Mc, 0.03,
+    return _result("plastic_bending_plastic", Mp, Mc, TOLERANCES["plastic_bending_plastic"],
                    f"moment at κ = 19 κ_y vs M_p = σ_y D³/6 (exact M there = "
                    f"{exact / Mp:.4f} M_p; 3×12 section rule integrates M_p +1.2 %)")
 
@@ -662,7 +708,7 @@ def case_objectivity_static(quick: bool = False) -> CaseResult:
         err_f = np.abs(f2[:, :3] - fr[:, :3]).max() / np.abs(f0[:, :3]).max()
         err_m = np.abs(f2[:, 3:] - fr[:, 3:]).max() / np.abs(f0[:, 3:]).max()
         worst = max(worst, err_f, err_m)
-    return _result("objectivity_static", 0.0, worst, 1e-9,
+    return _result("objectivity_static", 0.0, worst, TOLERANCES["objectivity_static"],
                    "max |f(Qx, QR) − Q f(x, R)| / max|f|, forces and moments separately, "
                    "4 rotations up to 3π/2", rel_error=worst)
 
@@ -702,7 +748,7 @@ def case_objectivity_spin(quick: bool = False) -> CaseResult:
     drift = float(np.max(np.abs(U - U[0])) / U[0])
     Q = _rot(axis, omega * sim.state.t)
     pos_err = float(np.abs(sim.state.x - (p + (x0 - p) @ Q.T)).max() / b["L"])
-    return _result("objectivity_spin", 0.0, drift, 1e-8,
+    return _result("objectivity_spin", 0.0, drift, TOLERANCES["objectivity_spin"],
                    f"max |U(t) − U0| / U0 over a prescribed rigid spin of {total:g} rad in "
                    f"{n_steps} steps (position error {pos_err:.1e} L)", rel_error=drift)
 
@@ -732,7 +778,7 @@ def case_torsion(quick: bool = False) -> CaseResult:
     ok, _ = _settle(sim, lambda s: s.state.R[tip].ravel(), 0.5 * Tt, 1e-9, 40)
     Rt = sim.state.R[tip]
     phi = math.atan2(Rt[2, 1], Rt[1, 1])
-    res = _result("torsion", phi_ref, phi, 0.01,
+    res = _result("torsion", phi_ref, phi, TOLERANCES["torsion"],
                   f"{n} elements, GJ = {GJ:.4g} mN·µm², twist 1 rad (rad)"
                   + ("" if ok else "; NOT settled"))
     res.passed = res.passed and ok
@@ -762,7 +808,7 @@ def case_axial_patch(quick: bool = False) -> CaseResult:
     eps = sim.element_fields()["axial_strain"]
     err = float(np.max(np.abs(eps - eps_ref)) / eps_ref)
     worst = float(eps[np.argmax(np.abs(eps - eps_ref))])
-    return _result("axial_patch", eps_ref, worst, 1e-3,
+    return _result("axial_patch", eps_ref, worst, TOLERANCES["axial_patch"],
                    f"{model.n_elements} elements, lengths {np.diff(X).min():.2f}..."
                    f"{np.diff(X).max():.2f} µm; worst element strain", rel_error=err)
 
@@ -859,7 +905,10 @@ def format_table(results: Sequence[CaseResult], notes: bool = False) -> str:
             for r in results]
     w = [max(len(h), *(len(row[i]) for row in rows)) if rows else len(h)
          for i, h in enumerate(head)]
-    line = lambda cells: "  ".join(c.ljust(w[i]) for i, c in enumerate(cells)).rstrip()  # noqa: E731
+
+    def line(cells):
+        return "  ".join(c.ljust(w[i]) for i, c in enumerate(cells)).rstrip()
+
     out = [line(head), line(["-" * x for x in w])]
     for r, row in zip(results, rows, strict=True):
         out.append(line(row))

@@ -268,7 +268,26 @@ def beam_internal_forces(
     return U, dWp, n_fail
 
 
+@njit(cache=True)
+def beam_internal_forces_serial(
+    x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
+    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, w2,
+):
+    U = 0.0
+    dWp = 0.0
+    n_fail = 0
+    for e in range(conn.shape[0]):
+        ue, wp, nf = _beam_element(e, x, R, conn, e0, L0, radius, mat, props, table,
+                                   ntab, shear_k, qy, qz, qw, eps_p, alpha, yielded,
+                                   active, check_fail, f_el, el_out, w1[0], w2[0])
+        U += ue
+        dWp += wp
+        n_fail += nf
+    return U, dWp, n_fail
+
+
 beam_internal_forces.__doc__ = _DOC
+beam_internal_forces_serial.__doc__ = _DOC + "\n    Single-threaded twin, used for models of one chunk.\n"
 
 @njit(cache=True)
 def scatter_element_forces(conn, f_el, f):

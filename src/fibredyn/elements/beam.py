@@ -11,7 +11,11 @@ import numpy as np
 
 from ..materials import material_arrays
 from ..model import Model
-from ._beam_kernel import beam_internal_forces, scatter_element_forces
+from ._beam_kernel import (
+    beam_internal_forces,
+    beam_internal_forces_serial,
+    scatter_element_forces,
+)
 from .section import CircularSection, cowper_shear_factor
 
 
@@ -70,7 +74,8 @@ class BeamForces:
         and rotations ``R``; update the section state ``es``.
 
         Returns ``(U, dW_plastic, n_new_failures)`` in nJ, nJ, count."""
-        U, dWp, nf = beam_internal_forces(
+        kern = beam_internal_forces if self._w1.shape[0] > 1 else beam_internal_forces_serial
+        U, dWp, nf = kern(
             x, R, self.conn, self.e0, self.L0, self.radius, self.mat, self.props,
             self.table, self.ntab, self.shear_k, self.qy, self.qz, self.qw,
             es["eps_p"], es["alpha"], es["yielded"], es["active"], self.failure,

@@ -1,0 +1,791 @@
+"""One case end to end: generate → deposit → mechanical test → analysis → outputs.
+
+:func:`run_case` is the Python form of ``fibredyn run``: it takes a
+:class:`~fibredyn.config.CaseConfig` and returns a :class:`CaseResult` holding the
+networks, the force–strain curve and the breaks as pandas DataFrames, the summary and
+the paths of everything written. :func:`generate_case` is ``fibredyn generate``
+(generation and deposition only).
+
+Output folder (one per run)
+---------------------------
+=============================  ==========================================================
+``config.toml``                the resolved configuration (every value written out)
+``manifest.json``              fibredyn version, seed, stage timings, machine, start/end
+                               time, ``finished`` (false until the very end), ``status``
+                               (running / finished / failed / interrupted), ``error``
+``network_initial.npz``        generated network (before deposition)
+``network.npz``                deposited network (the test's stress-free reference)
+``network.vtu``                deposited network for ParaView
+``network.k``                  LS-DYNA keyword deck of the deposited network
+``network.json``               :func:`~fibredyn.network.stats.network_stats` of the
+                               deposited network, contacts counted per crossing
+``network_views_*.png``        planar (x–z) and vertical (x–y) views (paper Figs 2–3)
+``curve.csv``                  strain, force_mN, breaks (cumulative), energies (nJ),
+                               hermans, n_contacts, time_us, energy_error
+``breaks.csv``                 strain, time_us, fibre, element, x, y, z (µm), ...
+``summary.json``               the test's metrics + n_fibres, n_contacts,
+                               quasi_static_warning
+``force_strain.png``           the curve with the breaks marked
+``snapshots.png``              x–z structure at ``test.snapshot_strains`` (Figs 5–6)
+``orientation.png``            Herman's parameter vs strain
+``energies.png``               energies and the kinetic/internal energy ratio
+``fields.pvd``, ``fields_XXXX.vtu``  ParaView series; the pvd "time" is the engineering
+                               strain; cell data axial_stress_GPa, axial_force_mN,
+                               axial_strain, plastic_strain, broken; point data
+                               displacement (µm, from the deposited reference)
+=============================  ==========================================================
+
+Every file is written atomically (temporary file in the folder, then rename), so a
+killed run never leaves a half-written file. The manifest is written first with
+``finished: false`` and rewritten after every stage; on an instability, an interrupt
+or any other error the curve so far (``curve.csv``, ``breaks.csv``) is still written
+and the manifest records the error.
+
+Resume
+------
+``resume=True`` on a folder that holds a finished run of the same configuration
+loads it instead of recomputing; if only generation and deposition had finished (and
+the network, material, contact and deposition settings are unchanged) they are
+reused and the test is run again from its start. The test itself has no mid-run
+checkpoint yet: ``output.checkpoint_every_us`` flushes the curve so far to
+``curve.csv`` at that interval of simulated time so that a killed run keeps it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import math
+import os
+import platform
+import sys
+import time
+import warnings
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+import pandas as pd
+
+from fibredyn import __version__
+from fibredyn.config import CaseConfig, dumps_config, load_config
+from fibredyn.errors import ConfigError, InstabilityError
+from fibredyn.io.network_file import atomic_output, load_network, save_network
+from fibredyn.network.types import Network
+
+__all__ = [
+    "CaseResult",
+    "NetworkResult",
+    "QuasiStaticWarning",
+    "CURVE_COLUMNS",
+    "BREAK_COLUMNS",
+    "QUASI_STATIC_LIMIT",
+    "run_case",
+    "generate_case",
+    "write_atomic",
+    "write_json",
+    "machine_info",
+]
+
+#: leading columns of curve.csv (further curve columns, e.g. biaxial ones, follow)
+CURVE_COLUMNS = ("strain", "force_mN", "breaks", "kinetic_nJ", "strain_energy_nJ",
+                 "plastic_work_nJ", "external_work_nJ", "contact_energy_nJ",
+                 "friction_work_nJ", "hermans", "n_contacts", "time_us", "energy_error")
+#: leading columns of breaks.csv
+BREAK_COLUMNS = ("strain", "time_us", "fibre", "element", "x", "y", "z")
+#: kinetic-to-internal energy ratio above which a run is not quasi-static
+QUASI_STATIC_LIMIT = 0.05
+#: contact gap tolerance of the network statistics, as a fraction of the mean diameter
+CONTACT_GAP_FRACTION = 0.05
+
+
+class QuasiStaticWarning(UserWarning):
+    """The kinetic energy exceeded 5 % of the internal energy during the test."""
+
+
+# ============================================================================ results
+@dataclass
+class NetworkResult:
+    """Outcome of :func:`generate_case`: the generated and the deposited network."""
+
+    config: CaseConfig
+    network: Network
+    deposited: Network
+    stats: dict
+    paths: dict[str, Path]
+    timings: dict[str, float]
+    deposition: Any = None
+
+
+@dataclass
+class CaseResult:
+    """Outcome of :func:`run_case`.
+
+    Attributes
+    ----------
+    config : the resolved configuration.
+    network : the generated network (before deposition).
+    deposited : the deposited network (the test's stress-free reference).
+    curve : DataFrame with the columns of ``curve.csv`` (strain -, force_mN, breaks,
+        energies nJ, hermans, n_contacts, time_us, energy_error).
+    breaks : DataFrame with the columns of ``breaks.csv`` (strain, time_us, fibre,
+        element, x, y, z µm, ...).
+    summary : the contents of ``summary.json``.
+    paths : name → path of every file written (empty without ``out_dir``).
+    timings : seconds per stage (generate, deposit, test, analysis, outputs, total).
+    snapshots : the test's snapshots (empty when loaded from a finished folder).
+    stats : network statistics of the deposited network (``network.json``).
+    tensile, deposition : the procedures' own result objects (None when resumed).
+    warnings : messages also recorded in the manifest.
+    """
+
+    config: CaseConfig
+    network: Network
+    deposited: Network
+    curve: pd.DataFrame
+    breaks: pd.DataFrame
+    summary: dict
+    paths: dict[str, Path]
+    timings: dict[str, float]
+    snapshots: list = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+    tensile: Any = None
+    deposition: Any = None
+    warnings: list[str] = field(default_factory=list)
+
+
+# ============================================================================ writing
+def write_atomic(path: str | os.PathLike, writer: Callable[[IO[Any]], Any],
+                 mode: str = "w") -> Path:
+    """Call ``writer(fh)`` on a temporary file next to ``path`` and rename it into place
+    only if the writer returns normally; on any exception nothing is left behind
+    (neither a partial ``path`` nor the temporary file). ``mode``: "w" or "wb"."""
+    with atomic_output(path, mode) as fh:
+        writer(fh)
+    return Path(path)
+
+
+def _jsonable(obj: Any) -> Any:
+    """Plain JSON types: NumPy scalars/arrays converted, non-finite floats → null."""
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    if obj is None or isinstance(obj, (int, str)):
+        return obj
+    return str(obj)
+
+
+def write_json(path: str | os.PathLike, data: Any) -> Path:
+    """Write ``data`` as indented JSON atomically (NaN/inf become null)."""
+    text = json.dumps(_jsonable(data), indent=2, allow_nan=False, ensure_ascii=False) + "\n"
+    return write_atomic(path, lambda fh: fh.write(text))
+
+
+def _write_csv(path: Path, df: pd.DataFrame) -> Path:
+    return write_atomic(path, lambda fh: df.to_csv(fh, index=False, lineterminator="\n"))
+
+
+def machine_info() -> dict[str, Any]:
+    """Platform, CPU count and the versions that matter for reproducing a run."""
+    info: dict[str, Any] = {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor() or None,
+        "cpu_count": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "pandas": pd.__version__,
+    }
+    try:
+        import numba
+
+        info["numba"] = numba.__version__
+        info["numba_threads"] = int(numba.get_num_threads())
+    except Exception:  # noqa: BLE001 - informational only
+        info["numba"] = None
+    try:
+        import scipy
+
+        info["scipy"] = scipy.__version__
+    except Exception:  # noqa: BLE001
+        info["scipy"] = None
+    return info
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).astimezone().isoformat(timespec="seconds")
+
+
+class _Manifest:
+    """manifest.json, rewritten atomically after every change."""
+
+    def __init__(self, out: Path | None, cfg: CaseConfig, kind: str) -> None:
+        self.path = None if out is None else out / "manifest.json"
+        self.data: dict[str, Any] = {
+            "fibredyn_version": __version__,
+            "kind": kind,
+            "case": cfg.name,
+            "seed": cfg.network.seed,
+            "config": "config.toml",
+            "started": _now(),
+            "ended": None,
+            "finished": False,
+            "status": "running",
+            "error": None,
+            "stages": {},
+            "timings_s": {},
+            "machine": machine_info(),
+            "warnings": [],
+            "files": [],
+        }
+
+    def stage(self, name: str, seconds: float, **extra: Any) -> None:
+        self.data["stages"][name] = {"done": True, "wall_s": seconds, **extra}
+        self.data["timings_s"][name] = seconds
+        self.write()
+
+    def write(self) -> None:
+        if self.path is not None:
+            write_json(self.path, self.data)
+
+
+@contextlib.contextmanager
+def _timed(timings: dict[str, float], name: str) -> Iterator[None]:
+    t0 = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
+
+
+# ============================================================================ pieces
+def _curve_frame(curve: Mapping[str, Any]) -> pd.DataFrame:
+    cols = [c for c in CURVE_COLUMNS if c in curve] + \
+        [c for c in curve if c not in CURVE_COLUMNS]
+    df = pd.DataFrame({c: np.asarray(curve[c]) for c in cols})
+    for c in ("breaks", "n_contacts"):
+        if c in df:
+            df[c] = df[c].astype(np.int64)
+    return df
+
+
+def _breaks_frame(breaks: list[dict]) -> pd.DataFrame:
+    rows = []
+    for b in breaks:
+        r = {"strain": b.get("strain"), "time_us": b.get("time", b.get("time_us")),
+             "fibre": b.get("fibre"), "element": b.get("element"),
+             "x": b.get("x"), "y": b.get("y"), "z": b.get("z")}
+        for k, v in b.items():
+            if k not in r and k not in ("time",):
+                r[k] = v
+        rows.append(r)
+    df = pd.DataFrame(rows, columns=None if rows else list(BREAK_COLUMNS))
+    return df
+
+
+def _contact_pairs(network: Network) -> np.ndarray:
+    from fibredyn.network.stats import count_fibre_contacts
+
+    tol = CONTACT_GAP_FRACTION * float(network.diameter.mean()) if network.n_fibres else 0.0
+    return count_fibre_contacts(network, tol)
+
+
+def _network_stats(deposited: Network, dep: Any) -> dict[str, Any]:
+    from fibredyn.network.stats import network_stats
+
+    stats = network_stats(deposited, _contact_pairs(deposited))
+    stats["contact_gap_tolerance_um"] = CONTACT_GAP_FRACTION * float(deposited.diameter.mean())
+    if dep is not None:
+        stats["deposition"] = {
+            "mode": deposited.meta.get("deposition_mode"),
+            "n_steps": int(dep.n_steps), "sim_time_us": float(dep.sim_time),
+            "wall_time_s": float(dep.wall_time),
+            "n_contact_element_pairs": int(dep.n_contacts),
+            "max_penetration_um": float(dep.max_penetration),
+        }
+    return stats
+
+
+def _network_outputs(cfg: CaseConfig, out: Path, deposited: Network, stats: dict,
+                     paths: dict[str, Path], warn: Callable[[str], None]) -> None:
+    from fibredyn.io.vtk import write_network_vtu
+
+    p = out / "network.npz"
+    save_network(p, deposited)
+    paths["network"] = p
+    p = out / "network.vtu"
+    write_network_vtu(p, deposited)
+    paths["network_vtu"] = p
+    if cfg.output.lsdyna:
+        from fibredyn.io.lsdyna import write_keyword
+
+        p = out / "network.k"
+        try:
+            write_keyword(p, deposited, cfg.to_materials(),
+                          contact={"fs": cfg.contact.fs, "fd": cfg.contact.fd,
+                                   "dc": cfg.contact.dc},
+                          title=f"fibredyn {cfg.name}")
+            paths["network_k"] = p
+        except ValueError as exc:  # e.g. a hardening table the exporter cannot write
+            warn(f"network.k not written: {exc}")
+    p = out / "network.json"
+    write_json(p, stats)
+    paths["network_json"] = p
+    if cfg.output.plots:
+        from fibredyn.network.plots import plot_network_views
+
+        p = out / "network_views_deposited.png"
+        plot_network_views(deposited, p, title=f"{cfg.name}: deposited network")
+        paths["network_views_deposited"] = p
+
+
+def _same_sections(a: CaseConfig, b: CaseConfig, names: tuple[str, ...]) -> list[str]:
+    """Dotted keys that differ between ``a`` and ``b`` in the given sections."""
+    diff = []
+    for n in names:
+        da, db = getattr(a, n).model_dump(), getattr(b, n).model_dump()
+        for k in sorted(set(da) | set(db)):
+            if da.get(k) != db.get(k):
+                diff.append(f"{n}.{k}")
+    return diff
+
+
+_DEPOSITION_SECTIONS = ("network", "material", "contact", "deposition")
+
+
+def _resume_state(cfg: CaseConfig, out: Path) -> tuple[str, dict]:
+    """('none' | 'finished' | 'deposited', old manifest)."""
+    mpath = out / "manifest.json"
+    if not mpath.is_file():
+        return "none", {}
+    try:
+        old = json.loads(mpath.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"resume: {str(mpath)!r} cannot be read ({exc}); start a new "
+                          "run without --resume") from None
+    if not isinstance(old, dict):
+        raise ConfigError(f"resume: {str(mpath)!r} is not a manifest")
+    try:
+        old_cfg = load_config(out / "config.toml")
+    except ConfigError as exc:
+        raise ConfigError(f"resume: the folder's config.toml is not usable: {exc}") from None
+    diff = _same_sections(cfg, old_cfg, _DEPOSITION_SECTIONS)
+    if diff:
+        raise ConfigError(
+            f"resume: {str(out)!r} holds a run of another configuration (differs in "
+            f"{', '.join(diff)}); use a new output folder or drop --resume")
+    full = _same_sections(cfg, old_cfg, ("section", "test", "output"))
+    needed = ["curve.csv", "breaks.csv", "summary.json", "network.npz",
+              "network_initial.npz"]
+    if old.get("finished") is True and not full and old.get("kind") == "run" \
+            and all((out / n).is_file() for n in needed):
+        return "finished", old
+    stages = old.get("stages") or {}
+    if isinstance(stages, dict) and isinstance(stages.get("deposit"), dict) \
+            and stages["deposit"].get("done") \
+            and (out / "network.npz").is_file() and (out / "network_initial.npz").is_file():
+        return "deposited", old
+    return "none", old
+
+
+def _load_finished(cfg: CaseConfig, out: Path, old: dict) -> CaseResult:
+    curve = pd.read_csv(out / "curve.csv")
+    breaks = pd.read_csv(out / "breaks.csv")
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    stats = {}
+    if (out / "network.json").is_file():
+        stats = json.loads((out / "network.json").read_text(encoding="utf-8"))
+    names = {"config": "config.toml", "manifest": "manifest.json",
+             "network_initial": "network_initial.npz", "network": "network.npz",
+             "network_vtu": "network.vtu", "network_k": "network.k",
+             "network_json": "network.json", "curve": "curve.csv", "breaks": "breaks.csv",
+             "summary": "summary.json", "force_strain": "force_strain.png",
+             "snapshots": "snapshots.png", "orientation": "orientation.png",
+             "energies": "energies.png", "fields_pvd": "fields.pvd",
+             "network_views_initial": "network_views_initial.png",
+             "network_views_deposited": "network_views_deposited.png"}
+    paths = {k: out / v for k, v in names.items() if (out / v).is_file()}
+    for f in sorted(out.glob("fields_*.vtu")):
+        paths[f.stem] = f
+    timings = {k: float(v) for k, v in (old.get("timings_s") or {}).items()
+               if isinstance(v, (int, float))}
+    return CaseResult(cfg, load_network(out / "network_initial.npz"),
+                      load_network(out / "network.npz"), curve, breaks, summary, paths,
+                      timings, stats=stats, warnings=list(old.get("warnings") or []))
+
+
+# ============================================================================ stages
+def _generate_and_deposit(cfg: CaseConfig, out: Path | None, progress: bool,
+                          timings: dict[str, float], manifest: _Manifest,
+                          paths: dict[str, Path], warn: Callable[[str], None],
+                          log: Callable[[str], None], reuse: bool):
+    """(network, deposited, stats, deposition result or None)."""
+    if reuse and out is not None:
+        log("generate + deposit: reusing network_initial.npz and network.npz")
+        with _timed(timings, "generate"):
+            network = load_network(out / "network_initial.npz")
+        with _timed(timings, "deposit"):
+            deposited = load_network(out / "network.npz")
+        stats = json.loads((out / "network.json").read_text(encoding="utf-8")) \
+            if (out / "network.json").is_file() else _network_stats(deposited, None)
+        for k, n in (("network_initial", "network_initial.npz"), ("network", "network.npz"),
+                     ("network_vtu", "network.vtu"), ("network_k", "network.k"),
+                     ("network_json", "network.json"),
+                     ("network_views_initial", "network_views_initial.png"),
+                     ("network_views_deposited", "network_views_deposited.png")):
+            if (out / n).is_file():
+                paths[k] = out / n
+        manifest.data["resumed"] = {"reused": ["generate", "deposit"], "at": _now()}
+        manifest.stage("generate", timings["generate"], reused=True)
+        manifest.stage("deposit", timings["deposit"], reused=True)
+        return network, deposited, stats, None
+
+    from fibredyn.procedures.deposit import deposit
+
+    log(f"generate: {cfg.network.n_fibres or 'target amount of'} fibres in a "
+        f"{cfg.network.cell[0]:g} × {cfg.network.cell[1]:g} µm cell (seed {cfg.network.seed})")
+    with _timed(timings, "generate"):
+        network = cfg.generate_network()
+        if out is not None:
+            p = out / "network_initial.npz"
+            save_network(p, network)
+            paths["network_initial"] = p
+            if cfg.output.plots:
+                from fibredyn.network.plots import plot_network_views
+
+                p = out / "network_views_initial.png"
+                plot_network_views(network, p, title=f"{cfg.name}: before deposition")
+                paths["network_views_initial"] = p
+    manifest.stage("generate", timings["generate"], n_fibres=network.n_fibres,
+                   n_nodes=network.n_points)
+    log(f"deposit: {network.n_fibres} fibres, {cfg.deposition.mode} "
+        f"({network.n_points - network.n_fibres} elements)")
+    with _timed(timings, "deposit"):
+        dep = deposit(network, cfg.to_materials(), cfg.to_deposition_options(),
+                      progress=progress)
+    deposited = dep.network
+    with _timed(timings, "deposit_outputs"):
+        stats = _network_stats(deposited, dep)
+        if out is not None:
+            _network_outputs(cfg, out, deposited, stats, paths, warn)
+    manifest.stage("deposit", timings["deposit"], n_contacts=stats.get("n_contacts"),
+                   n_steps=int(dep.n_steps))
+    return network, deposited, stats, dep
+
+
+def _partial_breaks(sim: Any, rows: list[dict]) -> list[dict]:
+    """Break events of a simulation with strain interpolated from the curve rows."""
+    if sim is None or not getattr(sim, "breaks", None):
+        return []
+    t = np.array([r["time_us"] for r in rows]) if rows else np.zeros(0)
+    e = np.array([r["strain"] for r in rows]) if rows else np.zeros(0)
+    out = []
+    for b in sim.breaks:
+        s = float(np.interp(b["time"], t, e)) if t.size else None
+        out.append({"strain": s, **b})
+    return out
+
+
+def _vtk_series(cfg: CaseConfig, out: Path, deposited: Network, result: Any,
+                paths: dict[str, Path]) -> None:
+    from fibredyn.io.vtk import write_network_vtu, write_pvd
+
+    for old in out.glob("fields_*.vtu"):
+        with contextlib.suppress(OSError):
+            old.unlink()
+    wanted = cfg.frame_strains()
+    snaps = sorted(result.snapshots, key=lambda s: float(s["strain"]))
+    chosen = [s for s in snaps if any(abs(float(s["strain"]) - w) < 1e-9 for w in wanted)]
+    radius = np.asarray(result.model.radius, dtype=np.float64)
+    area = np.pi * radius**2
+    x0 = deposited.points
+    entries = []
+    for k, s in enumerate(chosen):
+        x = np.asarray(s["x"], dtype=np.float64)
+        force = np.asarray(s["axial_force"], dtype=np.float64)
+        active = np.asarray(s["active"], dtype=bool)
+        cd = {"axial_stress_GPa": np.where(active, force / area, 0.0),
+              "axial_force_mN": np.where(active, force, 0.0),
+              "plastic_strain": np.asarray(s["plastic_strain"], dtype=np.float64),
+              "broken": (~active).astype(np.int64)}
+        if "axial_strain" in s:
+            cd["axial_strain"] = np.asarray(s["axial_strain"], dtype=np.float64)
+        name = f"fields_{k:04d}.vtu"
+        write_network_vtu(out / name, deposited.with_points(x), cell_data=cd,
+                          point_data={"displacement": x - x0})
+        entries.append((float(s["strain"]), name))
+        paths[f"fields_{k:04d}"] = out / name
+    p = out / "fields.pvd"
+    write_pvd(p, entries)
+    paths["fields_pvd"] = p
+
+
+def _plots(cfg: CaseConfig, out: Path, curve: pd.DataFrame, breaks: pd.DataFrame,
+           summary: dict, result: Any, deposited: Network, paths: dict[str, Path]) -> None:
+    from fibredyn import plots
+
+    title = cfg.name
+    p = out / "force_strain.png"
+    plots.save_figure(plots.force_strain_figure(curve, breaks, summary,
+                                                title=f"{title}: force–strain"), p)
+    paths["force_strain"] = p
+    p = out / "orientation.png"
+    plots.save_figure(plots.orientation_figure(curve, title=f"{title}: fibre orientation"), p)
+    paths["orientation"] = p
+    p = out / "energies.png"
+    plots.save_figure(plots.energies_figure(curve, warn_ratio=QUASI_STATIC_LIMIT,
+                                            title=f"{title}: energies"), p)
+    paths["energies"] = p
+    if result is not None:
+        wanted = [float(s) for s in cfg.test.snapshot_strains]
+        snaps = [s for s in sorted(result.snapshots, key=lambda s: float(s["strain"]))
+                 if any(abs(float(s["strain"]) - w) < 1e-9 for w in wanted)]
+        p = out / "snapshots.png"
+        plots.save_figure(plots.snapshots_figure(snaps, result.model.conn, result.model.radius,
+                                                 deposited.cell,
+                                                 title=f"{title}: structure (x–z)"), p)
+        paths["snapshots"] = p
+
+
+# ============================================================================ public API
+def _prepare_out(out_dir: str | os.PathLike | None) -> Path | None:
+    if out_dir is None:
+        return None
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"output folder {str(out)!r} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"output folder {str(out)!r} cannot be created: "
+                          f"{exc.strerror or exc}") from None
+    return out
+
+
+def _logger(log: Callable[[str], None] | None) -> Callable[[str], None]:
+    return log if log is not None else (lambda msg: None)
+
+
+def generate_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
+                  progress: bool = False,
+                  log: Callable[[str], None] | None = None) -> NetworkResult:
+    """Generate and deposit the case's network (``fibredyn generate``).
+
+    Writes ``config.toml``, ``manifest.json``, ``network_initial.npz``, ``network.npz``,
+    ``network.vtu``, ``network.k`` (if ``output.lsdyna``), ``network.json`` and the two
+    ``network_views_*.png`` (if ``output.plots``) into ``out_dir`` when given."""
+    if not isinstance(cfg, CaseConfig):
+        raise ConfigError(f"cfg: a CaseConfig is required, got {type(cfg).__name__}")
+    out = _prepare_out(out_dir)
+    logf = _logger(log)
+    timings: dict[str, float] = {}
+    paths: dict[str, Path] = {}
+    manifest = _Manifest(out, cfg, "generate")
+    warn_list: list[str] = []
+
+    def warn(msg: str) -> None:
+        warn_list.append(msg)
+        manifest.data["warnings"].append(msg)
+        warnings.warn(msg, UserWarning, stacklevel=3)
+
+    t0 = time.perf_counter()
+    try:
+        if out is not None:
+            write_atomic(out / "config.toml", lambda fh: fh.write(dumps_config(cfg)))
+            paths["config"] = out / "config.toml"
+            manifest.write()
+            paths["manifest"] = out / "manifest.json"
+        network, deposited, stats, dep = _generate_and_deposit(
+            cfg, out, progress, timings, manifest, paths, warn, logf, reuse=False)
+    except BaseException as exc:
+        _fail(manifest, exc, timings, t0, paths)
+        raise
+    timings["total"] = time.perf_counter() - t0
+    _finish(manifest, timings, paths)
+    return NetworkResult(cfg, network, deposited, stats, paths, timings, dep)
+
+
+def _fail(manifest: _Manifest, exc: BaseException, timings: dict[str, float], t0: float,
+          paths: dict[str, Path]) -> None:
+    timings["total"] = time.perf_counter() - t0
+    d = manifest.data
+    d["finished"] = False
+    d["ended"] = _now()
+    d["status"] = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+    d["error"] = "interrupted (KeyboardInterrupt)" if isinstance(exc, KeyboardInterrupt) \
+        else f"{type(exc).__name__}: {exc}"
+    if isinstance(exc, InstabilityError):
+        d["diagnosis"] = exc.diagnosis
+    d["timings_s"] = dict(timings)
+    d["files"] = sorted(p.name for p in paths.values())
+    with contextlib.suppress(Exception):
+        manifest.write()
+
+
+def _finish(manifest: _Manifest, timings: dict[str, float], paths: dict[str, Path]) -> None:
+    d = manifest.data
+    d["timings_s"] = dict(timings)
+    d["ended"] = _now()
+    d["finished"] = True
+    d["status"] = "finished"
+    d["files"] = sorted({p.name for p in paths.values()} | {"manifest.json"})
+    manifest.write()
+
+
+def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
+             progress: bool = False, resume: bool = False,
+             log: Callable[[str], None] | None = None) -> CaseResult:
+    """Run a whole case: generate → deposit → test → analysis → outputs.
+
+    Parameters
+    ----------
+    cfg : the case (``CaseConfig()`` is the paper's case 2; ``CaseConfig.smoke()`` a tiny one).
+    out_dir : folder for the outputs (see the module doc); None = compute only.
+    progress : show progress bars (tqdm) for deposition and the test.
+    resume : reuse a finished run, or the finished deposition, found in ``out_dir``
+        (same configuration required; see the module doc).
+    log : called with one-line stage messages (the CLI prints them).
+
+    Returns a :class:`CaseResult`. An :class:`~fibredyn.errors.InstabilityError`
+    (or any other exception) propagates after the curve so far and a manifest with
+    ``finished: false`` and the error have been written; the exception gets a
+    ``paths`` attribute with what was written.
+    """
+    if not isinstance(cfg, CaseConfig):
+        raise ConfigError(f"cfg: a CaseConfig is required, got {type(cfg).__name__}")
+    out = _prepare_out(out_dir)
+    logf = _logger(log)
+    state: str = "none"
+    old: dict[str, Any] = {}
+    if resume:
+        if out is None:
+            raise ConfigError("resume: needs an output folder (out_dir)")
+        state, old = _resume_state(cfg, out)
+        if state == "finished":
+            logf(f"resume: {str(out)!r} holds a finished run of this configuration; "
+                 "loading it")
+            return _load_finished(cfg, out, old)
+        if state == "none":
+            logf("resume: nothing to reuse; starting from the beginning")
+
+    timings: dict[str, float] = {}
+    paths: dict[str, Path] = {}
+    manifest = _Manifest(out, cfg, "run")
+    warn_list: list[str] = []
+
+    def warn(msg: str, category: type[Warning] = UserWarning) -> None:
+        warn_list.append(msg)
+        manifest.data["warnings"].append(msg)
+        warnings.warn(msg, category, stacklevel=3)
+
+    rows: list[dict] = []
+    result = None
+    t0 = time.perf_counter()
+    try:
+        if out is not None:
+            write_atomic(out / "config.toml", lambda fh: fh.write(dumps_config(cfg)))
+            paths["config"] = out / "config.toml"
+            manifest.write()
+            paths["manifest"] = out / "manifest.json"
+        network, deposited, stats, dep = _generate_and_deposit(
+            cfg, out, progress, timings, manifest, paths, warn, logf,
+            reuse=state == "deposited")
+
+        # ---------------------------------------------------------------- test
+        from fibredyn.procedures.tensile import tensile_test
+
+        opts = cfg.to_tensile_options()
+        every = cfg.output.checkpoint_every_us
+        last_flush = [0.0]
+
+        def on_output(sim: Any, row: dict) -> None:
+            rows.append(dict(row))
+            if out is not None and every is not None and sim.state.t - last_flush[0] >= every:
+                last_flush[0] = sim.state.t
+                _write_csv(out / "curve.csv", _curve_frame(
+                    {k: [r[k] for r in rows] for k in rows[0]}))
+                paths["curve"] = out / "curve.csv"
+
+        logf(f"test: {cfg.test.load} to strain {cfg.test.max_strain:g}"
+             + (" with fibre breaks" if cfg.test.failure else " without fibre breaks"))
+        with _timed(timings, "test"):
+            result = tensile_test(deposited, cfg.to_materials(), opts, progress=progress,
+                                  on_output=on_output)
+        manifest.stage("test", timings["test"], n_points=int(len(result.curve["strain"])),
+                       n_breaks=len(result.breaks), n_steps=result.summary.get("n_steps"))
+
+        # ---------------------------------------------------------------- analysis
+        with _timed(timings, "analysis"):
+            curve = _curve_frame(result.curve)
+            breaks = _breaks_frame(result.breaks)
+            summary = dict(result.summary)
+            summary.setdefault("n_fibres", int(deposited.n_fibres))
+            summary.setdefault("n_contacts", int(stats.get("n_contacts", 0)))
+            summary["n_contacts_deposited"] = int(stats.get("n_contacts", 0))
+            ratio = summary.get("max_kinetic_to_internal_energy")
+            qs = bool(ratio is not None and ratio > QUASI_STATIC_LIMIT)
+            summary["quasi_static_warning"] = qs
+            summary["case"] = cfg.name
+            summary["seed"] = cfg.network.seed
+            if qs:
+                warn(f"the test is not quasi-static: kinetic energy reached {ratio:.1%} of "
+                     f"the internal energy (limit {QUASI_STATIC_LIMIT:.0%}); lower "
+                     "test.strain_rate / test.velocity or add test.damping",
+                     QuasiStaticWarning)
+        manifest.stage("analysis", timings["analysis"])
+
+        # ---------------------------------------------------------------- outputs
+        with _timed(timings, "outputs"):
+            if out is not None:
+                _write_csv(out / "curve.csv", curve)
+                paths["curve"] = out / "curve.csv"
+                _write_csv(out / "breaks.csv", breaks)
+                paths["breaks"] = out / "breaks.csv"
+                write_json(out / "summary.json", summary)
+                paths["summary"] = out / "summary.json"
+                if cfg.output.plots:
+                    _plots(cfg, out, curve, breaks, summary, result, deposited, paths)
+                if cfg.output.vtk_frames > 0:
+                    _vtk_series(cfg, out, deposited, result, paths)
+        manifest.stage("outputs", timings["outputs"])
+    except BaseException as exc:
+        if out is not None:
+            _write_partial(out, rows, exc, paths)
+        _fail(manifest, exc, timings, t0, paths)
+        with contextlib.suppress(Exception):
+            exc.paths = dict(paths)  # type: ignore[attr-defined]
+        raise
+    timings["total"] = time.perf_counter() - t0
+    _finish(manifest, timings, paths)
+    return CaseResult(cfg, network, deposited, curve, breaks, summary, paths, timings,
+                      snapshots=list(result.snapshots), stats=stats, tensile=result,
+                      deposition=dep, warnings=warn_list)
+
+
+def _write_partial(out: Path, rows: list[dict], exc: BaseException,
+                   paths: dict[str, Path]) -> None:
+    """The curve and breaks so far, after a failed or interrupted test."""
+    with contextlib.suppress(Exception):
+        if rows:
+            _write_csv(out / "curve.csv", _curve_frame({k: [r[k] for r in rows]
+                                                        for k in rows[0]}))
+            paths["curve"] = out / "curve.csv"
+            sim = getattr(exc, "result", None)
+            br = _partial_breaks(sim, rows)
+            _write_csv(out / "breaks.csv", _breaks_frame(br))
+            paths["breaks"] = out / "breaks.csv"

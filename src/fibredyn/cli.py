@@ -1,0 +1,470 @@
+"""The ``fibredyn`` command line.
+
+Subcommands live in :data:`COMMANDS` (name → :class:`Command`): each has a help line,
+a function that adds its arguments to an ``argparse`` parser and a function that runs
+it and returns the exit code. Adding one (``sweep``, ``report``, ...) is one
+:func:`command` registration; nothing else needs to change.
+
+Exit codes: 0 success; 1 a check failed (``verify``); 2 invalid input (the message is
+printed as ``error: ...`` without a traceback); 3 the run went unstable (diagnosis
+printed); 130 interrupted. Set ``FIBREDYN_TRACEBACK=1`` to get the traceback of an
+input error as well.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fibredyn import __version__
+from fibredyn.errors import ConfigError, FibredynError, InstabilityError
+
+__all__ = ["COMMANDS", "Command", "command", "build_parser", "main"]
+
+#: The paper's numerical means (Table 2), shown next to a run's summary.
+PAPER_TABLE2 = {"max_force_mN": 0.141, "total_failure_strain": 1.04}
+
+
+@dataclass(frozen=True)
+class Command:
+    """One subcommand: ``add_arguments(parser)`` then ``run(args) -> exit code``."""
+
+    name: str
+    help: str
+    description: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+    #: pass unknown arguments through to ``run`` as ``args.extra`` (for delegating)
+    pass_through: bool = False
+    #: False: ``--help`` is passed through too (the delegate prints its own help)
+    own_help: bool = True
+
+
+#: name → Command, in the order shown by ``fibredyn --help``
+COMMANDS: dict[str, Command] = {}
+
+
+def command(name: str, help: str, description: str | None = None,
+            pass_through: bool = False) -> Callable:
+    """Decorator registering ``run(args)``; the decorated function's ``arguments``
+    attribute (set with :func:`arguments`) adds the parser arguments."""
+    def deco(fn: Callable[[argparse.Namespace], int]) -> Callable:
+        add = getattr(fn, "_add_arguments", lambda p: None)
+        COMMANDS[name] = Command(name, help, description or help, add, fn, pass_through)
+        return fn
+    return deco
+
+
+def arguments(add: Callable[[argparse.ArgumentParser], None]) -> Callable:
+    """Attach an argument-adding function to a command function (use below @command)."""
+    def deco(fn: Callable) -> Callable:
+        fn._add_arguments = add  # type: ignore[attr-defined]
+        return fn
+    return deco
+
+
+def delegate(name: str, help: str, target: str) -> None:
+    """Register a command whose arguments (``--help`` included) all go to another
+    ``main(argv) -> int``, named ``"module:function"`` and imported when it runs."""
+    mod_name, fn_name = target.split(":")
+
+    def run(args: argparse.Namespace) -> int:
+        import importlib
+
+        try:
+            fn = getattr(importlib.import_module(mod_name), fn_name)
+        except (ImportError, AttributeError) as exc:
+            raise FibredynError(f"fibredyn {name} is not available ({exc})") from None
+        return int(fn(list(args.extra)))
+
+    COMMANDS[name] = Command(name, help, help, lambda p: None, run, pass_through=True,
+                             own_help=False)
+
+
+def _eprint(*a: Any) -> None:
+    print(*a, file=sys.stderr, flush=True)
+
+
+# ============================================================================ shared options
+def _config_options(p: argparse.ArgumentParser, out_default: str) -> None:
+    p.add_argument("config", nargs="?", metavar="CONFIG",
+                   help="case configuration (TOML); default: the paper's case 2")
+    p.add_argument("-o", "--out", metavar="DIR", default=out_default,
+                   help=f"output folder (default: {out_default})")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE",
+                   help="override a field, e.g. --set network.n_fibres=12 "
+                        "--set test.load=shear (repeatable; VALUE is read as TOML)")
+    p.add_argument("--smoke", action="store_true",
+                   help="tiny fast case (4 fibres, 40 µm cell, strain 0.25) for a quick check")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress bars or stage messages")
+
+
+def _resolve_config(args: argparse.Namespace):
+    from fibredyn import config as cf
+
+    cfg = cf.load_config(args.config) if args.config else cf.CaseConfig()
+    over: dict[str, Any] = {}
+    if args.smoke:
+        over.update(cf.SMOKE_OVERRIDES)
+    for text in args.overrides:
+        k, v = cf.parse_override(text)
+        over[k] = v
+    return cf.apply_overrides(cfg, over) if over else cfg
+
+
+def _log(args: argparse.Namespace) -> Callable[[str], None] | None:
+    if args.quiet:
+        return None
+    return lambda msg: _eprint(f"[fibredyn] {msg}")
+
+
+# ============================================================================ init
+def _init_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("path", nargs="?", default="fibredyn.toml", metavar="PATH",
+                   help="file to write (default: fibredyn.toml)")
+    p.add_argument("-f", "--force", action="store_true", help="overwrite an existing file")
+
+
+@command("init", "write a commented configuration with the paper's defaults",
+         "Write a commented case configuration (TOML) with the seed paper's case 2 "
+         "defaults and the units of every value.")
+@arguments(_init_args)
+def _cmd_init(args: argparse.Namespace) -> int:
+    from fibredyn.config import default_config_text
+    from fibredyn.io.network_file import atomic_output
+
+    path = Path(args.path)
+    if path.exists() and not args.force:
+        raise ConfigError(f"{str(path)!r} exists; use --force to overwrite it")
+    if path.is_dir():
+        raise ConfigError(f"{str(path)!r} is a folder; give a file name")
+    text = default_config_text()
+    try:
+        with atomic_output(path, "w") as fh:
+            fh.write(text)
+    except OSError as exc:
+        raise ConfigError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
+    print(f"wrote {path} (edit it, then: fibredyn run {path} -o DIR)")
+    return 0
+
+
+# ============================================================================ run
+def _run_args(p: argparse.ArgumentParser) -> None:
+    _config_options(p, "fibredyn-run")
+    p.add_argument("--resume", action="store_true",
+                   help="reuse a finished run or its finished deposition found in DIR")
+
+
+def _fmt(v: Any, unit: str = "", digits: int = 4) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}{(' ' + unit) if unit else ''}"
+    return f"{v}{(' ' + unit) if unit else ''}"
+
+
+def format_summary(result: Any) -> str:
+    """One screen: the case, the network, the curve's metrics (with units), timings."""
+    cfg, s, t = result.config, result.summary, result.timings
+    rows = [
+        ("case", cfg.name),
+        ("network", f"{s.get('n_fibres')} fibres, {s.get('n_elements', '?')} elements, "
+                    f"{s.get('n_contacts_deposited', s.get('n_contacts'))} contacts after "
+                    f"deposition, {s.get('n_bridging_fibres', '?')} fibres bridging the cut"),
+        ("load", f"{s.get('load', cfg.test.load)} at {_fmt(s.get('velocity_m_per_s'), 'm/s')}"
+                 f", dt {_fmt(s.get('dt_us'), 'µs', 3)}, {s.get('n_steps', '?')} steps"),
+        ("max force", f"{_fmt(s.get('max_force_mN'), 'mN')} at strain "
+                      f"{_fmt(s.get('strain_at_max_force'))}"),
+        ("yield strain", _fmt(s.get("yield_strain"))),
+        ("total failure strain", _fmt(s.get("total_failure_strain"))
+         + ("" if s.get("total_failure_strain") is not None else " (did not fail)")),
+        ("fibre breaks", _fmt(s.get("n_breaks"))),
+        ("absorbed energy", _fmt(s.get("absorbed_energy_nJ"), "nJ")),
+        ("max kinetic/internal", _fmt(s.get("max_kinetic_to_internal_energy"), "", 3)
+         + ("  WARNING: not quasi-static (> 5 %)" if s.get("quasi_static_warning") else
+            "  (quasi-static: < 5 %)")),
+        ("energy-balance error", _fmt(s.get("final_energy_error"), "", 3)),
+    ]
+    if cfg.test.load == "tension" and cfg.test.failure:
+        rows.append(("paper (Table 2, num.)",
+                     f"max force {PAPER_TABLE2['max_force_mN']} mN, total failure strain "
+                     f"{PAPER_TABLE2['total_failure_strain']} (mean of 5 realizations)"))
+    stages = ", ".join(f"{k} {v:.1f}" for k, v in t.items()
+                       if k in ("generate", "deposit", "test", "outputs"))
+    rows.append(("wall time", f"{t.get('total', 0.0):.1f} s ({stages} s)"))
+    if result.paths:
+        any_path = next(iter(result.paths.values()))
+        rows.append(("outputs", f"{any_path.parent}/ ({len(result.paths)} files)"))
+    w = max(len(k) for k, _ in rows)
+    lines = ["", "fibredyn run summary", "-" * 20]
+    lines += [f"{k.ljust(w)}  {v}" for k, v in rows]
+    return "\n".join(lines)
+
+
+@command("run", "generate, deposit and test a network (the paper's case 2 by default)",
+         "Run a whole case: network generation, deposition, the mechanical test, "
+         "analysis and every output file (see fibredyn.case). With no CONFIG the seed "
+         "paper's case 2 runs.")
+@arguments(_run_args)
+def _cmd_run(args: argparse.Namespace) -> int:
+    from fibredyn.case import run_case
+
+    cfg = _resolve_config(args)
+    log = _log(args)
+    if log:
+        log(f"output folder: {args.out}")
+    res = run_case(cfg, args.out, progress=not args.quiet, resume=args.resume, log=log)
+    print(format_summary(res))
+    return 0
+
+
+# ============================================================================ generate
+def _generate_args(p: argparse.ArgumentParser) -> None:
+    _config_options(p, "fibredyn-network")
+
+
+@command("generate", "generate and deposit a network (no test)",
+         "Generate and deposit the case's network; write network.npz, network.vtu, "
+         "network.k, network.json and the pictures into DIR.")
+@arguments(_generate_args)
+def _cmd_generate(args: argparse.Namespace) -> int:
+    from fibredyn.case import generate_case
+
+    cfg = _resolve_config(args)
+    res = generate_case(cfg, args.out, progress=not args.quiet, log=_log(args))
+    s = res.stats
+    print(f"network: {s.get('n_fibres')} fibres, {s.get('n_segments')} elements, "
+          f"{s.get('n_contacts')} contacts ({_fmt(s.get('contacts_per_fibre_mean'), '', 3)} "
+          f"per fibre), length density {_fmt(s.get('length_density'), 'µm/µm²', 3)}, "
+          f"basis weight {_fmt(s.get('basis_weight'), 'g/m²', 3)}, thickness "
+          f"{_fmt(s.get('thickness'), 'µm', 3)}, Herman's (x) {_fmt(s.get('hermans_x'), '', 3)}")
+    print(f"wall time {res.timings.get('total', 0.0):.1f} s; outputs in {args.out}/")
+    return 0
+
+
+# ============================================================================ verify
+def _verify_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quick", action="store_true", help="coarser, faster settings")
+    p.epilog = "Further options are passed to the verification suite (see fibredyn verify " \
+               "--list, --case NAME, --notes, --json FILE)."
+
+
+@command("verify", "run the solver verification suite (table of cases)",
+         "Run the solver's verification cases against analytic solutions and print the "
+         "table (exit code 1 if any case fails).", pass_through=True)
+@arguments(_verify_args)
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from fibredyn import verify
+
+    argv = (["--quick"] if args.quick else []) + list(getattr(args, "extra", []))
+    return int(verify.main(argv))
+
+
+# ============================================================================ fit-material
+def _fit_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("curve", metavar="CURVE.csv",
+                   help="single-fibre tensile curve: columns strain (or elongation) and "
+                        "stress (or force), units in the header, e.g. 'stress [MPa]'")
+    p.add_argument("--stress-unit", metavar="U", default=None,
+                   help="stress unit when the header has none (GPa, MPa, kPa, Pa)")
+    p.add_argument("--diameter", type=float, metavar="D", default=None,
+                   help="fibre diameter, µm (to turn a force column into stress)")
+    p.add_argument("--gauge-length", type=float, metavar="L", default=None,
+                   help="gauge length, µm (to turn an elongation column into strain)")
+    p.add_argument("--name", default="fitted", help="material name (default: fitted)")
+    p.add_argument("--poisson", type=float, default=0.3, help="Poisson's ratio (not fitted)")
+    p.add_argument("--density", type=float, default=1.18e-6,
+                   help="density, µg/µm³ (not fitted; default 1.18e-6 = 1180 kg/m³)")
+    p.add_argument("--piecewise-points", type=int, default=12, metavar="N",
+                   help="knots of the piecewise-linear hardening table (default 12)")
+    p.add_argument("-o", "--out", metavar="DIR", default=".",
+                   help="folder for material.toml and fit.png (default: .)")
+
+
+def _material_lines(m: Any) -> list[str]:
+    from fibredyn.materials import true_stress_strain
+
+    lines = [f"  E   = {m.youngs_modulus:.6g} GPa", f"  σ_y = {m.yield_stress:.6g} GPa "
+             f"(yield strain {m.yield_strain:.5g})"]
+    if m.tangent_modulus is not None:
+        lines.append(f"  E_t = {m.tangent_modulus:.6g} GPa")
+    if m.hardening_table is not None:
+        lines.append(f"  hardening table, {len(m.hardening_table)} points (α, σ GPa): "
+                     + ", ".join(f"({a:.4g}, {s:.4g})" for a, s in m.hardening_table[:6])
+                     + (" ..." if len(m.hardening_table) > 6 else ""))
+    if m.failure_strain is not None:
+        sf = float(m.engineering_stress(m.failure_strain))
+        lines.append(f"  ε_f = {m.failure_strain:.6g} (nominal stress there {sf:.5g} GPa; "
+                     f"plastic strain at failure {m.failure_plastic_strain():.5g})")
+        pts = [m.yield_strain, m.failure_strain]
+        et, st = true_stress_strain(pts, m.engineering_stress(pts))
+        lines.append(f"  for information, true (log) strain / true stress: at yield "
+                     f"{et[0]:.5g} / {st[0]:.5g} GPa, at failure {et[1]:.5g} / {st[1]:.5g} GPa")
+    return lines
+
+
+@command("fit-material", "fit the elasto-plastic fibre material to a tensile curve",
+         "Fit a bilinear (E, σ_y, E_t, ε_f) and a piecewise-linear hardening material "
+         "to a single-fibre tensile curve; write material.toml and fit.png.")
+@arguments(_fit_args)
+def _cmd_fit(args: argparse.Namespace) -> int:
+    from fibredyn import fit
+    from fibredyn.io.network_file import atomic_output, atomic_path
+
+    strain, stress = fit.read_curve(args.curve, stress_unit=args.stress_unit,
+                                    diameter=args.diameter, gauge_length=args.gauge_length)
+    pw = args.piecewise_points if args.piecewise_points and args.piecewise_points >= 2 else None
+    res = fit.fit_bilinear(strain, stress, name=args.name, poisson=args.poisson,
+                           density=args.density, piecewise_points=pw)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"output folder {str(out)!r}: {exc.strerror or exc}") from None
+    block = res.to_toml_block("bilinear")
+    text = ("# Material fitted by `fibredyn fit-material` from "
+            f"{Path(args.curve).name}\n"
+            "# Nominal (engineering) stress vs engineering strain: the solver's own measures,\n"
+            "# used as they are (no conversion). Paste this table into a case config.\n"
+            + block)
+    if res.piecewise is not None:
+        alt = res.to_toml_block("piecewise").splitlines()
+        text += ("\n# Alternative: piecewise-linear hardening (replace the table above "
+                 "with this one)\n" + "\n".join("# " + ln for ln in alt) + "\n")
+    with atomic_output(out / "material.toml", "w") as fh:
+        fh.write(text)
+    with atomic_path(out / "fit.png", suffix=".png") as tmp:
+        fit.plot_fit(strain, stress, res, tmp)
+
+    print(f"fitted {res.n_points} points of {args.curve}")
+    print("Measures: the curve is nominal (engineering) stress vs engineering strain, and "
+          "these are also the solver's measures (the beam's Biot strain l/L0 − 1 and its "
+          "work-conjugate nominal stress): the engineering and solver values below are the "
+          "same numbers, no conversion is applied.")
+    print("bilinear fit (engineering = solver measures):")
+    for ln in _material_lines(res.bilinear):
+        print(ln)
+    print(f"  error: RMS {res.rms_error:.4g} GPa ({100 * res.rms_relative:.3g} % of max), "
+          f"max {res.max_error:.4g} GPa ({100 * res.max_relative:.3g} %); E from "
+          f"{res.n_elastic} points, R² = {res.elastic_r2:.6f}")
+    if res.piecewise is not None:
+        print("piecewise-linear fit (engineering = solver measures):")
+        for ln in _material_lines(res.piecewise):
+            print(ln)
+        print(f"  error: RMS {res.piecewise_rms_error:.4g} GPa, max "
+              f"{res.piecewise_max_error:.4g} GPa")
+    print(f"wrote {out / 'material.toml'} and {out / 'fit.png'}")
+    return 0
+
+
+# ============================================================================ studies
+delegate("sweep", "run a study: realizations and parameter sweeps of a case",
+         "fibredyn.study:sweep_main")
+delegate("report", "rebuild a study's tables and plots", "fibredyn.study:report_main")
+
+
+# ============================================================================ main
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with one subparser per entry of :data:`COMMANDS`."""
+    ap = argparse.ArgumentParser(
+        prog="fibredyn",
+        description="Explicit 3D finite-element simulation of nanofibre networks "
+                    "(units: µm, µs, µg → mN, GPa, nJ; velocities m/s).",
+        epilog="Run 'fibredyn COMMAND --help' for the options of a command.")
+    ap.add_argument("--version", action="version", version=f"fibredyn {__version__}")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+    for cmd in COMMANDS.values():
+        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.description,
+                           add_help=cmd.own_help)
+        cmd.add_arguments(p)
+        p.set_defaults(_command=cmd)
+    return ap
+
+
+def _input_error_types() -> tuple[type[BaseException], ...]:
+    types_: list[type[BaseException]] = [FibredynError, ConfigError, ValueError]
+    for mod, name in (("fibredyn.fit", "CurveError"),
+                      ("fibredyn.io.network_file", "NetworkFileError"),
+                      ("fibredyn.io.lsdyna", "KeywordError")):
+        try:
+            module = __import__(mod, fromlist=[name])
+            types_.append(getattr(module, name))
+        except Exception:  # noqa: BLE001 - optional modules
+            pass
+    return tuple(types_)
+
+
+def _print_instability(exc: InstabilityError, out: str | None) -> None:
+    _eprint(f"error: {exc}")
+    diag = getattr(exc, "diagnosis", None) or {}
+    if diag:
+        _eprint("diagnosis:")
+        for k, v in diag.items():
+            if k == "what":
+                continue
+            _eprint(f"  {k}: {v}")
+    if out:
+        _eprint(f"the curve so far and manifest.json (finished: false) are in {out}/")
+    _eprint("hints: lower test.strain_rate or the contact penalty_scale, raise "
+            "test.damping, or use a smaller test.safety")
+
+
+def _show_warning(message: Warning | str, category: type[Warning], filename: str,
+                  lineno: int, file: Any = None, line: str | None = None) -> None:
+    """Warnings as one ``warning: ...`` line (no source line) while a command runs."""
+    _eprint(f"warning: {message}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``fibredyn`` console script; returns the exit code."""
+    ap = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args, extra = ap.parse_known_args(argv)
+    cmd: Command | None = getattr(args, "_command", None)
+    if cmd is None:
+        ap.print_help()
+        return 0 if not argv else 2
+    if extra and not cmd.pass_through:
+        ap.parse_args(argv)  # prints the usual "unrecognized arguments" error, exits 2
+    args.extra = extra
+    debug = os.environ.get("FIBREDYN_TRACEBACK", "") not in ("", "0")
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return int(cmd.run(args))
+    except KeyboardInterrupt:
+        _eprint(f"interrupted after {time.perf_counter() - t0:.1f} s")
+        return 130
+    except InstabilityError as exc:
+        if debug:
+            raise
+        _print_instability(exc, getattr(args, "out", None))
+        return 3
+    except _input_error_types() as exc:
+        if debug:
+            raise
+        msg = str(exc) or type(exc).__name__
+        _eprint(f"error: {msg}")
+        return 2
+    except OSError as exc:
+        if debug:
+            raise
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        _eprint(f"error: {exc.strerror or exc}{where}")
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,796 @@
+"""Contact verification cases (issue 3): beam–beam contact, friction, self contact,
+rigid planes, erosion and bonded cross-links against exact or equilibrium references.
+
+Every case builds a small model, runs it through the public API
+(:class:`~fibredyn.model.Model`, :class:`~fibredyn.solver.Simulation`,
+:class:`~fibredyn.contact.beam_contact.BeamContact`,
+:class:`~fibredyn.contact.beam_contact.RigidPlane`, :mod:`fibredyn.bc`) and returns a
+:class:`~fibredyn.verify.CaseResult`, so the list :data:`CASES` can be appended to
+``fibredyn verify``; :func:`run_all` runs them here.
+
+Units: µm, µs, µg → mN, GPa, nJ; velocities µm/µs (= m/s); the friction decay DC in
+µs/µm (= s/m). Fibres: PAN elastic constants (E = 20.77 GPa, ρ = 1180 kg/m³,
+ν = 0.3), diameter D = 0.6 µm, 1 µm elements unless stated. The contact loads
+(N = F = 0.01 mN) are typical of fibre–fibre contacts in the paper's networks (a
+0.6 µm PAN fibre breaks at ≈ 0.1 mN).
+
+=============================  ============================================================  =====
+case                           what is compared                                              tol
+=============================  ============================================================  =====
+contact_press_reaction         crossed fibres pressed by F, damped to rest: support reaction  1 %
+contact_press_penetration      same run: max penetration / D (reference 0)                   0.05
+contact_friction_dynamic       steady sliding (DC·v = 20): mean pulling force vs FD·N         3 %
+contact_friction_static        slow pulling (DC·v = 0.05): peak pulling force vs FS·N         3 %
+contact_collision_energy       frictionless undamped collision: max |E − E0|/E0, E = KE+U+Ec  2 %
+contact_sliding_energy         dynamic-friction run: solver energy-balance error             1 %
+contact_self_no_false          straight, tightly bent and coiled fibres: contacts (ref 0)    0
+contact_self_fold              hairpin pinched at its tips by F: self-contact force vs F     2 %
+contact_parallel_sliding       parallel fibre pressed by N slid along another: max |ΣFn−N|/N  5 %
+contact_end_to_end             collinear fibres pushed end to end by F: support reaction     1 %
+contact_crossing_continuity    fixed penetration, contact point swept over a node: ΣFn range  2 %
+contact_parallel_continuity    fixed penetration, parallel fibre swept over nodes: ΣFn range  5 %
+contact_stick_across_node      stuck pair whose contact point crosses a node: u vs T/k_t     10 %
+contact_rigid_plane            fibre pressed onto a rigid plane by F: plane force            1 %
+contact_erosion                eroded element under a contact: its contact force (ref 0)      0
+contact_bonded_tension         bonded cross-link pulled by T: support reaction vs T          1 %
+=============================  ============================================================  =====
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .bc import Fixed, NodalMotion, PointLoad, RigidBody
+from .contact import beam_contact as _beam_contact
+from .contact.beam_contact import BeamContact, Friction, RigidPlane
+from .materials import ElastoPlastic
+from .model import Model
+from .solver import CentralDifference, MassOptions, Simulation
+
+try:  # the solver verification suite defines the result record and the thread guard
+    from .verify import CaseResult, single_thread
+except ImportError:  # pragma: no cover - verify.py absent: compatible local versions
+    import contextlib
+    from dataclasses import dataclass, field
+
+    @dataclass
+    class CaseResult:  # type: ignore[no-redef]
+        name: str
+        reference: float
+        computed: float
+        rel_error: float
+        tolerance: float
+        passed: bool
+        note: str = ""
+        runtime_s: float = 0.0
+        details: dict = field(default_factory=dict)
+
+    @contextlib.contextmanager
+    def single_thread():  # type: ignore[no-redef]
+        yield
+
+
+E_PAN = 20.77
+RHO_PAN = 1.18e-6
+NU = 0.3
+D = 0.6
+#: contact load used by the cases, mN (typical fibre–fibre contact force in a network)
+LOAD = 0.01
+
+
+def _result(name: str, reference: float, computed: float, tolerance: float, note: str = "",
+            rel_error: float | None = None, passed: bool | None = None,
+            **details) -> CaseResult:
+    if rel_error is None:
+        rel_error = abs(computed - reference) / abs(reference)
+    rel_error = float(rel_error)
+    ok = bool(np.isfinite(rel_error) and rel_error <= tolerance)
+    if passed is not None:
+        ok = ok and bool(passed)
+    return CaseResult(name, float(reference), float(computed), rel_error, float(tolerance),
+                      ok, note, 0.0, details)
+
+
+def penalty_stiffness(contact: BeamContact, sim: Simulation, i: int, j: int) -> float:
+    """Normal penalty stiffness (mN/µm) of the element pair (i, j) as the contact
+    kernel computes it: ``base·penalty_scale·m_i m_j/(m_i + m_j)/dt²``, m = half
+    element mass (after mass scaling); ``contact`` must have been set up by a run."""
+    base = getattr(_beam_contact, "PENALTY_BASE", 0.1)
+    mi, mj = float(contact.m_el[i]), float(contact.m_el[j])
+    return base * contact.penalty_scale * mi * mj / ((mi + mj) * sim.dt**2)
+
+
+def _material() -> ElastoPlastic:
+    return ElastoPlastic.elastic(E_PAN, poisson=NU, density=RHO_PAN)
+
+
+def _smooth(t: float, t0: float, t1: float) -> float:
+    """0 before t0, 1 after t1, C¹ smoothstep between."""
+    s = min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+class _Probe:
+    """Simulation output recording ``fn(sim)`` every ``every`` steps."""
+
+    def __init__(self, fn: Callable[[Simulation], object], every: int = 1) -> None:
+        self.fn = fn
+        self.every = max(1, int(every))
+        self.t: list[float] = []
+        self.v: list = []
+
+    def maybe_record(self, sim: Simulation, force: bool = False) -> None:
+        if force or sim.state.step % self.every == 0:
+            self.t.append(sim.state.t)
+            self.v.append(self.fn(sim))
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.t), np.asarray(self.v)
+
+
+def _total_fn(sim: Simulation) -> float:
+    """Sum of the normal forces of the active beam contacts (first provider), mN."""
+    return float(sim.contact[0].contacts()["fn"].sum())
+
+
+def crossed_pair(xc: float = 0.2, gap: float = 0.0, length_a: float = 7.0,
+                 length_b: float = 7.0, element: float = 1.0) -> Model:
+    """Fibre A along x (centred at the origin, y = 0) and fibre B along z at x = ``xc``
+    above it, axis distance ``D + gap``. With 1 µm elements and length 7 µm, A's nodes
+    are at x = ±0.5, ±1.5, …: ``xc = 0.2`` is at 70 % of A's middle element."""
+    mat = _material()
+    m = Model()
+    ha, hb = 0.5 * length_a, 0.5 * length_b
+    m.add_fibre(np.array([[-ha, 0.0, 0.0], [ha, 0.0, 0.0]]), D, mat, element_length=element)
+    m.add_fibre(np.array([[xc, D + gap, -hb], [xc, D + gap, hb]]), D, mat,
+                element_length=element)
+    return m
+
+
+def _fibre_nodes(m: Model, f: int) -> np.ndarray:
+    return np.arange(m.fibre_nodes[f], m.fibre_nodes[f + 1])
+
+
+def _contact_forces(model: Model, contact: BeamContact) -> tuple[np.ndarray, BeamContact]:
+    """Contact forces (N, 6) of a model in its reference geometry (one evaluation)."""
+    sim = Simulation(model, CentralDifference(), contact=[contact], failure=False)
+    sim.state.f_con[:] = 0.0
+    contact.compute(sim)
+    return sim.state.f_con.copy(), contact
+
+
+_CACHE: dict = {}
+
+
+def _cached(key, fn):
+    if key not in _CACHE:
+        _CACHE[key] = fn()
+    return _CACHE[key]
+
+
+def clear_cache() -> None:
+    """Forget shared runs."""
+    _CACHE.clear()
+
+
+# ---------------------------------------------------------------------------- 1. press
+def _press_run(quick: bool) -> dict:
+    """Crossed fibres: A clamped at both ends, B held at its ends in x, z and all
+    rotations (free in y) and pressed onto A by LOAD (split over its two middle
+    nodes, ramped), mass-damped to rest."""
+    model = crossed_pair()
+    a = _fibre_nodes(model, 0)
+    b = _fibre_nodes(model, 1)
+    mid = b[len(b) // 2 - 1: len(b) // 2 + 1]
+    contact = BeamContact()
+    sim = Simulation(
+        model, CentralDifference(damping=100.0), contact=[contact],
+        constraints=[Fixed([a[0], a[-1]], name="A"),
+                     NodalMotion([b[0], b[-1]], dofs=("x", "z", "rx", "ry", "rz"), name="B")],
+        loads=[PointLoad(mid, "y", -0.5 * LOAD, history=lambda t: _smooth(t, 0.0, 0.2))],
+        failure=False, history_every=200)
+    sim.run(t_end=0.8 if quick else 1.2)
+    h = sim.histories()
+    c = contact.contacts()
+    return {"reaction": float(h["A.fy"][-1]), "pen": float(-c["gap"].min()) if c["gap"].size
+            else 0.0, "n_contacts": int(c["gap"].size), "fn": float(c["fn"].sum()),
+            "ke": float(h["kinetic"][-1]), "dt": sim.dt}
+
+
+def case_press_reaction(quick: bool = False) -> CaseResult:
+    """Crossed fibres pressed together by 0.01 mN and damped to rest: the support
+    reaction of the lower fibre equals the load."""
+    r = _cached(("press", quick), lambda: _press_run(quick))
+    return _result("contact_press_reaction", LOAD, r["reaction"], 0.01,
+                   f"A clamped–clamped, B pressed at x = 0.2 µm (70 % of A's element) by "
+                   f"{LOAD} mN; {r['n_contacts']} contact(s), ΣFn = {r['fn']:.6g} mN, "
+                   f"KE at the end {r['ke']:.2g} nJ", **r)
+
+
+def case_press_penetration(quick: bool = False) -> CaseResult:
+    """Same run: the largest penetration is below 5 % of the fibre diameter with the
+    default penalty stiffness."""
+    r = _cached(("press", quick), lambda: _press_run(quick))
+    rel = r["pen"] / D
+    return _result("contact_press_penetration", 0.0, rel, 0.05,
+                   f"penetration {r['pen']:.4g} µm / D = {rel:.2%} at {LOAD} mN "
+                   f"(default penalty, penalty_scale = 1); rel_error = penetration / D",
+                   rel_error=rel, **r)
+
+
+# ---------------------------------------------------------------------------- 2. friction
+def _slide_run(dc: float, v: float, slide: float, mass_dt: float | None = None,
+               x0: float = 0.0, fs: float = 1.0, fd: float = 0.7,
+               mode: str = "frictional", length_b: float = 3.0) -> dict:
+    """A fixed rigidly (all nodes); B a rigid body crossing it, pressed by N = LOAD
+    (free in y) and pulled along A (x) at speed ``v`` after a settling stage, for
+    ``slide`` µm. Returns histories of the pulling reaction and the energies."""
+    model = crossed_pair(xc=x0, length_b=length_b)
+    a = _fibre_nodes(model, 0)
+    b = _fibre_nodes(model, 1)
+    contact = BeamContact(mode=mode, friction=Friction(fs, fd, dc))
+    mass = MassOptions(target_dt=mass_dt) if mass_dt else None
+    sim0 = Simulation(model, CentralDifference(), failure=False, mass=mass)
+    dt = sim0.dt
+    t_load = 1500 * dt
+    t_set = 3000 * dt
+    t_ramp = max(0.1 * slide / v, 200 * dt) if v > 0 else 0.0
+
+    def vel(t: float) -> float:
+        return v * _smooth(t, t_set, t_set + t_ramp)
+
+    body = RigidBody(b, {"x": vel, "z": 0.0, "rx": 0.0, "ry": 0.0, "rz": 0.0}, name="B")
+    probe = _Probe(lambda s: (s.state.t, _total_fn(s), s.energy_error()), every=10)
+    sim = Simulation(model, CentralDifference(), contact=[contact],
+                     constraints=[Fixed(a, name="A"), body],
+                     loads=[PointLoad(b, "y", -LOAD / len(b),
+                                      history=lambda t: _smooth(t, 0.0, t_load))],
+                     failure=False, mass=mass, history_every=20, outputs=[probe])
+    t_end = t_set + t_ramp + slide / v
+    sim.run(t_end=t_end)
+    h = sim.histories()
+    _, pv = probe.arrays()
+    return {"t": h["time"], "fx": h["B.fx"], "ux": h["B.ux"], "uy": h["B.uy"],
+            "afy": h["A.fy"], "err": h["energy_error"], "t_set": t_set, "t_ramp": t_ramp,
+            "fn_t": pv[:, 0], "fn": pv[:, 1], "err_t": pv[:, 2], "dt": sim.dt,
+            "friction_work": float(h["friction_work"][-1]),
+            "contact_work": float(h["contact_work"][-1]),
+            "energy_error": sim.energy_error()}
+
+
+def _dynamic_slide(quick: bool) -> dict:
+    return _slide_run(dc=100.0, v=0.2, slide=1.2 if quick else 2.2)
+
+
+def case_friction_dynamic(quick: bool = False) -> CaseResult:
+    """A fibre pulled along another at 0.2 m/s under N = 0.01 mN with the paper's
+    DC = 100 s/m (DC·v = 20, μ → FD): the mean pulling force in steady sliding is
+    FD·N; it slides over A's element boundaries (nodes at x = 0.5, 1.5 µm)."""
+    r = _cached(("slide_dyn", quick), lambda: _dynamic_slide(quick))
+    ref = 0.7 * LOAD
+    steady = r["ux"] > 0.1
+    fx = r["fx"][steady]
+    mean = float(fx.mean())
+    dev = float(np.max(np.abs(fx - ref)) / ref)
+    return _result("contact_friction_dynamic", ref, mean, 0.03,
+                   f"mean of {fx.size} history intervals with u_x > 0.1 µm (sliding "
+                   f"{r['ux'][-1]:.2f} µm); largest interval deviation {dev:.1%} "
+                   f"(element-boundary crossings)", max_interval_deviation=dev)
+
+
+def _static_slide(quick: bool) -> dict:
+    return _slide_run(dc=100.0, v=5e-4, slide=0.02 if quick else 0.03, mass_dt=2e-3)
+
+
+def case_friction_static(quick: bool = False) -> CaseResult:
+    """Slow pulling (5e-4 m/s, DC·v = 0.05, paper's DC = 100 s/m): the pulling force
+    peaks near FS·N (μ(v) = FD + (FS − FD)·exp(−0.05) = 0.985; quasi-static, mass
+    scaled to dt = 2e-3 µs)."""
+    r = _cached(("slide_static", quick), lambda: _static_slide(quick))
+    peak = float(np.max(r["fx"]))
+    mu_v = 0.7 + 0.3 * math.exp(-100.0 * 5e-4)
+    return _result("contact_friction_static", 1.0 * LOAD, peak, 0.03,
+                   f"peak pulling force / N = {peak / LOAD:.4f}; eq. (1) at the pulling "
+                   f"speed gives μ = {mu_v:.4f}", mu_at_v=mu_v)
+
+
+def case_sliding_energy(quick: bool = False) -> CaseResult:
+    """The dynamic-friction run closes the solver's energy balance: contact stored
+    energy and friction dissipation are in it."""
+    r = _cached(("slide_dyn", quick), lambda: _dynamic_slide(quick))
+    err = float(np.max(r["err"]))
+    return _result("contact_sliding_energy", 0.0, err, 0.01,
+                   f"max energy_error over the run; friction work {r['friction_work']:.4g} "
+                   f"nJ, contact work {r['contact_work']:.4g} nJ", rel_error=err)
+
+
+# ---------------------------------------------------------------------------- 3. collision
+def _collision_run(quick: bool, xc: float = 0.2) -> dict:
+    """Two free crossed fibres 0.02 µm apart; B is launched at 2 m/s towards A (its
+    y velocity prescribed until t = 0.005 µs, then released) and bounces off
+    (frictionless contact, no contact or mass damping)."""
+    v0 = 2.0
+    t_rel = 0.005
+    model = crossed_pair(xc=xc, gap=0.02)
+    b = _fibre_nodes(model, 1)
+    contact = BeamContact(mode="frictionless", damping_ratio=0.0)
+    sim = Simulation(model, CentralDifference(damping=0.0), contact=[contact],
+                     constraints=[NodalMotion(b, dofs="y", velocity=-v0, until=t_rel,
+                                              name="launch")],
+                     failure=False, history_every=5)
+    sim.run(t_end=0.06 if quick else 0.1)
+    h = sim.histories()
+    e = h["kinetic"] + h["strain"] + h["contact_stored"]
+    free = h["time"] > t_rel + 2 * sim.dt
+    e0 = float(e[free][0])
+    drift = float(np.max(np.abs(e[free] - e0)) / e0)
+    vy = float(sim.state.v[b, 1].mean())
+    return {"drift": drift, "e0": e0, "ke_launch": 0.5 * float(sim.m[b].sum()) * v0**2,
+            "vy_after": vy, "max_stored": float(h["contact_stored"].max()),
+            "solver_energy_error": float(np.max(h["energy_error"][free]))}
+
+
+def case_collision_energy(quick: bool = False) -> CaseResult:
+    """Frictionless, undamped collision of two crossed fibres (2 m/s): the total
+    energy KE + strain + contact stored stays within 2 % of the initial KE."""
+    r = _cached(("collision", quick), lambda: _collision_run(quick))
+    return _result("contact_collision_energy", 0.0, r["drift"], 0.02,
+                   f"E0 = {r['e0']:.4g} nJ (½mv² = {r['ke_launch']:.4g}); peak contact energy "
+                   f"{r['max_stored']:.3g} nJ; B's mean y velocity after {r['vy_after']:.3g} m/s "
+                   f"(was −2); solver energy_error {r['solver_energy_error']:.2g}",
+                   rel_error=r["drift"], passed=r["vy_after"] > 0.0, **r)
+
+
+# ---------------------------------------------------------------------------- 4. self contact
+def self_contact_shapes() -> dict[str, np.ndarray]:
+    """Polylines of single fibres that must not touch themselves (D = 0.6 µm)."""
+    out = {"straight_1um": np.array([[0.0, 0.0, 0.0], [20.0, 0.0, 0.0]])}
+    R = D  # bend radius equal to the diameter: as tight as a real fibre gets
+    th = np.linspace(0.0, 1.5 * np.pi, 400)
+    out["arc_R=D_270deg"] = np.stack([R * np.cos(th), R * np.sin(th), 0.0 * th], 1)
+    th = np.linspace(0.0, 4.0 * np.pi, 800)  # two turns, pitch 1 µm > D
+    out["helix_R=D_pitch1"] = np.stack([R * np.cos(th), th / (2 * np.pi) * 1.0,
+                                        R * np.sin(th)], 1)
+    # 1 µm elements bent by 90° at every node (a square corner after each element)
+    out["zigzag_90deg_1um"] = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [2, 1, 0], [2, 2, 0],
+                                        [3, 2, 0], [3, 3, 0]], dtype=float)
+    return out
+
+
+def _no_false_contacts() -> dict:
+    mat = _material()
+    counts = {}
+    fmax = 0.0
+    for name, pts in self_contact_shapes().items():
+        m = Model()
+        el = 1.0 if name.endswith("1um") else 0.1
+        m.add_fibre(pts, D, mat, element_length=None if name.startswith("zigzag") else el)
+        f, c = _contact_forces(m, BeamContact())
+        counts[name] = int(c.n_active)
+        fmax = max(fmax, float(np.abs(f).max()))
+    return {"counts": counts, "fmax": fmax}
+
+
+def case_self_no_false(quick: bool = False) -> CaseResult:
+    """A straight fibre, a fibre bent to radius D, a coil of pitch 1 µm and a fibre
+    with 90° kinks at every node of 1 µm elements have no self contact."""
+    r = _no_false_contacts()
+    n = sum(r["counts"].values())
+    return _result("contact_self_no_false", 0.0, float(n), 0.0,
+                   f"contacts per shape {r['counts']}, max |f_con| {r['fmax']:.3g}; "
+                   f"rel_error = number of contacts", rel_error=float(n),
+                   passed=r["fmax"] == 0.0, **r)
+
+
+def hairpin(arm: float = 4.0, element: float = 0.2) -> Model:
+    """A fibre folded back on itself: two straight arms along +x at y = 0 and y = D
+    (touching) joined by a semicircle of centreline radius D/2 at x = 0."""
+    R = 0.5 * D
+    th = np.linspace(-0.5 * np.pi, -1.5 * np.pi, 60)
+    bend = np.stack([R * np.cos(th), R + R * np.sin(th), 0.0 * th], 1)
+    pts = np.vstack([[[arm, 0.0, 0.0]], bend, [[arm, D, 0.0]]])
+    m = Model()
+    m.add_fibre(pts, D, _material(), element_length=element)
+    return m
+
+
+def _fold_run(quick: bool) -> dict:
+    model = hairpin()
+    tips = model.fibre_end_nodes()[0]
+    hist = lambda t: _smooth(t, 0.0, 0.3)  # noqa: E731
+    contact = BeamContact(mode="frictionless")
+    sim = Simulation(model, CentralDifference(damping=30.0), contact=[contact],
+                     loads=[PointLoad([tips[0]], "y", LOAD, history=hist),
+                            PointLoad([tips[1]], "y", -LOAD, history=hist)],
+                     failure=False, mass=MassOptions(target_dt=2e-4), history_every=500)
+    sim.run(t_end=1.0 if quick else 1.5)
+    c = contact.contacts()
+    fib = model.fibre
+    same = fib[c["i"]] == fib[c["j"]]
+    return {"fn": float(c["fn"].sum()), "n": int(c["fn"].size), "all_self": bool(same.all()),
+            "ke": float(sim.state.energy["kinetic"]),
+            "arc_gap_min": float(np.min(np.abs(c["i"] - c["j"]))) if c["fn"].size else 0.0}
+
+
+def case_self_fold(quick: bool = False) -> CaseResult:
+    """A hairpin (fibre folded back, arms touching) pinched at its tips by ±0.01 mN:
+    the self-contact force between its arms balances the pinch."""
+    r = _cached(("fold", quick), lambda: _fold_run(quick))
+    return _result("contact_self_fold", LOAD, r["fn"], 0.02,
+                   f"{r['n']} self-contact pairs (0.2 µm elements), ΣFn = {r['fn']:.5g} mN",
+                   passed=r["all_self"] and r["n"] > 0, **r)
+
+
+# ---------------------------------------------------------------------------- 5. parallel etc.
+def _parallel_run(quick: bool) -> dict:
+    """B (3 µm, 0.75 µm elements) lies parallel on A (10 µm, 1 µm elements, fixed),
+    pressed by N as a rigid body (free in y) and slid along x across A's and its own
+    element boundaries (frictionless)."""
+    mat = _material()
+    m = Model()
+    m.add_fibre(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]), D, mat, element_length=1.0)
+    m.add_fibre(np.array([[2.2, D, 0.0], [5.2, D, 0.0]]), D, mat, element_length=0.75)
+    a = _fibre_nodes(m, 0)
+    b = _fibre_nodes(m, 1)
+    contact = BeamContact(mode="frictionless")
+    dt = Simulation(m, CentralDifference(), failure=False).dt
+    t_set = 3000 * dt
+    v = 0.25
+    slide = 1.2 if quick else 2.2
+    vel = lambda t: v * _smooth(t, t_set, t_set + 0.4)  # noqa: E731
+    probe = _Probe(lambda s: (_total_fn(s), bool(np.isfinite(s.state.f_con).all())), every=1)
+    sim = Simulation(m, CentralDifference(), contact=[contact],
+                     constraints=[Fixed(a, name="A"),
+                                  RigidBody(b, {"x": vel, "z": 0.0, "rx": 0.0, "ry": 0.0,
+                                                "rz": 0.0}, name="B")],
+                     loads=[PointLoad(b, "y", -LOAD / len(b),
+                                      history=lambda t: _smooth(t, 0.0, 1500 * dt))],
+                     failure=False, history_every=50, outputs=[probe])
+    sim.run(t_end=t_set + 0.4 + slide / v)
+    t, pv = probe.arrays()
+    moving = t > t_set
+    fn = pv[moving, 0]
+    return {"dev": float(np.max(np.abs(fn - LOAD)) / LOAD), "finite": bool(pv[:, 1].all()),
+            "fn_min": float(fn.min()), "fn_max": float(fn.max()),
+            "slid": float(sim.histories()["B.ux"][-1])}
+
+
+def case_parallel_sliding(quick: bool = False) -> CaseResult:
+    """Two parallel fibres lying on each other, one (pressed by 0.01 mN) slid slowly
+    (0.25 m/s) along the other across element boundaries: the total normal contact
+    force stays within 5 % of the load at every step, and is finite."""
+    r = _cached(("parallel", quick), lambda: _parallel_run(quick))
+    return _result("contact_parallel_sliding", 0.0, r["dev"], 0.05,
+                   f"ΣFn in [{r['fn_min']:.5g}, {r['fn_max']:.5g}] mN over {r['slid']:.2f} µm "
+                   f"of sliding (every step); rel_error = max |ΣFn − N| / N",
+                   rel_error=r["dev"], passed=r["finite"], **r)
+
+
+def _end_to_end_run(quick: bool) -> dict:
+    """Collinear fibres end to end: A (3 µm) fixed, B (3 µm) a rigid body free along
+    x, pushed into A's end by F (damped)."""
+    mat = _material()
+    m = Model()
+    m.add_fibre(np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]]), D, mat, element_length=1.0)
+    m.add_fibre(np.array([[3.0 + D + 0.01, 0.0, 0.0], [6.0 + D + 0.01, 0.0, 0.0]]), D, mat,
+                element_length=1.0)
+    a = _fibre_nodes(m, 0)
+    b = _fibre_nodes(m, 1)
+    contact = BeamContact(damping_ratio=0.5)
+    sim = Simulation(m, CentralDifference(), contact=[contact],
+                     constraints=[Fixed(a, name="A"),
+                                  RigidBody(b, {"y": 0.0, "z": 0.0, "rx": 0.0, "ry": 0.0,
+                                                "rz": 0.0}, name="B")],
+                     loads=[PointLoad([b[-1]], "x", -LOAD, history=lambda t: _smooth(t, 0, 0.1))],
+                     failure=False, history_every=200)
+    sim.run(t_end=0.4 if quick else 0.6)
+    h = sim.histories()
+    c = contact.contacts()
+    return {"reaction": float(h["A.fx"][-1]), "finite": bool(np.isfinite(sim.state.f_con).all()),
+            "n": int(c["fn"].size), "pen": float(-c["gap"].min()) if c["fn"].size else 0.0,
+            "fy": float(np.abs(h["A.fy"]).max())}
+
+
+def case_end_to_end(quick: bool = False) -> CaseResult:
+    """Collinear fibres pushed end to end by 0.01 mN: the support reaction equals the
+    push, with no lateral force (the contact normal is the common axis)."""
+    r = _cached(("e2e", quick), lambda: _end_to_end_run(quick))
+    return _result("contact_end_to_end", LOAD, abs(r["reaction"]), 0.01,
+                   f"{r['n']} contact(s), penetration {r['pen']:.3g} µm, max |lateral "
+                   f"reaction| {r['fy']:.2g} mN", passed=r["finite"] and r["fy"] < 1e-3 * LOAD,
+                   **r)
+
+
+def _sweep(geometry: Callable[[float], Sequence[tuple[np.ndarray, float]]],
+           offsets: np.ndarray) -> np.ndarray:
+    """(K, 4) rows ``[offset, ΣFx, ΣFy, n_contacts]`` on the second fibre for each offset."""
+    mat = _material()
+    rows = []
+    for o in offsets:
+        m = Model()
+        for pts, el in geometry(float(o)):
+            m.add_fibre(np.asarray(pts, dtype=float), D, mat, element_length=el)
+        f, c = _contact_forces(m, BeamContact(mode="frictionless"))
+        b = _fibre_nodes(m, 1)
+        rows.append([o, f[b, 0].sum(), f[b, 1].sum(), c.n_active])
+    return np.array(rows)
+
+
+#: fixed penetration of the continuity sweeps, µm
+SWEEP_PEN = 0.01
+
+
+def crossing_sweep(n: int = 101) -> np.ndarray:
+    """B across A (perpendicular) at penetration SWEEP_PEN, swept along A over one
+    element and its node at x = 3 (x from 2.5 to 3.5)."""
+    geo = lambda o: [([[0, 0, 0], [6, 0, 0]], 1.0),  # noqa: E731
+                     ([[2.5 + o, D - SWEEP_PEN, -2], [2.5 + o, D - SWEEP_PEN, 2]], 1.0)]
+    return _sweep(geo, np.linspace(0.0, 1.0, n))
+
+
+def parallel_sweep(n: int = 101) -> np.ndarray:
+    """B (3 µm, 0.75 µm elements) parallel on A (10 µm, 1 µm elements) at penetration
+    SWEEP_PEN, swept along A by 1 µm."""
+    geo = lambda o: [([[0, 0, 0], [10, 0, 0]], 1.0),  # noqa: E731
+                     ([[3.1 + o, D - SWEEP_PEN, 0], [6.1 + o, D - SWEEP_PEN, 0]], 0.75)]
+    return _sweep(geo, np.linspace(0.0, 1.0, n))
+
+
+def case_crossing_continuity(quick: bool = False) -> CaseResult:
+    """At a fixed penetration of a perpendicular crossing, the total normal force
+    does not depend on where along A the contact is — also not near and at A's node
+    (the contact point passing from one element to the next)."""
+    r = crossing_sweep(41 if quick else 101)
+    ref = float(r[0, 2])  # contact at A's element midpoint
+    dev = float(np.max(np.abs(r[:, 2] - ref)) / ref)
+    k = int(np.argmax(np.abs(r[:, 2] - ref)))
+    return _result("contact_crossing_continuity", 0.0, dev, 0.02,
+                   f"ΣFy at mid-element {ref:.5g} mN; worst {r[k, 2]:.5g} mN with "
+                   f"{int(r[k, 3])} contacts at x = {2.5 + r[k, 0]:.3f} (A's node at x = 3); "
+                   f"rel_error = max |ΣFy − ΣFy(mid)| / ΣFy(mid)", rel_error=dev,
+                   n_contacts=sorted({int(v) for v in r[:, 3]}))
+
+
+def case_parallel_continuity(quick: bool = False) -> CaseResult:
+    """At a fixed penetration, a parallel fibre lying on another gets the same total
+    normal force wherever its element boundaries are relative to the other's (the
+    line contact is not counted per element pair)."""
+    r = parallel_sweep(41 if quick else 101)
+    mean = float(np.mean(r[:, 2]))
+    dev = float((r[:, 2].max() - r[:, 2].min()) / mean)
+    return _result("contact_parallel_continuity", 0.0, dev, 0.05,
+                   f"ΣFy between {r[:, 2].min():.5g} and {r[:, 2].max():.5g} mN "
+                   f"({int(r[:, 3].min())}–{int(r[:, 3].max())} contact pairs) over 1 µm "
+                   f"of offset; rel_error = (max − min) / mean", rel_error=dev)
+
+
+# ---------------------------------------------------------------------------- friction history
+def _stick_run(quick: bool) -> dict:
+    """A fixed; B a rigid body crossing it 0.02 µm before A's node at x = 0.5, pressed by
+    N and pushed along x by T = 0.5·FS·N (k_t = 0.1 k_n so the elastic stick
+    displacement T/k_t ≈ 0.055 µm carries the contact point across the node). The
+    tangential spring has no damping, so B oscillates about its equilibrium: the
+    displacement is averaged over the last 3000 steps (≈ 30 periods)."""
+    model = crossed_pair(xc=0.48, length_b=3.0)
+    a = _fibre_nodes(model, 0)
+    b = _fibre_nodes(model, 1)
+    contact = BeamContact(friction=Friction(1.0, 0.7, 100.0), tangential_ratio=0.1,
+                          damping_ratio=0.5)
+    mass = MassOptions(target_dt=1e-3)
+    dt = Simulation(model, CentralDifference(), failure=False, mass=mass).dt
+    T = 0.5 * LOAD
+    hn = lambda t: _smooth(t, 0.0, 1000 * dt)  # noqa: E731
+    ht = lambda t: _smooth(t, 2000 * dt, 6000 * dt)  # noqa: E731
+    x_b0 = float(model.x0[b[0], 0])
+    probe = _Probe(lambda s: (float(s.state.x[b[0], 0]) - x_b0,
+                              tuple(int(e) for e in s.contact[0].contacts()["i"]),
+                              float(s.contact[0].contacts()["ft"].sum())), every=1)
+    sim = Simulation(model, CentralDifference(), contact=[contact],
+                     constraints=[Fixed(a, name="A"),
+                                  RigidBody(b, {"z": 0.0, "rx": 0.0, "ry": 0.0, "rz": 0.0},
+                                            name="B")],
+                     loads=[PointLoad(b, "y", -LOAD / len(b), history=hn),
+                            PointLoad(b, "x", T / len(b), history=ht)],
+                     failure=False, mass=mass, history_every=1000, outputs=[probe])
+    n_end = 9000 if quick else 12000
+    sim.run(t_end=n_end * dt)
+    kt = contact.tangential_ratio * penalty_stiffness(contact, sim, 0, model.n_elements - 1)
+    ux = np.array([p[0] for p in probe.v])
+    ft = np.array([p[2] for p in probe.v])
+    elems = sorted({e for p in probe.v for e in p[1]})
+    window = slice(-3000, None)
+    return {"ux": float(ux[window].mean()), "ux_amplitude": float(np.ptp(ux[window]) / 2),
+            "ft": float(ft[window].mean()), "u_el": T / kt, "kt": kt, "T": T,
+            "elements": elems, "slip_limit": 0.7 * LOAD}
+
+
+def case_stick_across_node(quick: bool = False) -> CaseResult:
+    """A stuck crossing under a tangential load of half the slip limit, whose contact
+    point is carried across an element boundary by the elastic stick displacement:
+    the friction spring survives the change of element pair, so the final tangential
+    displacement is the elastic one, T/k_t (a lost spring adds ≈ the distance to the
+    node plus a second T/k_t)."""
+    r = _cached(("stick", quick), lambda: _stick_run(quick))
+    crossed = len(r["elements"]) > 1
+    return _result("contact_stick_across_node", r["u_el"], r["ux"], 0.1,
+                   f"mean u_x = {r['ux']:.4g} µm (oscillation ±{r['ux_amplitude']:.2g}) vs "
+                   f"T/k_t = {r['u_el']:.4g} µm; mean friction {r['ft']:.4g} mN (T = "
+                   f"{r['T']:.4g}); contact on A's elements {r['elements']} during the run "
+                   f"(A's node between elements 3 and 4 at x = 0.5 µm)", passed=crossed, **r)
+
+
+# ---------------------------------------------------------------------------- rigid plane
+def _plane_run(quick: bool) -> dict:
+    mat = _material()
+    m = Model()
+    m.add_fibre(np.array([[0.0, 0.5 * D, 0.0], [6.0, 0.5 * D, 0.0]]), D, mat,
+                element_length=1.0)
+    plane = RigidPlane(point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0), friction=Friction())
+    nodes = np.arange(m.n_nodes)
+    sim = Simulation(m, CentralDifference(damping=100.0), contact=[plane],
+                     loads=[PointLoad(nodes, "y", -LOAD / len(nodes),
+                                      history=lambda t: _smooth(t, 0.0, 0.2))],
+                     failure=False, history_every=500)
+    sim.run(t_end=0.8 if quick else 1.2)
+    force = float(sim.state.f_con[:, 1].sum())
+    pen = float(np.max(0.5 * D - sim.state.x[:, 1]))
+    return {"force": force, "pen": pen, "n": int(plane.n_active),
+            "ke": float(sim.state.energy["kinetic"])}
+
+
+def case_rigid_plane(quick: bool = False) -> CaseResult:
+    """A fibre lying on a rigid plane (the substrate), pressed onto it by 0.01 mN
+    spread over its nodes: the plane's contact force equals the load."""
+    r = _cached(("plane", quick), lambda: _plane_run(quick))
+    return _result("contact_rigid_plane", LOAD, r["force"], 0.01,
+                   f"{r['n']} nodes in contact, max penetration {r['pen']:.3g} µm "
+                   f"({r['pen'] / D:.2%} of D)", passed=r["pen"] < 0.05 * D, **r)
+
+
+# ---------------------------------------------------------------------------- erosion
+def _erosion_run(quick: bool) -> dict:
+    """The press run's crossing; after it is at rest, A's element under the contact is
+    eroded: from then on it has no contact (B falls through it)."""
+    model = crossed_pair()
+    a = _fibre_nodes(model, 0)
+    b = _fibre_nodes(model, 1)
+    mid = b[len(b) // 2 - 1: len(b) // 2 + 1]
+    contact = BeamContact()
+    sim = Simulation(
+        model, CentralDifference(damping=100.0), contact=[contact],
+        constraints=[Fixed([a[0], a[-1]], name="A"),
+                     NodalMotion([b[0], b[-1]], dofs=("x", "z", "rx", "ry", "rz"), name="B")],
+        loads=[PointLoad(mid, "y", -0.5 * LOAD, history=lambda t: _smooth(t, 0.0, 0.2))],
+        failure=False, history_every=200)
+    sim.run(t_end=0.5)
+    c = contact.contacts()
+    e = int(c["i"][np.argmax(c["fn"])])
+    before = float(c["fn"].sum())
+    sim.state.es["active"][e] = False
+    worst = 0.0
+    seen = False
+    for _ in range(20):
+        sim.run(n_steps=10)
+        c = contact.contacts()
+        on_e = (c["i"] == e) | (c["j"] == e)
+        seen |= bool(on_e.any())
+        worst = max(worst, float(np.abs(c["fn"][on_e]).sum()))
+    return {"element": e, "fn_before": before, "fn_from_eroded": worst, "listed": seen,
+            "fn_after": float(c["fn"].sum())}
+
+
+def case_erosion(quick: bool = False) -> CaseResult:
+    """An eroded element leaves contact: after A's element under a pressed crossing
+    is deactivated, no contact force involves it."""
+    r = _cached(("erosion", quick), lambda: _erosion_run(quick))
+    return _result("contact_erosion", 0.0, r["fn_from_eroded"], 0.0,
+                   f"element {r['element']} carried {r['fn_before']:.4g} mN before erosion; "
+                   f"afterwards contact force on it {r['fn_from_eroded']:.3g} mN over 200 "
+                   f"steps; rel_error = that force (mN)", rel_error=r["fn_from_eroded"],
+                   passed=r["fn_before"] > 0 and not r["listed"], **r)
+
+
+# ---------------------------------------------------------------------------- bonded
+def _bonded_run(quick: bool) -> dict:
+    """Crossed fibres in bonded mode, B starting with a 1 nm overlap (the bond forms at
+    the first step); A fixed, B a rigid body free in y then pulled off A by T = LOAD."""
+    model = crossed_pair(gap=-0.001, length_b=3.0)
+    a = _fibre_nodes(model, 0)
+    b = _fibre_nodes(model, 1)
+    contact = BeamContact(mode="bonded", damping_ratio=0.5)
+    sim0 = Simulation(model, CentralDifference(), failure=False)
+    dt = sim0.dt
+    sim = Simulation(model, CentralDifference(), contact=[contact],
+                     constraints=[Fixed(a, name="A"),
+                                  RigidBody(b, {"x": 0.0, "z": 0.0, "rx": 0.0, "ry": 0.0,
+                                                "rz": 0.0}, name="B")],
+                     loads=[PointLoad(b, "y", LOAD / len(b),
+                                      history=lambda t: _smooth(t, 500 * dt, 2000 * dt))],
+                     failure=False, history_every=200)
+    sim.run(t_end=(5000 if quick else 8000) * dt)
+    h = sim.histories()
+    x = sim.state.x
+    # axis distance at the bond (A and B cross at x = 0.2, z = 0)
+    sep = float(np.min(x[b, 1])) - 0.0
+    kn = penalty_stiffness(contact, sim, 0, model.n_elements - 1)
+    return {"reaction": float(h["A.fy"][-1]), "uy": float(h["B.uy"][-1]),
+            "stretch": sep - D, "penalty_stretch": LOAD / kn, "n_bonds": int(contact.bonds_i.size)}
+
+
+def case_bonded_tension(quick: bool = False) -> CaseResult:
+    """Bonded mode: two welded crossed fibres pulled apart by 0.01 mN carry the
+    tension across the cross-link (support reaction = −T) and separate only by the
+    penalty stretch T/k_n."""
+    r = _cached(("bonded", quick), lambda: _bonded_run(quick))
+    ok = r["n_bonds"] > 0 and r["stretch"] < 2.0 * r["penalty_stretch"] + 0.001
+    return _result("contact_bonded_tension", LOAD, -r["reaction"], 0.01,
+                   f"{r['n_bonds']} bond(s); surface separation {r['stretch']:.3g} µm vs "
+                   f"penalty stretch T/k_n = {r['penalty_stretch']:.3g} µm", passed=ok, **r)
+
+
+# ---------------------------------------------------------------------------- suite
+CASES: list[tuple[str, Callable[..., CaseResult]]] = [
+    ("contact_press_reaction", case_press_reaction),
+    ("contact_press_penetration", case_press_penetration),
+    ("contact_friction_dynamic", case_friction_dynamic),
+    ("contact_friction_static", case_friction_static),
+    ("contact_collision_energy", case_collision_energy),
+    ("contact_sliding_energy", case_sliding_energy),
+    ("contact_self_no_false", case_self_no_false),
+    ("contact_self_fold", case_self_fold),
+    ("contact_parallel_sliding", case_parallel_sliding),
+    ("contact_end_to_end", case_end_to_end),
+    ("contact_crossing_continuity", case_crossing_continuity),
+    ("contact_parallel_continuity", case_parallel_continuity),
+    ("contact_stick_across_node", case_stick_across_node),
+    ("contact_rigid_plane", case_rigid_plane),
+    ("contact_erosion", case_erosion),
+    ("contact_bonded_tension", case_bonded_tension),
+]
+
+CASE_NAMES = [n for n, _ in CASES]
+
+
+def run_case(name: str, quick: bool = False) -> CaseResult:
+    """Run one case by name on one Numba thread; an exception becomes a failed result."""
+    fn = dict(CASES).get(name)
+    if fn is None:
+        raise KeyError(f"contact verification case {name!r} is not known; allowed: {CASE_NAMES}")
+    t0 = time.perf_counter()
+    try:
+        with single_thread():
+            res = fn(quick=quick)
+    except Exception as exc:  # noqa: BLE001 - report, don't abort the suite
+        res = CaseResult(name, math.nan, math.nan, math.inf, math.nan, False,
+                         f"error: {type(exc).__name__}: {exc}")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+def run_all(quick: bool = False, names: Sequence[str] | None = None,
+            progress: Callable[[CaseResult], None] | None = None) -> list[CaseResult]:
+    """Run every contact case (or those in ``names``) and return their results."""
+    out = []
+    for name in (CASE_NAMES if names is None else names):
+        r = run_case(name, quick)
+        out.append(r)
+        if progress is not None:
+            progress(r)
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+
+    from .verify import format_table
+
+    res = run_all(quick="--quick" in sys.argv, progress=lambda r: print(
+        f"{r.name:30s} ref {r.reference:.6g} got {r.computed:.6g} err {r.rel_error:.3g} "
+        f"tol {r.tolerance:.3g} {'pass' if r.passed else 'FAIL'} {r.runtime_s:.1f}s",
+        flush=True))
+    print(format_table(res, notes=True))
+    sys.exit(0 if all(r.passed for r in res) else 1)

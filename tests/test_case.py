@@ -1,0 +1,213 @@
+"""run_case end to end on the smoke case: outputs, manifest, failures, resume, atomic writes."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fibredyn import case as case_mod
+from fibredyn.config import CaseConfig, apply_overrides
+from fibredyn.errors import ConfigError, InstabilityError
+
+SUMMARY_KEYS = ("max_force_mN", "strain_at_max_force", "yield_strain", "total_failure_strain",
+                "n_breaks", "absorbed_energy_nJ", "max_kinetic_to_internal_energy",
+                "n_fibres", "n_contacts", "quasi_static_warning")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_thread():
+    """Tiny models run faster on one thread (and do not fight other processes)."""
+    import numba
+
+    old = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(old)
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    out = tmp_path_factory.mktemp("smoke")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", case_mod.QuasiStaticWarning)
+        res = case_mod.run_case(CaseConfig.smoke(), out)
+    return res, out
+
+
+def test_summary_and_curve(smoke):
+    res, out = smoke
+    for k in SUMMARY_KEYS:
+        assert k in res.summary, k
+    s = json.loads((out / "summary.json").read_text())
+    assert set(SUMMARY_KEYS) <= set(s)
+    assert s["n_fibres"] == 4
+    assert s["quasi_static_warning"] == (s["max_kinetic_to_internal_energy"] > 0.05)
+    assert s["max_force_mN"] > 0
+    curve = res.curve
+    assert isinstance(curve, pd.DataFrame)
+    assert list(curve.columns[:len(case_mod.CURVE_COLUMNS)]) == list(case_mod.CURVE_COLUMNS)
+    eps = curve["strain"].to_numpy()
+    assert eps[0] == 0.0 and np.all(np.diff(eps) > 0)
+    assert eps[-1] == pytest.approx(CaseConfig.smoke().test.max_strain, rel=0.05)
+    assert np.all(np.diff(curve["breaks"].to_numpy()) >= 0)
+    on_disk = pd.read_csv(out / "curve.csv")
+    assert list(on_disk.columns) == list(curve.columns)
+    np.testing.assert_allclose(on_disk["force_mN"], curve["force_mN"], rtol=1e-12)
+    assert list(res.breaks.columns[:7]) == list(case_mod.BREAK_COLUMNS)
+    assert list(pd.read_csv(out / "breaks.csv").columns[:7]) == list(case_mod.BREAK_COLUMNS)
+    assert res.deposited.n_points == res.network.n_points
+    assert not np.array_equal(res.deposited.points, res.network.points)
+
+
+def test_manifest_and_files(smoke):
+    res, out = smoke
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["finished"] is True and m["status"] == "finished" and m["error"] is None
+    assert m["fibredyn_version"] and m["seed"] == 1
+    for k in ("platform", "cpu_count", "python", "numpy", "numba"):
+        assert k in m["machine"]
+    for stage in ("generate", "deposit", "test", "analysis", "outputs"):
+        assert m["stages"][stage]["done"] and m["timings_s"][stage] >= 0
+    assert m["started"] <= m["ended"]
+    for name in ("config.toml", "manifest.json", "network_initial.npz", "network.npz",
+                 "network.vtu", "network.k", "network.json", "network_views_initial.png",
+                 "network_views_deposited.png", "curve.csv", "breaks.csv", "summary.json",
+                 "force_strain.png", "snapshots.png", "orientation.png", "energies.png",
+                 "fields.pvd", "fields_0000.vtu"):
+        assert (out / name).is_file(), name
+        assert name in m["files"], name
+    assert all(p.is_file() for p in res.paths.values())
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporaries
+    n_frames = CaseConfig.smoke().output.vtk_frames
+    assert len(list(out.glob("fields_*.vtu"))) == n_frames
+    assert (out / "fields.pvd").read_text().count("<DataSet") == n_frames
+    stats = json.loads((out / "network.json").read_text())
+    assert stats["n_fibres"] == 4 and "n_contacts" in stats
+    if res.summary["quasi_static_warning"]:
+        assert any("quasi-static" in w for w in m["warnings"])
+
+
+def test_vtk_frame_fields(smoke):
+    import meshio
+
+    _, out = smoke
+    mesh = meshio.read(out / "fields_0001.vtu")
+    for name in ("axial_stress_GPa", "axial_force_mN", "plastic_strain", "broken"):
+        assert name in mesh.cell_data, name
+    assert "displacement" in mesh.point_data
+
+
+def test_resume_finished_run_loads_it(smoke):
+    res, out = smoke
+    again = case_mod.run_case(CaseConfig.smoke(), out, resume=True)
+    pd.testing.assert_frame_equal(again.curve, res.curve, check_dtype=False)
+    assert again.summary["max_force_mN"] == res.summary["max_force_mN"]
+
+
+def test_resume_refuses_another_network(smoke, tmp_path):
+    _, out = smoke
+    d = tmp_path / "copy"
+    shutil.copytree(out, d)
+    other = apply_overrides(CaseConfig.smoke(), {"network.seed": 2})
+    with pytest.raises(ConfigError, match="network.seed"):
+        case_mod.run_case(other, d, resume=True)
+
+
+def _fake_test(exc_factory, n_rows=5):
+    """A tensile_test stand-in: a few curve rows through on_output, then an exception."""
+    def fake(network, materials, options, progress=False, keep_simulation=False,
+             on_output=None):
+        class _S:
+            class state:
+                t = 0.0
+            breaks = [{"time": 0.15, "step": 3, "fibre": 1, "element": 7, "x": 1.0,
+                       "y": 0.3, "z": 2.0}]
+        for k in range(n_rows):
+            _S.state.t = 0.1 * k
+            row = {c: float(k) for c in case_mod.CURVE_COLUMNS}
+            row.update(strain=0.01 * k, time_us=0.1 * k, breaks=int(k > 2))
+            on_output(_S, row)
+        raise exc_factory(_S)
+    return fake
+
+
+def test_instability_keeps_curve_so_far_and_deposition_is_reused(smoke, tmp_path, monkeypatch):
+    _, out = smoke
+    d = tmp_path / "unstable"
+    shutil.copytree(out, d)
+    cfg = apply_overrides(CaseConfig.smoke(), {"test.max_strain": 0.2})  # test differs only
+
+    def boom(sim):
+        e = InstabilityError("run went unstable at step 3", {"step": 3, "what": "boom"})
+        e.result = sim
+        return e
+
+    import fibredyn.procedures.deposit as dep_mod
+    import fibredyn.procedures.tensile as ten_mod
+
+    monkeypatch.setattr(ten_mod, "tensile_test", _fake_test(boom))
+    monkeypatch.setattr(dep_mod, "deposit", lambda *a, **k: pytest.fail("deposit rerun"))
+    with pytest.raises(InstabilityError) as ei:
+        case_mod.run_case(cfg, d, resume=True)
+    m = json.loads((d / "manifest.json").read_text())
+    assert m["finished"] is False and m["status"] == "failed"
+    assert "unstable" in m["error"] and m["diagnosis"]["step"] == 3
+    assert m["stages"]["deposit"]["reused"] is True
+    curve = pd.read_csv(d / "curve.csv")
+    assert len(curve) == 5 and curve["strain"].iloc[-1] == pytest.approx(0.04)
+    br = pd.read_csv(d / "breaks.csv")
+    assert len(br) == 1 and br["strain"].iloc[0] == pytest.approx(0.015)
+    assert "curve" in ei.value.paths
+
+
+def test_interrupt_is_recorded(smoke, tmp_path, monkeypatch):
+    _, out = smoke
+    d = tmp_path / "interrupted"
+    shutil.copytree(out, d)
+    import fibredyn.procedures.tensile as ten_mod
+
+    monkeypatch.setattr(ten_mod, "tensile_test", _fake_test(lambda s: KeyboardInterrupt()))
+    cfg = apply_overrides(CaseConfig.smoke(), {"output.checkpoint_every_us": 0.15})
+    with pytest.raises(KeyboardInterrupt):
+        case_mod.run_case(cfg, d, resume=True)
+    m = json.loads((d / "manifest.json").read_text())
+    assert m["finished"] is False and m["status"] == "interrupted"
+    assert len(pd.read_csv(d / "curve.csv")) == 5
+
+
+def test_run_without_output_folder(monkeypatch):
+    """out_dir=None computes only (here up to a fake test that fails at once)."""
+    import fibredyn.procedures.tensile as ten_mod
+
+    monkeypatch.setattr(ten_mod, "tensile_test",
+                        _fake_test(lambda s: ValueError("no fibre end"), n_rows=0))
+    with pytest.raises(ValueError, match="no fibre end"):
+        case_mod.run_case(CaseConfig.smoke(), None)
+
+
+def test_write_atomic_leaves_nothing_on_error(tmp_path):
+    p = tmp_path / "data.csv"
+
+    def bad(fh):
+        fh.write("strain,force_mN\n0,0\n")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError):
+        case_mod.write_atomic(p, bad)
+    assert list(tmp_path.iterdir()) == []
+    case_mod.write_atomic(p, lambda fh: fh.write("old\n"))
+    with pytest.raises(RuntimeError):
+        case_mod.write_atomic(p, bad)
+    assert p.read_text() == "old\n"
+    assert list(tmp_path.iterdir()) == [p]
+
+
+def test_write_json_sanitises(tmp_path):
+    p = case_mod.write_json(tmp_path / "x.json", {"a": np.float64(np.nan), "b": np.int64(3),
+                                                  "c": np.arange(2), "d": np.bool_(True)})
+    assert json.loads(p.read_text()) == {"a": None, "b": 3, "c": [0, 1], "d": True}

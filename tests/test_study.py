@@ -1,0 +1,491 @@
+"""Studies: study files, parallel/Dask execution, resume, failures, tables, plots.
+
+Most tests use fake run functions (module level, so spawned workers can import
+them) that write what run_case writes; one test runs a real tiny study.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fibredyn.config import CaseConfig
+from fibredyn.errors import ConfigError, FibredynError
+from fibredyn.study import (
+    SEED_FIELD,
+    Study,
+    aggregate,
+    collect,
+    load_study,
+    mean_curve,
+    report,
+    report_main,
+    run_study,
+    sweep_main,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+METRICS = ["max_force_mN", "total_failure_strain", "strain_at_max_force", "yield_strain",
+           "n_breaks", "absorbed_energy_nJ"]
+
+
+# ----------------------------------------------------------------------------- fakes
+def _log_call(run_dir: Path) -> None:
+    # <out>/runs/<id>/ -> <out>/calls.log, one line per call (O_APPEND: safe across processes)
+    with open(run_dir.parent.parent / "calls.log", "a", encoding="utf-8") as fh:
+        fh.write(run_dir.name + "\n")
+
+
+def fake_run(cfg, out_dir, progress=False):
+    """A deterministic stand-in for run_case: a curve from seed and diameter."""
+    out = Path(out_dir)
+    _log_call(out)
+    seed = cfg.network.seed
+    d = cfg.network.diameter if isinstance(cfg.network.diameter, float) else 0.5
+    s = np.linspace(0.0, 1.0 + 0.05 * seed, 80)
+    f = (0.1 + 0.01 * seed) * d * np.sin(np.pi * s / s[-1]) ** 2
+    f[-8:] = 0.0
+    pd.DataFrame({"strain": s, "force_mN": f, "breaks": 0}).to_csv(out / "curve.csv", index=False)
+    summary = {"max_force_mN": float(f.max()), "strain_at_max_force": float(s[f.argmax()]),
+               "yield_strain": 0.04 + 0.001 * seed, "total_failure_strain": float(s[-8]),
+               "n_breaks": seed + 1, "absorbed_energy_nJ": float(np.trapezoid(f, s) * 100),
+               "max_kinetic_to_internal_energy": 0.01, "n_fibres": cfg.network.n_fibres,
+               "n_contacts": 3}
+    (out / "summary.json").write_text(json.dumps(summary))
+    (out / "manifest.json").write_text(json.dumps({"finished": True}))
+    return None
+
+
+def flaky_run(cfg, out_dir, progress=False):
+    """Fails on seed 1 the first time (as if the study were killed there)."""
+    out = Path(out_dir)
+    marker = out.parent.parent / f"flaky-{out.name}"
+    if cfg.network.seed == 1 and not marker.exists():
+        marker.write_text("x")
+        _log_call(out)
+        (out / "manifest.json").write_text(json.dumps({"finished": False}))
+        raise RuntimeError("simulated interruption")
+    return fake_run(cfg, out_dir, progress)
+
+
+def failing_run(cfg, out_dir, progress=False):
+    """Always fails on seed 1."""
+    if cfg.network.seed == 1:
+        _log_call(Path(out_dir))
+        raise ValueError("contact blew up at step 123")
+    return fake_run(cfg, out_dir, progress)
+
+
+def dying_run(cfg, out_dir, progress=False):
+    """Kills its worker process on seed 1 the first time (like an OOM kill)."""
+    out = Path(out_dir)
+    marker = out.parent.parent / f"died-{out.name}"
+    if cfg.network.seed == 1 and not marker.exists():
+        marker.write_text("x")
+        os._exit(3)
+    return fake_run(cfg, out_dir, progress)
+
+
+def always_dying_run(cfg, out_dir, progress=False):
+    """Kills its worker every time on one run (p000_s001)."""
+    if cfg.network.seed == 1 and cfg.network.diameter == 0.4:
+        os._exit(3)
+    return fake_run(cfg, out_dir, progress)
+
+
+def warning_run(cfg, out_dir, progress=False):
+    warnings.warn("the test is not quasi-static (fake)", UserWarning, stacklevel=1)
+    return fake_run(cfg, out_dir, progress)
+
+
+def _calls(out: Path) -> list[str]:
+    p = out / "calls.log"
+    return p.read_text().split() if p.exists() else []
+
+
+def _study(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+GRID_STUDY = """
+[study]
+name = "grid"
+realizations = 3
+[study.grid]
+network.diameter = [0.4, 0.6]
+"""
+
+
+def _metrics(table: pd.DataFrame) -> pd.DataFrame:
+    return table.set_index("run_id")[["seed", "network.diameter", "status", *METRICS]]
+
+
+# ----------------------------------------------------------------------------- study files
+def test_study_file_grid_points_and_base(tmp_path):
+    case = tmp_path / "case.toml"
+    case.write_text('[network]\nn_fibres = 8\nseed = 10\n')
+    p = _study(tmp_path, """
+[study]
+name = "s"
+base = "case.toml"
+realizations = 2
+[study.grid]
+"contact.mode" = ["frictional", "bonded"]
+"network.orientation" = ["isotropic", {dist = "von_mises", angle_deg = 0, kappa = 2}]
+[[study.points]]
+network.diameter = 0.4
+[[study.points]]
+"network.diameter" = {dist = "lognormal", mean = 0.6, std = 0.1}
+[base.test]
+max_strain = 1.4
+""")
+    st = load_study(p)
+    runs = st.runs()
+    assert len(st.points) == 2 * 4 and len(runs) == 16
+    assert st.param_keys == ["network.diameter", "contact.mode", "network.orientation"]
+    assert [r.run_id for r in runs[:3]] == ["p000_s000", "p000_s001", "p001_s000"]
+    assert st.seeds == [10, 11]  # base seed + 0, 1
+    r = runs[-1]
+    assert r.config.network.n_fibres == 8 and r.config.test.max_strain == 1.4
+    assert r.config.network.seed == 11
+    assert r.config.contact.mode == "bonded"
+    assert r.config.network.orientation.kappa == 2
+    assert r.config.network.diameter.mean == 0.6
+    assert SEED_FIELD not in r.overrides
+
+
+def test_realizations_only_and_explicit_seeds(tmp_path):
+    st = load_study(_study(tmp_path, '[study]\nname = "r"\nseeds = [7, 3, 11]\n'))
+    assert [r.seed for r in st.runs()] == [7, 3, 11]
+    assert [r.run_id for r in st.runs()] == ["p000_s000", "p000_s001", "p000_s002"]
+    assert st.param_keys == []
+    # a bare study: one run of the defaults
+    st = load_study(_study(tmp_path, '[study]\nname = "one"\n', "one.toml"))
+    assert len(st.runs()) == 1
+    assert st.runs()[0].config == CaseConfig()
+
+
+def test_example_paper_study():
+    st = load_study(ROOT / "examples" / "paper_realizations.toml")
+    runs = st.runs()
+    assert len(runs) == 5 and [r.seed for r in runs] == [0, 1, 2, 3, 4]
+    for r in runs:  # the defaults (paper case 2) but for the seed
+        assert r.config.model_copy(update={"network": r.config.network.model_copy(
+            update={"seed": 0})}) == CaseConfig()
+    assert runs[0].config.test.failure is True
+
+
+@pytest.mark.parametrize("text, needle", [
+    ('[study]\nname = "x"\nrealisations = 3\n', "study.realisations: unknown key"),
+    ('[study]\nname = "x"\n[other]\na = 1\n', "other: unknown key"),
+    ('[study]\nrealizations = 3\n', "study.name"),
+    ('[study]\nname = "x"\nrealizations = 0\n', "study.realizations"),
+    ('[study]\nname = "x"\nrealizations = "3"\n', "study.realizations"),
+    ('[study]\nname = "x"\n[study.grid]\n"network.diamter" = [0.4]\n',
+     "unknown config field 'network.diamter'"),
+    ('[study]\nname = "x"\n[study.grid]\n"netwrk.diameter" = [0.4]\n', "netwrk"),
+    ('[study]\nname = "x"\n[study.grid]\n"network.diameter" = 0.4\n', "must be a list"),
+    ('[study]\nname = "x"\n[study.grid]\n"network.diameter" = []\n', "empty list"),
+    ('[study]\nname = "x"\n[study.grid]\n"network.diameter" = [0.4, 0.4]\n', "repeated"),
+    ('[study]\nname = "x"\n[study.grid]\n"network.seed" = [1, 2]\n', "network.seed"),
+    ('[study]\nname = "x"\n[study.grid]\n"network" = [1, 2]\n', "whole section"),
+    ('[study]\nname = "x"\n[study.grid]\nnetwork.diameter = [0.4]\n'
+     '[[study.points]]\nnetwork.diameter = 0.5\n', "not both"),
+    ('[study]\nname = "x"\nrealizations = 2\nseeds = [1, 2, 3]\n', "study.seeds has 3"),
+    ('[study]\nname = "x"\nseeds = [1, 1]\n', "repeated seeds"),
+    ('[study]\nname = "x"\nbase = "missing.toml"\n', "no such case file"),
+    ('[study]\nname = "x"\n[base]\n"network.n_fibers" = 3\n', "network.n_fibers"),
+    ('[study\nname = "x"\n', "invalid TOML"),
+])
+def test_study_file_errors(tmp_path, text, needle):
+    with pytest.raises(ConfigError) as ei:
+        load_study(_study(tmp_path, text))
+    assert needle in str(ei.value)
+
+
+def test_bad_value_names_run_and_field(tmp_path):
+    p = _study(tmp_path, '[study]\nname = "x"\nrealizations = 2\n'
+                         '[study.grid]\n"network.diameter" = [0.4, -1.0]\n')
+    with pytest.raises(ConfigError) as ei:
+        load_study(p)
+    msg = str(ei.value)
+    assert "p001_s000" in msg and "network.diameter" in msg and "-1" in msg
+
+
+def test_create_programmatic():
+    st = Study.create("prog", base=CaseConfig.smoke(), realizations=2,
+                      grid={"network.n_fibres": [3, 5]}, base_overrides={"test.max_strain": 0.2})
+    assert len(st.runs()) == 4
+    assert {r.config.network.n_fibres for r in st.runs()} == {3, 5}
+    assert all(r.config.test.max_strain == 0.2 for r in st.runs())
+    with pytest.raises(ConfigError, match="network.n_fibres"):
+        Study.create("bad", base=CaseConfig.smoke(), grid={"network.n_fibres": [0]}).runs()
+
+
+# ----------------------------------------------------------------------------- running
+def test_two_workers_same_as_serial(tmp_path):
+    st = load_study(_study(tmp_path, GRID_STUDY))
+    serial = run_study(st, tmp_path / "serial", workers=1, progress=False, run_fn=fake_run,
+                       make_report=False)
+    par = run_study(st, tmp_path / "par", workers=2, progress=False, run_fn=fake_run)
+    assert serial.ok and par.ok and par.n_run == 6
+    pd.testing.assert_frame_equal(_metrics(serial.table), _metrics(par.table))
+    assert sorted(_calls(tmp_path / "par")) == sorted(r.run_id for r in st.runs())
+    # the per-run curves are the same too
+    for r in st.runs():
+        a = pd.read_csv(tmp_path / "serial" / "runs" / r.run_id / "curve.csv")
+        b = pd.read_csv(tmp_path / "par" / "runs" / r.run_id / "curve.csv")
+        pd.testing.assert_frame_equal(a, b)
+    # report files
+    names = {p.name for p in par.files}
+    assert {"results.csv", "table.csv", "curves_p000.png", "mean_curve_p001.png",
+            "metric_vs_network.diameter.png"} <= names
+    for p in par.files:
+        assert p.exists() and p.stat().st_size > 0
+
+
+def test_interrupted_study_resumes_without_redoing(tmp_path):
+    st = load_study(_study(tmp_path, GRID_STUDY))
+    out = tmp_path / "out"
+    first = run_study(st, out, workers=1, progress=False, run_fn=flaky_run, make_report=False)
+    assert first.n_failed == 2 and set(first.failed) == {"p000_s001", "p001_s001"}
+    assert len(_calls(out)) == 6
+    second = run_study(st, out, workers=1, progress=False, run_fn=flaky_run)
+    assert second.ok and second.n_skipped == 4 and second.n_run == 2
+    calls = _calls(out)
+    assert len(calls) == 8 and sorted(calls[6:]) == ["p000_s001", "p001_s001"]
+    assert not (out / "runs" / "p000_s001" / "error.txt").exists()
+    third = run_study(st, out, workers=2, progress=False, run_fn=flaky_run, make_report=False)
+    assert third.n_run == 0 and third.n_skipped == 6 and len(_calls(out)) == 8
+
+
+def test_grown_study_runs_only_new_runs(tmp_path):
+    out = tmp_path / "out"
+    small = Study.create("g", base=CaseConfig.smoke(), realizations=2)
+    run_study(small, out, workers=1, progress=False, run_fn=fake_run, make_report=False)
+    # a run that was killed mid-way: manifest says not finished
+    big = Study.create("g", base=CaseConfig.smoke(), realizations=4)
+    run_study(big, out, workers=1, progress=False, run_fn=fake_run, make_report=False)
+    assert _calls(out) == ["p000_s000", "p000_s001", "p000_s002", "p000_s003"]
+    (out / "runs" / "p000_s003" / "manifest.json").write_text('{"finished": false}')
+    res = run_study(big, out, workers=1, progress=False, run_fn=fake_run, make_report=False)
+    assert res.n_run == 1 and _calls(out)[-1] == "p000_s003" and res.ok
+    # the table follows the current plan
+    assert len(run_study(small, out, workers=1, progress=False, run_fn=fake_run).table) == 2
+
+
+def test_folder_of_other_study_is_refused(tmp_path):
+    out = tmp_path / "out"
+    run_study(Study.create("a", base=CaseConfig.smoke(), realizations=1), out, workers=1,
+              progress=False, run_fn=fake_run, make_report=False)
+    other = Study.create("a", base=CaseConfig.smoke(), realizations=1,
+                         base_overrides={"network.n_fibres": 5})
+    with pytest.raises(ConfigError, match="different study.*network.n_fibres"):
+        run_study(other, out, workers=1, progress=False, run_fn=fake_run)
+
+
+def test_failing_run_is_reported_and_others_complete(tmp_path, capsys):
+    p = _study(tmp_path, GRID_STUDY)
+    out = tmp_path / "out"
+    res = run_study(load_study(p), out, workers=2, progress=False, run_fn=failing_run)
+    assert res.n_failed == 2 and res.n_finished == 4 and not res.ok
+    t = res.table.set_index("run_id")
+    assert t.loc["p000_s001", "status"] == "failed"
+    assert "ValueError: contact blew up at step 123" in t.loc["p000_s001", "error"]
+    assert np.isnan(t.loc["p000_s001", "max_force_mN"])
+    err = (out / "runs" / "p000_s001" / "error.txt").read_text()
+    assert "contact blew up" in err and "Traceback" in err
+    assert (t.loc[["p000_s000", "p000_s002", "p001_s000", "p001_s002"], "status"]
+            == "finished").all()
+    agg = res.summary.set_index("point")
+    assert agg.loc["p000", "n_finished"] == 2 and agg.loc["p000", "n_failed"] == 1
+    # the CLI reports it with exit code 1
+    assert sweep_main([str(p), "-o", str(out), "--no-progress", "--workers", "1"],
+                      run_fn=failing_run) == 1
+    assert "failed p000_s001" in capsys.readouterr().err
+
+
+def test_dead_worker_loses_nothing(tmp_path):
+    st = load_study(_study(tmp_path, GRID_STUDY))
+    out = tmp_path / "out"
+    res = run_study(st, out, workers=2, progress=False, run_fn=dying_run, make_report=False)
+    assert res.ok and res.n_finished == 6
+    out2 = tmp_path / "out2"
+    res = run_study(st, out2, workers=2, progress=False, run_fn=always_dying_run,
+                    make_report=False, max_pool_restarts=0)
+    assert res.n_finished == 5 and res.n_failed == 1 and list(res.failed) == ["p000_s001"]
+    assert "worker process died" in res.table.set_index("run_id").loc["p000_s001", "error"]
+
+
+def test_dask_local_cluster_same_table_as_pool(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    st = load_study(_study(tmp_path, GRID_STUDY))
+    pool = run_study(st, tmp_path / "pool", workers=2, progress=False, run_fn=fake_run,
+                     make_report=False)
+    with distributed.LocalCluster(n_workers=2, processes=False, threads_per_worker=1,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        dk = run_study(st, tmp_path / "dask", scheduler=client, progress=False, run_fn=fake_run,
+                       make_report=False)
+        # by address too, and a failure there is recorded like locally
+        dk2 = run_study(st, tmp_path / "dask2", scheduler=cluster.scheduler_address,
+                        progress=False, run_fn=failing_run, make_report=False)
+    assert dk.ok and pool.ok
+    pd.testing.assert_frame_equal(_metrics(pool.table), _metrics(dk.table))
+    pd.testing.assert_frame_equal(aggregate(pool.table), aggregate(dk.table))
+    assert dk2.n_failed == 2 and dk2.n_finished == 4
+
+
+def test_scheduler_errors():
+    st = Study.create("s", base=CaseConfig.smoke())
+    with pytest.raises(ConfigError, match="exclude"):
+        run_study(st, "unused", workers=2, scheduler="tcp://127.0.0.1:1", run_fn=fake_run)
+    with pytest.raises(ConfigError, match="workers"):
+        run_study(st, "unused", workers=0, run_fn=fake_run)
+
+
+def test_unpicklable_run_fn_is_a_clean_error(tmp_path):
+    st = Study.create("s", base=CaseConfig.smoke(), realizations=2)
+    with pytest.raises(ConfigError, match="module-level"):
+        run_study(st, tmp_path / "o", workers=2, progress=False,
+                  run_fn=lambda c, d, progress=False: fake_run(c, d))
+
+
+# ----------------------------------------------------------------------------- tables, plots
+def test_collect_aggregate_and_files(tmp_path):
+    st = load_study(_study(tmp_path, GRID_STUDY))
+    out = tmp_path / "out"
+    res = run_study(st, out, workers=1, progress=False, run_fn=fake_run)
+    t = res.table
+    assert list(t.columns[:4]) == ["run_id", "point", "seed", "network.diameter"]
+    assert {"status", "error", "wall_s", *METRICS, "n_fibres", "n_contacts"} <= set(t.columns)
+    back = pd.read_csv(out / "results.csv")
+    assert len(back) == 6
+    if res.table.attrs.get("parquet", "").endswith("results.parquet"):
+        pq = pd.read_parquet(out / "results.parquet")
+        assert list(pq.columns) == list(t.columns)
+    agg = res.summary
+    assert list(agg["network.diameter"]) == [0.4, 0.6]
+    sub = t[t["network.diameter"] == 0.6]
+    assert agg.loc[1, "max_force_mN_mean"] == pytest.approx(sub["max_force_mN"].mean())
+    assert agg.loc[1, "max_force_mN_std"] == pytest.approx(sub["max_force_mN"].std(ddof=1))
+    assert agg.loc[1, "n_breaks_count"] == 3
+    # the same from results.csv (parameters are the dotted columns)
+    agg2 = aggregate(back)
+    assert agg2["max_force_mN_mean"].tolist() == pytest.approx(agg["max_force_mN_mean"].tolist())
+    # one group for all runs: Table 2
+    allr = aggregate(t, by=[])
+    assert len(allr) == 1 and allr.loc[0, "n_runs"] == 6
+    tab = pd.read_csv(out / "table.csv")
+    assert len(tab) == 2 and "total_failure_strain_std" in tab
+    # report again from the folder (fibredyn report DIR)
+    (out / "table.csv").unlink()
+    assert report_main([str(out)]) == 0 and (out / "table.csv").exists()
+    assert collect(out, write=False)["status"].eq("finished").all()
+
+
+def test_report_with_experiment(tmp_path, capsys):
+    out = tmp_path / "out"
+    run_study(Study.create("e", base=CaseConfig.smoke(), realizations=3), out, workers=1,
+              progress=False, run_fn=fake_run, make_report=False)
+    exp = tmp_path / "exp1.csv"
+    s = np.linspace(0, 2.0, 100)
+    f = 0.117 * np.sin(np.pi * np.minimum(s / 1.78, 1.0))
+    pd.DataFrame({"strain": s, "force [N]": f * 1e-3}).to_csv(exp, index=False)
+    rep = report(out, experiment=[exp])
+    cmp_ = rep.comparison.set_index("source")
+    assert cmp_.loc["experimental", "max_force_mN_mean"] == pytest.approx(0.117, rel=1e-3)
+    assert cmp_.loc["numerical", "n"] == 3
+    assert cmp_.loc["paper numerical", "max_force_mN_mean"] == 0.141
+    assert (out / "comparison.csv").exists() and (out / "compare_p000.png").exists()
+    assert report_main([str(out), "--experiment", str(exp)]) == 0
+    text = capsys.readouterr().out
+    assert "Table 2" in text and "0.117" in text
+
+
+def test_mean_curve():
+    from fibredyn.experiment import Curve
+
+    s = np.linspace(0, 1, 11)
+    a = Curve("a", s, 2 * s)
+    b = Curve("b", s[:6], 4 * s[:6])  # ends at 0.5
+    mc = mean_curve([a, b], failed=[False, True], n=11)
+    np.testing.assert_allclose(mc["strain"], s)
+    np.testing.assert_allclose(mc["mean"][:6], 3 * s[:6])
+    np.testing.assert_allclose(mc["mean"][6:], s[6:])  # b failed: 0 after its end
+    np.testing.assert_allclose(mc["std"][:6], np.std([2 * s[:6], 4 * s[:6]], axis=0, ddof=1))
+    mc = mean_curve([a, b], failed=[False, False], n=11)
+    assert mc["count"][-1] == 1 and mc["mean"][-1] == pytest.approx(2.0) and mc["std"][-1] == 0
+
+
+# ----------------------------------------------------------------------------- CLI
+def test_cli_errors_are_clean(tmp_path, capsys):
+    bad = _study(tmp_path, '[study]\nname = "x"\nbogus = 1\n')
+    assert sweep_main([str(bad), "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "study.bogus: unknown key" in err
+    assert "Traceback" not in err
+    assert sweep_main([str(tmp_path / "nope.toml"), "-o", str(tmp_path / "o")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    assert report_main([str(tmp_path)]) == 2
+    assert "not a study output directory" in capsys.readouterr().err
+    good = _study(tmp_path, '[study]\nname = "x"\n', "good.toml")
+    assert sweep_main([str(good), "-o", str(tmp_path / "o"), "--experiment",
+                       str(tmp_path / "missing.csv")], run_fn=fake_run) == 2
+    assert "missing.csv" in capsys.readouterr().err
+    assert not (tmp_path / "o" / "runs").exists()  # nothing ran
+    assert sweep_main([str(good), "-o", str(tmp_path / "o"), "--no-progress"],
+                      run_fn=fake_run) == 0
+
+
+def test_second_sweep_on_same_folder_is_refused(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / ".sweep.lock").write_text(json.dumps({"host": "elsewhere", "pid": 1, "since": "t"}))
+    with pytest.raises(FibredynError, match="in use by another sweep"):
+        run_study(Study.create("a", base=CaseConfig.smoke()), out, workers=1,
+                  progress=False, run_fn=fake_run)
+    # a stale lock of a dead local process is taken over
+    import socket
+
+    (out / ".sweep.lock").write_text(json.dumps({"host": socket.gethostname(),
+                                                 "pid": 2 ** 22 + 12345, "since": "t"}))
+    assert run_study(Study.create("a", base=CaseConfig.smoke()), out, workers=1,
+                     progress=False, run_fn=fake_run, make_report=False).ok
+    assert not (out / ".sweep.lock").exists()
+
+
+# ----------------------------------------------------------------------------- real runs
+def test_warnings_are_recorded(tmp_path):
+    res = run_study(Study.create("w", base=CaseConfig.smoke(), realizations=2), tmp_path / "o",
+                    workers=1, progress=False, run_fn=warning_run, make_report=False)
+    assert res.table["warnings"].str.contains("not quasi-static").all()
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_real_tiny_study(tmp_path):
+    case = pytest.importorskip("fibredyn.case")
+    st = Study.create("tiny", base=CaseConfig.smoke(), realizations=2,
+                      base_overrides={"output.vtk_frames": 0, "output.plots": False,
+                                      "output.lsdyna": False})
+    out = tmp_path / "out"
+    res = run_study(st, out, workers=2, progress=False)
+    assert res.ok, res.failed
+    t = res.table.set_index("run_id")
+    for rid in ("p000_s000", "p000_s001"):
+        man = json.loads((out / "runs" / rid / "manifest.json").read_text())
+        assert man["finished"] is True
+        assert t.loc[rid, "max_force_mN"] > 0
+    # the pool gives what a direct serial run gives
+    direct = case.run_case(st.runs()[1].config, tmp_path / "direct", progress=False)
+    assert t.loc["p000_s001", "max_force_mN"] == pytest.approx(direct.summary["max_force_mN"],
+                                                               rel=1e-12)
+    assert run_study(st, out, workers=2, progress=False).n_run == 0
