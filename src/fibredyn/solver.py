@@ -609,6 +609,82 @@ class Simulation:
         diag["what"] = what
         return diag
 
+    # ------------------------------------------------------------------ checkpoints
+    def get_checkpoint(self) -> tuple[dict, dict]:
+        """(arrays, json-able scalars) that let :meth:`restore_checkpoint` continue this
+        run exactly on an identically built simulation. Constraint histories given as
+        Python callables are not stored: rebuild the simulation the same way."""
+        if not self._started:
+            self._start()
+        s = self.state
+        arr = {"x": s.x, "v": s.v, "R": s.R, "w": s.w, "f_int": s.f_int, "f_con": s.f_con,
+               "f_ext": s.f_ext, "react": s.react, "impulse": self._impulse,
+               "prev_active": self._prev_active}
+        for k, a in s.es.items():
+            arr[f"es_{k}"] = a
+        meta: dict = {"t": s.t, "step": s.step, "energy": s.energy, "history": self.history,
+                      "breaks": self.breaks, "impulse_t": self._impulse_t,
+                      "last_break": {str(f): self.breaks.index(b)
+                                     for f, b in self._last_break.items()},
+                      "pot": list(self._pot), "e0": self._e0, "ke_half_prev": self._ke_half_prev,
+                      "dt": self.dt, "n_nodes": self.model.n_nodes,
+                      "n_elements": self.model.n_elements, "constraints": [], "contact": []}
+        for g, c in enumerate(self.constraints):
+            d = {"name": c.name, "released": bool(getattr(c, "_released", False))}
+            if isinstance(c, RigidBody):
+                arr[f"rb{g}"] = np.concatenate([c._c, c._c0, c._V])
+            meta["constraints"].append(d)
+        for k, c in enumerate(self.contact):
+            if hasattr(c, "get_state"):
+                ca, cs = c.get_state()
+                for name, a in ca.items():
+                    arr[f"c{k}_{name}"] = a
+                meta["contact"].append(cs)
+            else:
+                meta["contact"].append({})
+        return arr, meta
+
+    def restore_checkpoint(self, arr: dict, meta: dict) -> None:
+        """Continue from :meth:`get_checkpoint` data (same model, same composition)."""
+        if meta.get("n_nodes") != self.model.n_nodes or \
+                meta.get("n_elements") != self.model.n_elements:
+            raise ValueError("checkpoint: it belongs to a model of a different size "
+                             f"({meta.get('n_nodes')} nodes, {meta.get('n_elements')} elements)")
+        names = [c["name"] for c in meta["constraints"]]
+        if names != [c.name for c in self.constraints]:
+            raise ValueError("checkpoint: the constraints differ from this simulation's")
+        if not self._started:
+            self._start()
+        s = self.state
+        for k in ("x", "v", "R", "w", "f_int", "f_con", "f_ext", "react"):
+            getattr(s, k)[...] = arr[k]
+        for k in s.es:
+            s.es[k][...] = arr[f"es_{k}"]
+        s.t = float(meta["t"])
+        s.step = int(meta["step"])
+        s.energy = {k: float(v) for k, v in meta["energy"].items()}
+        self.history = {k: list(v) for k, v in meta["history"].items()}
+        self.breaks = list(meta["breaks"])
+        self._last_break = {int(f): self.breaks[i] for f, i in meta["last_break"].items()}
+        self._impulse[...] = arr["impulse"]
+        self._impulse_t = float(meta["impulse_t"])
+        self._prev_active = np.array(arr["prev_active"])
+        self._pot = tuple(meta["pot"])
+        self._e0 = float(meta["e0"])
+        self._ke_half_prev = float(meta["ke_half_prev"])
+        self.dt = float(meta["dt"])
+        for g, (c, d) in enumerate(zip(self.constraints, meta["constraints"], strict=True)):
+            c._released = d["released"]
+            if isinstance(c, RigidBody):
+                v = arr[f"rb{g}"]
+                c._c, c._c0, c._V = v[:3].copy(), v[3:6].copy(), v[6:].copy()
+        self._compile_constraints()
+        for k, c in enumerate(self.contact):
+            if hasattr(c, "set_state"):
+                pre = f"c{k}_"
+                c.set_state(self, {n[len(pre):]: a for n, a in arr.items() if n.startswith(pre)},
+                            meta["contact"][k])
+
     # ------------------------------------------------------------------ outputs
     def _record_history(self, force: bool = False) -> None:
         s = self.state

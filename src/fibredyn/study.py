@@ -263,7 +263,7 @@ def _validation_message(exc: ValidationError, prefix: str) -> str:
     parts = []
     for err in exc.errors():
         loc = ".".join(str(p) for p in err.get("loc", ()))
-        where = f"{prefix}.{loc}" if loc else prefix
+        where = ".".join(x for x in (prefix, loc) if x)
         msg = err.get("msg", "invalid")
         if err.get("type") == "extra_forbidden":
             msg = "unknown key"
@@ -347,14 +347,15 @@ def _flatten(d: Mapping[str, Any], where: str, prefix: str = "",
     return out
 
 
-def _check_key(key: str, where: str) -> None:
+def _check_key(key: str, where: str, allow_seed: bool = False) -> None:
     """A dotted config field name: its section and field must exist."""
-    if not _KEY_RE.match(key):
+    if not isinstance(key, str) or not _KEY_RE.match(key):
         raise ConfigError(f"{where}: {key!r} is not a dotted config field name "
                           "(e.g. 'network.diameter')")
-    if key == SEED_FIELD:
+    if key == SEED_FIELD and not allow_seed:
         raise ConfigError(f"{where}: {key!r} is set per run from study.realizations / "
-                          "study.seeds; do not vary it in a grid, point or base")
+                          "study.seeds (or its start from [base]); do not vary it in a grid "
+                          "or point")
     parts = key.split(".")
     model = _config_api().CaseConfig
     for depth, part in enumerate(parts):
@@ -450,7 +451,7 @@ class Study:
         try:
             parsed = _StudyFile.model_validate(dict(data))
         except ValidationError as exc:
-            raise ConfigError(f"{source}: {_validation_message(exc, '')}".replace(": .", ": ")) from None
+            raise ConfigError(f"{source}: {_validation_message(exc, '')}") from None
         sec = parsed.study
 
         # base config
@@ -471,7 +472,7 @@ class Study:
             base_cfg = api.CaseConfig()
         base_over = _flatten(parsed.base, "base")
         for key in base_over:
-            _check_key(key, f"{source}: base")
+            _check_key(key, f"{source}: base", allow_seed=True)
         if base_over:
             try:
                 base_cfg = api.apply_overrides(base_cfg, base_over)
@@ -502,12 +503,13 @@ class Study:
         if base_overrides:
             flat = _flatten(base_overrides, "base")
             for key in flat:
-                _check_key(key, f"study {name!r}: base")
+                _check_key(key, f"study {name!r}: base", allow_seed=True)
             base_cfg = api.apply_overrides(base_cfg, flat)
         try:
             sec = _StudySection(name=name, description=description, realizations=realizations,
                                 seeds=None if seeds is None else list(seeds),
-                                grid=dict(grid or {}),
+                                grid={k: list(v) if isinstance(v, (tuple, range)) else v
+                                      for k, v in (grid or {}).items()},
                                 points=[dict(p) for p in (points or [])])
         except ValidationError as exc:
             raise ConfigError(f"study {name!r}: {_validation_message(exc, 'study')}") from None
@@ -841,7 +843,7 @@ def _sweep_lock(out: Path) -> Iterable[None]:
     """Refuse a second sweep writing the same folder at the same time."""
     lock = out / _LOCK_FILE
     me = {"host": socket.gethostname(), "pid": os.getpid(), "since": _now()}
-    for _ in range(2):
+    for attempt in range(3):
         try:
             fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
@@ -852,15 +854,15 @@ def _sweep_lock(out: Path) -> Iterable[None]:
                     os.kill(other["pid"], 0)
                 except ProcessLookupError:
                     alive = False
-                except PermissionError:
+                except (PermissionError, OverflowError):
                     alive = True
-            if alive:
+            if alive or attempt == 2:
                 raise FibredynError(
                     f"{out} is in use by another sweep (pid {other.get('pid')} on "
                     f"{other.get('host')}, since {other.get('since')}); if that process "
                     f"is gone, delete {lock}") from None
             with contextlib.suppress(FileNotFoundError):
-                lock.unlink()
+                lock.unlink()  # stale: its process is gone
             continue
         with os.fdopen(fd, "w") as fh:
             json.dump(me, fh)

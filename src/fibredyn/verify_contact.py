@@ -22,7 +22,7 @@ contact_press_penetration      same run: max penetration / D (reference 0)      
 contact_friction_dynamic       steady sliding (DC·v = 20): mean pulling force vs FD·N         3 %
 contact_friction_static        slow pulling (DC·v = 0.05): peak pulling force vs FS·N         3 %
 contact_collision_energy       frictionless undamped collision: max |E − E0|/E0, E = KE+U+Ec  2 %
-contact_sliding_energy         dynamic-friction run: solver energy-balance error             1 %
+contact_sliding_energy         dynamic-friction run: solver energy-balance error (settled)   1 %
 contact_self_no_false          straight, tightly bent and coiled fibres: contacts (ref 0)    0
 contact_self_fold              hairpin pinched at its tips by F: self-contact force vs F     2 %
 contact_parallel_sliding       parallel fibre pressed by N slid along another: max |ΣFn−N|/N  5 %
@@ -302,13 +302,39 @@ def case_sliding_energy(quick: bool = False) -> CaseResult:
     """The dynamic-friction run closes the solver's energy balance: contact stored
     energy and friction dissipation are in it."""
     r = _cached(("slide_dyn", quick), lambda: _dynamic_slide(quick))
-    err = float(np.max(r["err"]))
+    settled = r["t"] >= r["t_set"]
+    err = float(np.max(r["err"][settled]))
     return _result("contact_sliding_energy", 0.0, err, 0.01,
-                   f"max energy_error over the run; friction work {r['friction_work']:.4g} "
+                   f"max energy_error once the normal load is applied and settled (before, "
+                   f"the balance's scale is ~0); friction work {r['friction_work']:.4g} "
                    f"nJ, contact work {r['contact_work']:.4g} nJ", rel_error=err)
 
 
 # ---------------------------------------------------------------------------- 3. collision
+class _AlignedEnergy:
+    """Output recording, every step, ``KE + U + E_c`` at one time level t_n.
+
+    In :meth:`Simulation.step` the kinetic energy of the step is the one at t_n
+    (mean of the half-step values n ∓ ½) while ``strain`` and ``contact_stored`` are
+    already those at t_{n+1} (computed after the position update): the solver's
+    histories pair them one step apart, which with contact (a stiff spring, ω·dt ≈ 1)
+    shows up as a spurious energy oscillation. Here U and E_c of the previous step
+    are paired with the KE of the current one.
+    """
+
+    def __init__(self) -> None:
+        self._prev: tuple[float, float] | None = None
+        self.t: list[float] = []
+        self.e: list[float] = []
+
+    def maybe_record(self, sim: Simulation, force: bool = False) -> None:
+        en = sim.state.energy
+        if self._prev is not None and not force:
+            self.t.append(sim.state.t - sim.dt)
+            self.e.append(en["kinetic"] + self._prev[0] + self._prev[1])
+        self._prev = (en["strain"], en["contact_stored"])
+
+
 def _collision_run(quick: bool, xc: float = 0.2) -> dict:
     """Two free crossed fibres 0.02 µm apart; B is launched at 2 m/s towards A (its
     y velocity prescribed until t = 0.005 µs, then released) and bounces off
@@ -318,31 +344,43 @@ def _collision_run(quick: bool, xc: float = 0.2) -> dict:
     model = crossed_pair(xc=xc, gap=0.02)
     b = _fibre_nodes(model, 1)
     contact = BeamContact(mode="frictionless", damping_ratio=0.0)
+    energy = _AlignedEnergy()
     sim = Simulation(model, CentralDifference(damping=0.0), contact=[contact],
                      constraints=[NodalMotion(b, dofs="y", velocity=-v0, until=t_rel,
                                               name="launch")],
-                     failure=False, history_every=5)
+                     failure=False, history_every=5, outputs=[energy])
     sim.run(t_end=0.06 if quick else 0.1)
-    h = sim.histories()
-    e = h["kinetic"] + h["strain"] + h["contact_stored"]
-    free = h["time"] > t_rel + 2 * sim.dt
+    t = np.asarray(energy.t)
+    e = np.asarray(energy.e)
+    free = t > t_rel + 2 * sim.dt
     e0 = float(e[free][0])
     drift = float(np.max(np.abs(e[free] - e0)) / e0)
-    vy = float(sim.state.v[b, 1].mean())
+    h = sim.histories()
+    eh = h["kinetic"] + h["strain"] + h["contact_stored"]
+    fh = h["time"] > t_rel + 2 * sim.dt
+    p_y = float((sim.m * sim.state.v[:, 1]).sum())
+    p0 = -float(sim.m[b].sum()) * v0
     return {"drift": drift, "e0": e0, "ke_launch": 0.5 * float(sim.m[b].sum()) * v0**2,
-            "vy_after": vy, "max_stored": float(h["contact_stored"].max()),
-            "solver_energy_error": float(np.max(h["energy_error"][free]))}
+            "e_end": float(e[-1] / e0), "max_stored": float(h["contact_stored"].max()),
+            "history_drift": float(np.max(np.abs(eh[fh] - eh[fh][0])) / eh[fh][0]),
+            "momentum_error": abs(p_y - p0) / abs(p0), "contacts_at_end": int(contact.n_active),
+            "vy_b": float(sim.state.v[b, 1].mean()),
+            "vy_a": float(sim.state.v[_fibre_nodes(model, 0), 1].mean())}
 
 
 def case_collision_energy(quick: bool = False) -> CaseResult:
-    """Frictionless, undamped collision of two crossed fibres (2 m/s): the total
-    energy KE + strain + contact stored stays within 2 % of the initial KE."""
+    """Frictionless, undamped collision of two free crossed fibres (2 m/s): the
+    total energy KE + strain + contact stored (at one time level) stays within 2 %
+    of its initial value; momentum is conserved and the fibres separate."""
     r = _cached(("collision", quick), lambda: _collision_run(quick))
+    ok = r["momentum_error"] < 1e-6 and r["contacts_at_end"] == 0
     return _result("contact_collision_energy", 0.0, r["drift"], 0.02,
-                   f"E0 = {r['e0']:.4g} nJ (½mv² = {r['ke_launch']:.4g}); peak contact energy "
-                   f"{r['max_stored']:.3g} nJ; B's mean y velocity after {r['vy_after']:.3g} m/s "
-                   f"(was −2); solver energy_error {r['solver_energy_error']:.2g}",
-                   rel_error=r["drift"], passed=r["vy_after"] > 0.0, **r)
+                   f"E0 = {r['e0']:.4g} nJ (½mv² = {r['ke_launch']:.4g}); E_end/E0 = "
+                   f"{r['e_end']:.4f}; peak contact energy {r['max_stored']:.3g} nJ; after: "
+                   f"v_y(B) = {r['vy_b']:.3g}, v_y(A) = {r['vy_a']:.3g} m/s; momentum error "
+                   f"{r['momentum_error']:.1e}; the solver's energy history (KE at t_n with "
+                   f"U, E_c at t_n+1) drifts {r['history_drift']:.1%}",
+                   rel_error=r["drift"], passed=ok, **r)
 
 
 # ---------------------------------------------------------------------------- 4. self contact

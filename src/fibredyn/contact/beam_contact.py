@@ -175,6 +175,48 @@ class BeamContact:
             self._pen_alarm = 0.0
         return stored, dissip
 
+    # ------------------------------------------------------------------ checkpoints
+    _STATE = ("keys", "springs", "bonds_i", "bonds_j", "bonds_s", "bonds_t", "bonds_rest",
+              "bonds_spring")
+
+    def get_state(self) -> tuple[dict, dict]:
+        """(arrays, scalars) that restore this provider exactly (history springs, bonds
+        and the neighbour list)."""
+        if not self._ready:
+            return {}, {"ready": False}
+        arr = {k: getattr(self, k) for k in self._STATE}
+        nl = self.nlist
+        arr["nl_buf"] = nl._buf
+        if nl._x_ref is not None:
+            arr["nl_x_ref"] = nl._x_ref
+            arr["nl_active_ref"] = nl._active_ref
+        sc = {"ready": True, "n_keys": self.n_keys, "n_active": self.n_active,
+              "max_penetration_seen": self.max_penetration_seen, "nl_n_pairs": nl.n_pairs,
+              "nl_n_builds": nl.n_builds, "nl_n_grows": nl.n_grows}
+        return arr, sc
+
+    def set_state(self, sim, arr: dict, sc: dict) -> None:
+        if not sc.get("ready"):
+            return
+        self._setup(sim)
+        for k in self._STATE:
+            setattr(self, k, np.array(arr[k]))
+        self._bond_keys = {int(i) * self.conn.shape[0] + int(j)
+                           for i, j in zip(self.bonds_i, self.bonds_j, strict=True)}
+        self.n_keys = int(sc["n_keys"])
+        self.n_active = int(sc["n_active"])
+        self.max_penetration_seen = float(sc["max_penetration_seen"])
+        nl = self.nlist
+        nl._buf = np.array(arr["nl_buf"])
+        nl.n_pairs = int(sc["nl_n_pairs"])
+        nl.n_builds = int(sc["nl_n_builds"])
+        nl.n_grows = int(sc["nl_n_grows"])
+        if "nl_x_ref" in arr:
+            nl._x_ref = np.array(arr["nl_x_ref"])
+            nl._active_ref = np.array(arr["nl_active_ref"])
+            nl._conn_shape = self.conn.shape
+        self._buffers(max(nl.n_pairs, 1))
+
     def _add_bonds(self, x, n_act: int) -> None:
         info = self.info[:n_act]
         E = self.conn.shape[0]
@@ -258,15 +300,30 @@ class RigidPlane:
         self._ready = False
         self.n_active = 0
 
+    def get_state(self) -> tuple[dict, dict]:
+        if not self._ready:
+            return {}, {"ready": False}
+        return {"spring": self.spring}, {"ready": True, "n_active": self.n_active}
+
+    def set_state(self, sim, arr: dict, sc: dict) -> None:
+        if sc.get("ready"):
+            self._ready = False
+            self._init(sim)
+            self.spring = np.array(arr["spring"])
+            self.n_active = int(sc["n_active"])
+
+    def _init(self, sim) -> None:
+        n = sim.model.n_nodes
+        self.node_radius = np.zeros(n)
+        for k in range(2):
+            np.maximum.at(self.node_radius, sim.model.conn[:, k], sim.model.radius)
+        self.spring = np.zeros((n, 3))
+        self._ready = True
+
     def compute(self, sim) -> tuple[float, float]:
         s = sim.state
         if not self._ready:
-            n = sim.model.n_nodes
-            self.node_radius = np.zeros(n)
-            for k in range(2):
-                np.maximum.at(self.node_radius, sim.model.conn[:, k], sim.model.radius)
-            self.spring = np.zeros((n, 3))
-            self._ready = True
+            self._init(sim)
         fr = self.friction
         fs, fd, dc = (fr.fs, fr.fd, fr.dc) if fr is not None else (0.0, 0.0, 0.0)
         nc, stored, dissip, max_pen, worst = plane_contact_forces(

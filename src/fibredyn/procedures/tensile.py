@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -23,6 +24,7 @@ from ..analysis import curve_summary, hermans_from_positions
 from ..bc import RigidBody
 from ..contact.beam_contact import BeamContact, Friction
 from ..elements.section import CircularSection
+from ..io.checkpoint import load_checkpoint, save_checkpoint
 from ..materials import ElastoPlastic
 from ..model import Model
 from ..network.types import Network
@@ -114,9 +116,16 @@ def _smooth_displacement(v: float, t_ramp: float):
 
 def tensile_test(network: Network, materials: list[ElastoPlastic],
                  options: TensileOptions | None = None, progress: bool = False,
-                 keep_simulation: bool = False, on_output=None) -> TensileResult:
+                 keep_simulation: bool = False, on_output=None,
+                 checkpoint: str | Path | None = None, checkpoint_every: float | None = None,
+                 resume: bool = False) -> TensileResult:
     """Run the mechanical test on a (deposited) network; its geometry is the
-    stress-free reference. ``on_output(sim, row)`` is called at every curve point."""
+    stress-free reference. ``on_output(sim, row)`` is called at every curve point.
+
+    With ``checkpoint`` (a file path) and ``checkpoint_every`` (µs of simulated time) the
+    complete state is written there periodically (atomically); with ``resume=True`` and
+    an existing checkpoint the run continues from it and gives the same curve as an
+    uninterrupted run."""
     opt = options or TensileOptions()
     t_wall = time.perf_counter()
     model = Model.from_network(network, materials)
@@ -212,6 +221,52 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
                 record(s)
 
     sim.outputs.append(_Recorder())
+
+    ckpt = Path(checkpoint) if checkpoint is not None else None
+    next_ckpt = [np.inf]
+    if ckpt is not None and checkpoint_every:
+        if not checkpoint_every > 0:
+            raise ValueError(f"checkpoint_every = {checkpoint_every!r} µs: must be > 0")
+        next_ckpt[0] = float(checkpoint_every)
+
+    def write_checkpoint(s: Simulation) -> None:
+        arr, meta = s.get_checkpoint()
+        for i, sn in enumerate(snaps):
+            for k, v in sn.items():
+                if isinstance(v, np.ndarray):
+                    arr[f"snap{i}_{k}"] = v
+        meta["tensile"] = {"curve": curve, "snap_targets": snap_targets, "peak": peak[0],
+                           "low_since": low_since[0],
+                           "snaps": [{k: v for k, v in sn.items()
+                                      if not isinstance(v, np.ndarray)} for sn in snaps]}
+        save_checkpoint(ckpt, arr, meta)
+
+    class _Checkpointer:
+        def maybe_record(self, s: Simulation, force: bool = False) -> None:
+            if s.state.t >= next_ckpt[0]:
+                write_checkpoint(s)
+                while next_ckpt[0] <= s.state.t:
+                    next_ckpt[0] += float(checkpoint_every)
+
+    if ckpt is not None and checkpoint_every:
+        sim.outputs.append(_Checkpointer())
+    if resume and ckpt is not None and ckpt.exists():
+        arr, meta = load_checkpoint(ckpt)
+        sim.restore_checkpoint(arr, meta)
+        tm = meta["tensile"]
+        for k in curve:
+            curve[k][:] = tm["curve"][k]
+        snap_targets[:] = tm["snap_targets"]
+        peak[0] = tm["peak"]
+        low_since[0] = tm["low_since"]
+        snaps.clear()
+        for i, sc in enumerate(tm["snaps"]):
+            sn = dict(sc)
+            pre = f"snap{i}_"
+            sn.update({k[len(pre):]: v for k, v in arr.items() if k.startswith(pre)})
+            snaps.append(sn)
+        while next_ckpt[0] <= sim.state.t:
+            next_ckpt[0] += float(checkpoint_every or np.inf)
 
     def failed(s: Simulation) -> bool:
         if not opt.stop_at_failure or peak[0] <= 0 or not curve["force_mN"]:
