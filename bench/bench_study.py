@@ -16,7 +16,7 @@ kernels into their on-disk cache, so no configuration pays for compilation):
 It prints the wall times, the speed-ups, whether every configuration gave the same
 per-run metrics, and the machine (platform, CPU count, load average) and date.
 
-Usage: ``python bench/bench_study.py [--runs 4] [--workers 2] [--set key=value ...]``
+Usage: ``python bench/bench_study.py [--runs 4] [--workers 2] [--repeat 1] [--set key=value ...]``
 """
 
 from __future__ import annotations
@@ -38,6 +38,9 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="pool size to compare (default 2)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="case override on top of the smoke case (repeatable)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="time each configuration this many times and keep the best "
+                         "(helps on a shared machine)")
     ap.add_argument("--out", default=None, help="keep the study folders here")
     args = ap.parse_args(argv)
 
@@ -78,15 +81,19 @@ def main(argv=None) -> int:
     times: dict[str, float] = {}
     tables = {}
     for name, kw in configs:
-        out = root / name.replace("=", "").replace(", ", "_").replace(" ", "")
-        t0 = time.perf_counter()
-        res = run_study(study, out, progress=False, make_report=False, **kw)
-        times[name] = time.perf_counter() - t0
-        if not res.ok:
-            print(f"{name}: {res.n_failed} runs failed: {res.failed}", file=sys.stderr)
-            return 1
-        tables[name] = res.table
-        per_run = res.table["wall_s"].astype(float)
+        best = None
+        for rep in range(max(1, args.repeat)):
+            out = root / (name.replace("=", "").replace(", ", "_").replace(" ", "") + f"_{rep}")
+            t0 = time.perf_counter()
+            res = run_study(study, out, progress=False, make_report=False, **kw)
+            wall = time.perf_counter() - t0
+            if not res.ok:
+                print(f"{name}: {res.n_failed} runs failed: {res.failed}", file=sys.stderr)
+                return 1
+            if best is None or wall < best[0]:
+                best = (wall, res.table)
+        times[name], tables[name] = best
+        per_run = best[1]["wall_s"].astype(float)
         print(f"{name:<22}: {times[name]:7.2f} s wall  (runs {per_run.mean():.2f} s each on "
               f"average, {per_run.sum():.2f} s in all)")
 

@@ -167,6 +167,10 @@ def test_realizations_only_and_explicit_seeds(tmp_path):
     assert [r.seed for r in st.runs()] == [7, 3, 11]
     assert [r.run_id for r in st.runs()] == ["p000_s000", "p000_s001", "p000_s002"]
     assert st.param_keys == []
+    # the first seed from [base]
+    st = load_study(_study(tmp_path, '[study]\nname = "b"\nrealizations = 2\n'
+                                     '[base]\n"network.seed" = 100\n', "b.toml"))
+    assert st.seeds == [100, 101]
     # a bare study: one run of the defaults
     st = load_study(_study(tmp_path, '[study]\nname = "one"\n', "one.toml"))
     assert len(st.runs()) == 1

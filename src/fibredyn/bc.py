@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -69,13 +70,14 @@ class NodalMotion:
     is recorded in the histories under ``name``.
     """
 
-    nodes: np.ndarray
-    dofs: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
-    velocity: VelocitySpec = 0.0
+    nodes: Any
+    dofs: Any = (0, 1, 2, 3, 4, 5)
+    velocity: Any = 0.0
     displacement: Callable[[float], float] | None = None
     name: str = "bc"
-    moment_about: Sequence[float] = (0.0, 0.0, 0.0)
+    moment_about: Any = (0.0, 0.0, 0.0)
     until: float | None = None
+    _released: bool = field(default=False, init=False, repr=False)
 
     def __post_init__(self) -> None:
         """``until`` (µs): the constraint is released (the DOFs become free) at that time."""
@@ -103,12 +105,18 @@ class RigidBody:
     Reference point: the centroid of the nodes unless ``centre`` is given.
     """
 
-    nodes: np.ndarray
+    nodes: Any
     prescribed: dict = field(default_factory=dict)
     name: str = "rigid"
     centre: Sequence[float] | None = None
     displacement: dict = field(default_factory=dict)
     until: float | None = None
+    # kinematic state of the body, set by the Simulation
+    _released: bool = field(default=False, init=False, repr=False)
+    _c: Any = field(default=None, init=False, repr=False)
+    _c0: Any = field(default=None, init=False, repr=False)
+    _V: Any = field(default=None, init=False, repr=False)
+    _mass: float = field(default=0.0, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.nodes = _nodes(self.nodes)
@@ -136,8 +144,8 @@ class PointLoad:
     """Force (mN, DOF 0–2) or moment (mN·µm, DOF 3–5) on every node of a set:
     ``value`` times ``history(t)`` (default 1)."""
 
-    nodes: np.ndarray
-    dof: int | str
+    nodes: Any
+    dof: Any
     value: float
     history: Callable[[float], float] | None = None
     name: str = "load"

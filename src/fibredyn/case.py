@@ -728,6 +728,15 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
                                   on_output=on_output)
         manifest.stage("test", timings["test"], n_points=int(len(result.curve["strain"])),
                        n_breaks=len(result.breaks), n_steps=result.summary.get("n_steps"))
+        got = [float(sn["strain"]) for sn in result.snapshots]
+        missing = [float(w) for w in cfg.test.snapshot_strains
+                   if w <= cfg.test.max_strain and not any(abs(g - w) < 1e-9 for g in got)]
+        if missing:
+            end = float(result.curve["strain"][-1]) if len(result.curve["strain"]) else 0.0
+            note = (f"no snapshot at strain {', '.join(f'{m:g}' for m in missing)}: the test "
+                    f"ended at strain {end:.4g}")
+            manifest.data.setdefault("notes", []).append(note)
+            logf(note)
 
         # ---------------------------------------------------------------- analysis
         with _timed(timings, "analysis"):

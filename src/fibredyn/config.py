@@ -126,8 +126,9 @@ _PAN = ElastoPlastic.pan_table1()
 
 
 def _d(table: dict[str, Any], key: str, fallback: Any) -> Any:
-    """Default ``key`` from a dataclass's defaults, else ``fallback`` (if the lead
-    renames or drops a field the config still imports)."""
+    """Default ``key`` from a dataclass's defaults, else ``fallback`` (so the config
+    still imports if a procedure option is renamed or dropped; the drift test in
+    tests/test_config.py then fails)."""
     v = table.get(key, fallback)
     if isinstance(v, tuple):
         v = list(v)

@@ -18,4 +18,4 @@ class InstabilityError(FibredynError, RuntimeError):
     def __init__(self, message: str, diagnosis: dict | None = None) -> None:
         super().__init__(message)
         self.diagnosis = diagnosis or {}
-        self.result = None
+        self.result: object = None

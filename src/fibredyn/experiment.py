@@ -205,7 +205,7 @@ def load_curve(path: str | os.PathLike, name: str | None = None,
         i = int(dec[0]) + 1
         raise ExperimentFileError(sp, f"data row {i + 1}: strain decreases ({strain[i - 1]:g} "
                                   f"-> {strain[i]:g}); a tensile curve needs non-decreasing strain")
-    if not np.any(force > 0):
+    if kind == "experiment" and not np.any(force > 0):
         raise ExperimentFileError(sp, f"column {f_col!r}: the force is never positive")
     return Curve(name=name or p.stem, strain=strain, force_mN=force, kind=kind, source=sp)
 

@@ -340,7 +340,7 @@ class Simulation:
         if self.loads:
             s.f_ext[:] = 0.0
             for ld in self.loads:
-                s.f_ext[ld.nodes, ld.dof] += ld.magnitude(s.t)
+                s.f_ext[ld.nodes, int(ld.dof)] += ld.magnitude(s.t)
         return nf
 
     def _record_breaks(self, prev_active: np.ndarray) -> None:
@@ -377,6 +377,7 @@ class Simulation:
         s = self.state
         for g in self._dynamic:
             c = self.constraints[g]
+            assert isinstance(c, NodalMotion)
             self._g_val[g] = velocity_at(c.velocity, c.displacement, t, dt)
         apply_prescribed(s.v, s.w, self._c_node, self._c_dof, self._c_group, self._g_val,
                          self._g_kind)
@@ -473,9 +474,9 @@ class Simulation:
         en["reaction_work"] += dWr
         en["damping_work"] += dWd + removed
         en["kinetic"] = ke
-        for g in range(len(self.constraints)):
-            if self._g_kind[g] == 1:
-                self._g_centre[g] = self.constraints[g]._c
+        for g, c in enumerate(self.constraints):
+            if isinstance(c, RigidBody) and self._g_kind[g] == 1:
+                self._g_centre[g] = c._c
         accumulate_reactions(s.react, s.x, self._c_node, self._c_dof, self._c_group,
                              self._g_centre, dt, self._impulse)
         self._impulse_t += dt
@@ -591,7 +592,7 @@ class Simulation:
         eo = s.es["el_out"]
         ue = np.where(np.isfinite(eo[:, 3]), np.abs(eo[:, 3]), np.inf)
         el = int(np.argmax(ue))
-        diag = {"step": s.step, "time_us": s.t, "node": node,
+        diag: dict = {"step": s.step, "time_us": s.t, "node": node,
                 "node_speed_um_per_us": float(speed[node]), "element": el,
                 "element_fibre": int(self.model.fibre[el]),
                 "element_strain_energy_nJ": float(ue[el]),
@@ -679,11 +680,11 @@ class Simulation:
                 v = arr[f"rb{g}"]
                 c._c, c._c0, c._V = v[:3].copy(), v[3:6].copy(), v[6:].copy()
         self._compile_constraints()
-        for k, c in enumerate(self.contact):
-            if hasattr(c, "set_state"):
-                pre = f"c{k}_"
-                c.set_state(self, {n[len(pre):]: a for n, a in arr.items() if n.startswith(pre)},
-                            meta["contact"][k])
+        for ci, cp in enumerate(self.contact):
+            if hasattr(cp, "set_state"):
+                pre = f"c{ci}_"
+                cp.set_state(self, {n[len(pre):]: a for n, a in arr.items() if n.startswith(pre)},
+                             meta["contact"][ci])
 
     # ------------------------------------------------------------------ outputs
     def _record_history(self, force: bool = False) -> None:

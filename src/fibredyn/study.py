@@ -1590,7 +1590,7 @@ def report(out_dir: str | os.PathLike, experiment: Any = None) -> ReportResult:
         if exp_curves:
             files.append(compare_plot(curves, exp_curves, out / f"compare_{_safe_name(point)}.png",
                                       title=title))
-    if len(summary) > 1:
+    if len(summary) > 1 and summary["n_finished"].sum() > 0:
         for p in params:
             if summary[p].nunique(dropna=False) > 1:
                 files.append(plot_metric_vs_param(summary, p,

@@ -256,7 +256,7 @@ def _slide_run(dc: float, v: float, slide: float, mass_dt: float | None = None,
     _, pv = probe.arrays()
     return {"t": h["time"], "fx": h["B.fx"], "ux": h["B.ux"], "uy": h["B.uy"],
             "afy": h["A.fy"], "err": h["energy_error"], "t_set": t_set, "t_ramp": t_ramp,
-            "fn_t": pv[:, 0], "fn": pv[:, 1], "err_t": pv[:, 2], "dt": sim.dt,
+            "probe_t": pv[:, 0], "probe_fn": pv[:, 1], "probe_err": pv[:, 2], "dt": sim.dt,
             "friction_work": float(h["friction_work"][-1]),
             "contact_work": float(h["contact_work"][-1]),
             "energy_error": sim.energy_error()}
@@ -276,10 +276,13 @@ def case_friction_dynamic(quick: bool = False) -> CaseResult:
     fx = r["fx"][steady]
     mean = float(fx.mean())
     dev = float(np.max(np.abs(fx - ref)) / ref)
+    sliding = r["probe_t"] > r["t_set"]
+    fn = r["probe_fn"][sliding]
     return _result("contact_friction_dynamic", ref, mean, 0.03,
                    f"mean of {fx.size} history intervals with u_x > 0.1 µm (sliding "
                    f"{r['ux'][-1]:.2f} µm); largest interval deviation {dev:.1%} "
-                   f"(element-boundary crossings)", max_interval_deviation=dev)
+                   f"(element-boundary crossings); ΣFn in [{fn.min():.4g}, {fn.max():.4g}] mN",
+                   max_interval_deviation=dev, fn_min=float(fn.min()), fn_max=float(fn.max()))
 
 
 def _static_slide(quick: bool) -> dict:
@@ -316,10 +319,11 @@ class _AlignedEnergy:
 
     In :meth:`Simulation.step` the kinetic energy of the step is the one at t_n
     (mean of the half-step values n ∓ ½) while ``strain`` and ``contact_stored`` are
-    already those at t_{n+1} (computed after the position update): the solver's
-    histories pair them one step apart, which with contact (a stiff spring, ω·dt ≈ 1)
-    shows up as a spurious energy oscillation. Here U and E_c of the previous step
-    are paired with the KE of the current one.
+    already those at t_{n+1} (computed after the position update): the raw histories
+    ``kinetic``, ``strain``, ``contact_stored`` pair them one step apart, which with
+    contact (a stiff spring, ω·dt ≈ 1) shows up as a spurious energy swing
+    (``energy_error`` pairs them correctly). Here U and E_c of the previous step are
+    paired with the KE of the current one.
     """
 
     def __init__(self) -> None:
@@ -364,6 +368,7 @@ def _collision_run(quick: bool, xc: float = 0.2) -> dict:
             "e_end": float(e[-1] / e0), "max_stored": float(h["contact_stored"].max()),
             "history_drift": float(np.max(np.abs(eh[fh] - eh[fh][0])) / eh[fh][0]),
             "momentum_error": abs(p_y - p0) / abs(p0), "contacts_at_end": int(contact.n_active),
+            "solver_energy_error": float(np.max(h["energy_error"][fh])),
             "vy_b": float(sim.state.v[b, 1].mean()),
             "vy_a": float(sim.state.v[_fibre_nodes(model, 0), 1].mean())}
 
@@ -378,8 +383,9 @@ def case_collision_energy(quick: bool = False) -> CaseResult:
                    f"E0 = {r['e0']:.4g} nJ (½mv² = {r['ke_launch']:.4g}); E_end/E0 = "
                    f"{r['e_end']:.4f}; peak contact energy {r['max_stored']:.3g} nJ; after: "
                    f"v_y(B) = {r['vy_b']:.3g}, v_y(A) = {r['vy_a']:.3g} m/s; momentum error "
-                   f"{r['momentum_error']:.1e}; the solver's energy history (KE at t_n with "
-                   f"U, E_c at t_n+1) drifts {r['history_drift']:.1%}",
+                   f"{r['momentum_error']:.1e}; solver energy_error {r['solver_energy_error']:.2g}; "
+                   f"the raw histories kinetic + strain + contact_stored (KE at t_n, U and E_c "
+                   f"at t_n+1) swing {r['history_drift']:.1%}",
                    rel_error=r["drift"], passed=ok, **r)
 
 
@@ -571,11 +577,12 @@ def crossing_sweep(n: int = 101) -> np.ndarray:
 
 
 def parallel_sweep(n: int = 101) -> np.ndarray:
-    """B (3 µm, 0.75 µm elements) parallel on A (10 µm, 1 µm elements) at penetration
-    SWEEP_PEN, swept along A by 1 µm."""
+    """B (3 µm) parallel on A (10 µm), both of 1 µm elements, at penetration SWEEP_PEN,
+    swept along A by 1 µm starting with B's nodes exactly on A's (x = 3, 4, 5, 6) —
+    the configuration two fibres resampled alike and laid side by side start in."""
     geo = lambda o: [([[0, 0, 0], [10, 0, 0]], 1.0),  # noqa: E731
-                     ([[3.1 + o, D - SWEEP_PEN, 0], [6.1 + o, D - SWEEP_PEN, 0]], 0.75)]
-    return _sweep(geo, np.linspace(0.0, 1.0, n))
+                     ([[3.0 + o, D - SWEEP_PEN, 0], [6.0 + o, D - SWEEP_PEN, 0]], 1.0)]
+    return _sweep(geo, np.concatenate([[0.0, 1e-6, 1e-3], np.linspace(0.01, 1.0, n - 3)]))
 
 
 def case_crossing_continuity(quick: bool = False) -> CaseResult:
@@ -603,7 +610,9 @@ def case_parallel_continuity(quick: bool = False) -> CaseResult:
     return _result("contact_parallel_continuity", 0.0, dev, 0.05,
                    f"ΣFy between {r[:, 2].min():.5g} and {r[:, 2].max():.5g} mN "
                    f"({int(r[:, 3].min())}–{int(r[:, 3].max())} contact pairs) over 1 µm "
-                   f"of offset; rel_error = (max − min) / mean", rel_error=dev)
+                   f"of offset; aligned nodes (offset 0): {r[0, 2]:.5g} mN with "
+                   f"{int(r[0, 3])} pairs, offset 1e-6 µm: {r[1, 2]:.5g} mN with "
+                   f"{int(r[1, 3])}; rel_error = (max − min) / mean", rel_error=dev)
 
 
 # ---------------------------------------------------------------------------- friction history

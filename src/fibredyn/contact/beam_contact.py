@@ -99,6 +99,9 @@ class BeamContact:
         self._ready = False
         self.n_active = 0
         self.max_penetration_seen = 0.0
+        self.info = np.zeros((0, 8))
+        self.new_keys = np.zeros(0, dtype=np.int64)
+        self.new_springs = np.zeros((0, 3))
 
     def _setup(self, sim) -> None:
         model = sim.model
@@ -125,7 +128,7 @@ class BeamContact:
         self._ready = True
 
     def _buffers(self, n: int) -> None:
-        if not hasattr(self, "info") or self.info.shape[0] < n:
+        if self.info.shape[0] < n:
             cap = max(1024, 2 * n)
             self.info = np.zeros((cap, 8))
             self.new_keys = np.zeros(cap, dtype=np.int64)

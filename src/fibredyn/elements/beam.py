@@ -51,7 +51,7 @@ class BeamForces:
         else:
             self.shear_k = np.full(len(nus), float(self.section.shear_factor))
         self.qy, self.qz, self.qw = self.section.points()
-        n_chunks = int(min(max(1, self.conn.shape[0] // 64), 4 * max(1, numba.config.NUMBA_NUM_THREADS)))
+        n_chunks = int(min(max(1, self.conn.shape[0] // 64), 4 * max(1, numba.get_num_threads())))
         self._w1 = np.zeros((n_chunks, 40))
         self._w2 = np.zeros((n_chunks, 4, 3, 3))
 

@@ -171,7 +171,7 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     steps_total = int(np.ceil(t_end / sim.dt))
     sim.history_every = max(1, steps_total // n_out)
     mover_dof = movers["right"]
-    curve = {k: [] for k in ("strain", "force_mN", "breaks", "time_us", "kinetic_nJ",
+    curve: dict[str, list] = {k: [] for k in ("strain", "force_mN", "breaks", "time_us", "kinetic_nJ",
                              "strain_energy_nJ", "plastic_work_nJ", "external_work_nJ",
                              "contact_energy_nJ", "friction_work_nJ", "energy_error",
                              "hermans", "n_contacts")}
@@ -185,7 +185,7 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
 
     def record(s: Simulation) -> None:
         h = s.history
-        rb = {c.name: c for c in s.constraints}
+        rb = {c.name: c for c in s.constraints if isinstance(c, RigidBody)}
         eps = float(rb["right"]._c[mover_dof] - rb["right"]._c0[mover_dof]) / L_main
         F = float(h[f"right.f{'xyz'[mover_dof]}"][-1])
         e = s.state.energy
@@ -239,6 +239,7 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
                            "low_since": low_since[0],
                            "snaps": [{k: v for k, v in sn.items()
                                       if not isinstance(v, np.ndarray)} for sn in snaps]}
+        assert ckpt is not None
         save_checkpoint(ckpt, arr, meta)
 
     class _Checkpointer:
@@ -246,7 +247,7 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
             if s.state.t >= next_ckpt[0]:
                 write_checkpoint(s)
                 while next_ckpt[0] <= s.state.t:
-                    next_ckpt[0] += float(checkpoint_every)
+                    next_ckpt[0] += float(checkpoint_every or np.inf)
 
     if ckpt is not None and checkpoint_every:
         sim.outputs.append(_Checkpointer())

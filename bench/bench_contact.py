@@ -1,0 +1,214 @@
+"""Benchmark of beam–beam contact in the time loop (issue 3, "Performance").
+
+Fibre mats of 10⁴ and 10⁵ elements: straight fibres of 1 µm elements, D = 0.6 µm,
+PAN elastic, laid flat in ``--layers`` layers (a thin mat, ≈ 3 µm thick). Each layer
+holds parallel fibres at random spacings of 1.1–2 D in a random in-plane direction;
+adjacent layers are stacked 0.998 D apart, so every crossing of fibres of adjacent
+layers is a contact (0.2 % overlap, no large initial forces) and parallel neighbours
+in a layer are near misses inside the Verlet skin. The mat's area grows with the
+element count at constant thickness, so the contact density per element is fixed.
+
+Per step it times, best of ``--reps``:
+
+(a) the neighbour list: a full rebuild (cell list, :meth:`NeighbourList.update` after
+    ``invalidate``) and the per-step check when no rebuild is needed;
+(b) the contact force kernel (``beam_contact_forces``) and the whole
+    ``BeamContact.compute`` (check + kernel + history sort);
+(c) the beam element kernel (``BeamForces.compute``);
+(d) ``Simulation.step`` over a short run with contact on and off, and the slowdown.
+
+Run: ``python bench/bench_contact.py [--sizes 10000 100000] [--steps 200]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import time
+
+import numba
+import numpy as np
+
+from fibredyn import BeamContact, CentralDifference, ElastoPlastic, Model, Simulation
+from fibredyn.contact._forces import MODE_FRICTIONAL, beam_contact_forces
+
+D = 0.6
+
+
+def layered_mat(n_target: int, layers: int = 5, seed: int = 0) -> Model:
+    """A thin mat of about ``n_target`` 1 µm elements (see the module docstring)."""
+    rng = np.random.default_rng(seed)
+    mat = ElastoPlastic.elastic(20.77, poisson=0.3, density=1.18e-6)
+    mean_spacing = 1.55 * D
+    W = float(np.sqrt(n_target * mean_spacing / layers))
+    m = Model()
+    for k in range(layers):
+        y = k * D * 0.998
+        th = rng.uniform(0.0, np.pi)
+        d = np.array([np.cos(th), 0.0, np.sin(th)])
+        nrm = np.array([-np.sin(th), 0.0, np.cos(th)])
+        centre = np.array([0.5 * W, y, 0.5 * W])
+        c = -0.75 * W + rng.uniform(0, D)
+        while c < 0.75 * W:
+            p0 = centre + c * nrm
+            # clip the line p0 + s d to the square [0, W]² (x, z)
+            lo, hi = -np.inf, np.inf
+            for ax in (0, 2):
+                if abs(d[ax]) < 1e-12:
+                    if not (0.0 <= p0[ax] <= W):
+                        lo, hi = 1.0, 0.0
+                    continue
+                s0, s1 = (0.0 - p0[ax]) / d[ax], (W - p0[ax]) / d[ax]
+                lo, hi = max(lo, min(s0, s1)), min(hi, max(s0, s1))
+            if hi - lo >= 3.0:
+                m.add_fibre(np.array([p0 + lo * d, p0 + hi * d]), D, mat, element_length=1.0)
+            c += rng.uniform(1.1 * D, 2.0 * D)
+    return m
+
+
+def _best(fn, reps: int) -> float:
+    """Best wall time of ``reps`` calls, s."""
+    best = np.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
+    model = layered_mat(n, layers)
+    E = model.n_elements
+    bc = BeamContact()
+    sim = Simulation(model, CentralDifference(), contact=[bc], failure=False,
+                     history_every=10**9)
+    sim.run(n_steps=1)  # set up, compile, first neighbour list
+    s = sim.state
+    active = s.es["active"]
+    nl = bc.nlist
+
+    def rebuild():
+        nl.invalidate()
+        nl.update(s.x, bc.conn, bc.radius, active, bc.fibre, bc.arc0, bc.arc1)
+
+    t_build = _best(rebuild, reps)
+
+    def check():
+        nl.update(s.x, bc.conn, bc.radius, active, bc.fibre, bc.arc0, bc.arc1)
+
+    t_check = _best(check, max(reps, 20))
+    pairs = nl.pairs
+    n_pairs = pairs.shape[0]
+    bc._buffers(n_pairs)
+    fr = bc.friction
+    f_con = np.zeros_like(s.f_con)
+    from fibredyn.contact import beam_contact as bcm
+    base = getattr(bcm, "PENALTY_BASE", 0.1)
+
+    def kernel():
+        f_con[:] = 0.0
+        beam_contact_forces(s.x, s.v, s.w, bc.conn, bc.radius, active, bc.fibre, bc.m_el,
+                            pairs, n_pairs, sim.dt, base * bc.penalty_scale,
+                            bc.tangential_ratio, bc.damping_ratio, fr.fs, fr.fd, fr.dc,
+                            MODE_FRICTIONAL, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
+                            bc.new_springs, bc.info, f_con)
+
+    t_kernel = _best(kernel, max(reps, 10))
+
+    def compute():
+        s.f_con[:] = 0.0
+        bc.compute(sim)
+
+    t_compute = _best(compute, max(reps, 10))
+    n_contacts = bc.n_active
+
+    def beams():
+        sim.beams.compute(s.x, s.R, s.es, s.f_int)
+
+    t_beam = _best(beams, max(reps, 10))
+
+    # short runs, contact on and off (same model, fresh simulations)
+    sim_on = Simulation(model, CentralDifference(), contact=[BeamContact()], failure=False,
+                        history_every=10**9)
+    sim_on.run(n_steps=5)
+    b0 = sim_on.contact[0].nlist.n_builds
+    t0 = time.perf_counter()
+    sim_on.run(n_steps=steps)
+    t_on = (time.perf_counter() - t0) / steps
+    builds = sim_on.contact[0].nlist.n_builds - b0
+    sim_off = Simulation(model, CentralDifference(), failure=False, history_every=10**9)
+    sim_off.run(n_steps=5)
+    t0 = time.perf_counter()
+    sim_off.run(n_steps=steps)
+    t_off = (time.perf_counter() - t0) / steps
+    return {"E": E, "fibres": model.n_fibres, "pairs": n_pairs, "contacts": n_contacts,
+            "build": t_build, "check": t_check, "kernel": t_kernel, "compute": t_compute,
+            "beam": t_beam, "step_on": t_on, "step_off": t_off, "builds": builds,
+            "steps": steps, "max_pen": sim_on.contact[0].max_penetration_seen}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000])
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--layers", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=None,
+                    help="Numba threads (default: all); the contact kernels are serial")
+    a = ap.parse_args(argv)
+    if a.threads:
+        numba.set_num_threads(a.threads)
+    rows = [bench_one(n, a.steps, a.reps, a.layers) for n in a.sizes]
+    print(f"## fibredyn contact benchmark — {datetime.datetime.now().isoformat(timespec='seconds')}")
+    print()
+    print(f"{platform.platform()} | {platform.processor() or platform.machine()} | "
+          f"os.cpu_count() = {os.cpu_count()} | Numba threads {numba.get_num_threads()} | "
+          f"python {platform.python_version()} | numpy {np.__version__} | numba "
+          f"{numba.__version__}"
+          + (f" | load average {os.getloadavg()[0]:.2f}" if hasattr(os, "getloadavg") else ""))
+    print()
+    print(f"Layered mat, {a.layers} layers, 1 µm elements, D = 0.6 µm; times per call, best of "
+          f"{a.reps}; runs of {a.steps} steps. µs/el = time per step / elements.")
+    print()
+    head = ["elements", "fibres", "cand. pairs", "contacts", "(a) list rebuild ms",
+            "(a) list check ms", "(b) contact kernel ms", "(b) BeamContact.compute ms",
+            "(c) beam kernel ms", "step, contact off ms", "step, contact on ms", "slowdown",
+            "rebuilds in run"]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for r in rows:
+        cells = [f"{r['E']}", f"{r['fibres']}", f"{r['pairs']}", f"{r['contacts']}",
+                 f"{1e3 * r['build']:.2f}", f"{1e3 * r['check']:.3f}",
+                 f"{1e3 * r['kernel']:.2f}", f"{1e3 * r['compute']:.2f}",
+                 f"{1e3 * r['beam']:.2f}", f"{1e3 * r['step_off']:.2f}",
+                 f"{1e3 * r['step_on']:.2f}", f"{r['step_on'] / r['step_off']:.2f}x",
+                 f"{r['builds']}/{r['steps']}"]
+        print("| " + " | ".join(cells) + " |")
+    print()
+    print("Per element (µs/el), linear growth ⇔ equal rows:")
+    print()
+    head = ["elements", "list rebuild", "list check", "contact kernel", "BeamContact.compute",
+            "beam kernel", "step off", "step on", "contact per step / beam kernel"]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for r in rows:
+        per = lambda t, r=r: f"{1e6 * t / r['E']:.3f}"  # noqa: E731
+        amort = r["compute"] + r["build"] * r["builds"] / r["steps"]
+        cells = [f"{r['E']}", per(r["build"]), per(r["check"]), per(r["kernel"]),
+                 per(r["compute"]), per(r["beam"]), per(r["step_off"]), per(r["step_on"]),
+                 f"{amort / r['beam']:.2f}"]
+        print("| " + " | ".join(cells) + " |")
+    print()
+    print("'contact per step' = BeamContact.compute + rebuild × (rebuilds per step in the run); "
+          "max penetration seen in the runs: "
+          + ", ".join(f"{r['max_pen']:.2%} of r_i + r_j" for r in rows) + ".")
+    met = all(r["compute"] + r["build"] * r["builds"] / r["steps"] < r["beam"] for r in rows)
+    print(f"Issue 3 target 'contact costs less per step than the element forces': "
+          f"{'met' if met else 'NOT met'} (threads: {numba.get_num_threads()}; the contact "
+          f"kernels are serial, the beam kernel is parallel).")
+
+
+if __name__ == "__main__":
+    main()

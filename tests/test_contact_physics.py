@@ -1,0 +1,277 @@
+"""Physics tests of beam contact (issue 3): the verification cases of
+:mod:`fibredyn.verify_contact` plus finer checks of the same runs.
+
+Loads are 0.01 mN (a typical fibre–fibre contact force in the paper's networks),
+fibres PAN, D = 0.6 µm, 1 µm elements unless stated. Tests marked ``xfail(strict)``
+document known defects of the contact kernel (see their reasons); they turn into
+failures as soon as the defect is fixed, so the marker must then be removed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fibredyn import BeamContact, CentralDifference, Model, Simulation
+from fibredyn import verify_contact as vc
+from fibredyn.verify import CaseResult, single_thread
+
+ENDPOINT_BUG = (
+    "contact/_forces.py beam_contact_forces: a closest point clamped to an element's "
+    "START node (s = 0 or t = 0) is kept although the previous element of the fibre holds "
+    "the true closest point in its interior, so near a node a crossing is counted twice "
+    "(force and stiffness up to 2x) and the duplicate vanishes at the node (force jump)"
+)
+LINE_CONTACT_BUG = (
+    "contact/_forces.py beam_contact_forces: every overlapping element pair of two "
+    "parallel fibres carries the full penalty force k·p regardless of its overlap length, "
+    "so the total force depends on where the element boundaries are (x2 between aligned "
+    "and offset nodes)"
+)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_thread():
+    vc.clear_cache()
+    with single_thread():
+        yield
+    vc.clear_cache()
+
+
+def _ok(r: CaseResult) -> None:
+    assert isinstance(r, CaseResult)
+    assert r.passed, (f"{r.name}: reference {r.reference:.6g}, computed {r.computed:.6g}, "
+                      f"rel. error {r.rel_error:.3g} > tol {r.tolerance:.3g} or check failed; "
+                      f"{r.note}")
+
+
+# ---------------------------------------------------------------------------- 1. press
+def test_press_reaction_equals_load():
+    r = vc.case_press_reaction(quick=True)
+    _ok(r)
+    assert r.details["ke"] < 1e-12, "not at rest"
+    assert r.details["n_contacts"] == 1
+
+
+def test_press_penetration_below_5pct_of_diameter():
+    r = vc.case_press_penetration(quick=True)
+    _ok(r)
+    assert r.details["pen"] > 0.0
+
+
+# ---------------------------------------------------------------------------- 2. friction
+def test_dynamic_friction_plateau_is_fd_n():
+    _ok(vc.case_friction_dynamic(quick=True))
+
+
+@pytest.mark.xfail(strict=True, reason=ENDPOINT_BUG)
+def test_dynamic_friction_has_no_spikes_at_element_boundaries():
+    r = vc.case_friction_dynamic(quick=True)
+    assert r.details["max_interval_deviation"] < 0.03, r.note
+
+
+def test_static_friction_peak_is_fs_n_at_small_dc_v():
+    _ok(vc.case_friction_static(quick=True))
+
+
+def test_friction_with_dc_zero_is_fs_n():
+    """DC = 0: μ = FS at any speed; the sliding force is FS·N."""
+    r = vc._slide_run(dc=0.0, v=0.2, slide=0.4)
+    steady = r["ux"] > 0.1
+    assert steady.sum() > 50
+    f = r["fx"][steady].mean()
+    assert f == pytest.approx(1.0 * vc.LOAD, rel=0.03)
+
+
+def test_friction_and_contact_energy_close_the_balance():
+    r = vc.case_sliding_energy(quick=True)
+    _ok(r)
+    d = vc._CACHE[("slide_dyn", True)]
+    # the friction dissipation is the work the pulling reaction put in (to 2 %)
+    assert d["friction_work"] > 0
+    assert d["friction_work"] == pytest.approx(-d["contact_work"], rel=0.02)
+
+
+# ---------------------------------------------------------------------------- 3. collision
+def test_frictionless_collision_conserves_energy():
+    r = vc.case_collision_energy(quick=True)
+    _ok(r)
+    assert r.details["max_stored"] > 0.05 * r.details["e0"], "the fibres did not collide"
+
+
+# ---------------------------------------------------------------------------- 4. self contact
+def test_straight_and_tightly_bent_fibres_have_no_self_contact():
+    _ok(vc.case_self_no_false())
+
+
+def test_fold_geometry_gives_repulsive_self_contact():
+    """A hairpin whose arms overlap by 0.02 µm: self contacts between the arms, pushing
+    the upper arm up and the lower arm down."""
+    m = Model()
+    R = 0.5 * (vc.D - 0.02)
+    th = np.linspace(-0.5 * np.pi, -1.5 * np.pi, 60)
+    pts = np.vstack([[[4.0, 0.0, 0.0]],
+                     np.stack([R * np.cos(th), R + R * np.sin(th), 0 * th], 1),
+                     [[4.0, 2 * R, 0.0]]])
+    m.add_fibre(pts, vc.D, vc._material(), element_length=0.2)
+    f, c = vc._contact_forces(m, BeamContact())
+    con = c.contacts()
+    assert con["fn"].size > 0
+    assert np.all(con["fn"] > 0)
+    upper = m.x0[:, 1] > R
+    assert f[upper, 1].sum() > 0 and f[~upper, 1].sum() < 0
+    assert np.all(np.isfinite(f))
+
+
+def test_folded_fibre_self_contact_balances_pinch():
+    _ok(vc.case_self_fold(quick=True))
+
+
+# ---------------------------------------------------------------------------- 5. degenerate pairs
+@pytest.mark.xfail(strict=True, reason=ENDPOINT_BUG)
+def test_parallel_sliding_keeps_normal_force():
+    _ok(vc.case_parallel_sliding(quick=True))
+
+
+@pytest.mark.xfail(strict=True, reason=ENDPOINT_BUG)
+def test_crossing_force_is_continuous_across_a_node():
+    _ok(vc.case_crossing_continuity(quick=True))
+
+
+@pytest.mark.xfail(strict=True, reason=LINE_CONTACT_BUG)
+def test_parallel_force_does_not_depend_on_node_alignment():
+    _ok(vc.case_parallel_continuity(quick=True))
+
+
+def test_end_to_end_push_reaction():
+    _ok(vc.case_end_to_end(quick=True))
+
+
+def _pair_forces(p, q, el_p=1.0, el_q=1.0):
+    m = Model()
+    m.add_fibre(np.asarray(p, float), vc.D, vc._material(), element_length=el_p)
+    m.add_fibre(np.asarray(q, float), vc.D, vc._material(), element_length=el_q)
+    f, c = vc._contact_forces(m, BeamContact(mode="frictionless"))
+    return f, c, m
+
+
+@pytest.mark.parametrize("q", [
+    [[1.5, 0.59, 0], [4.5, 0.59, 0]],                 # parallel, on top
+    [[1.5, 0.59, 0], [4.5, 0.59 + 3e-7, 0]],           # nearly parallel (tilt 1e-7)
+    [[4.5, 0.59, 0], [1.5, 0.59, 0]],                 # antiparallel
+    [[3.0, 0.59, 0], [6.0, 0.59, 0]],                 # parallel, nodes aligned
+    [[3.59, 0, 0], [6.59, 0, 0]],                     # collinear, end to end, 0.01 overlap
+    [[3.0 + 0.6 - 1e-9, 0, 0], [6.0, 0, 0]],          # collinear, caps barely touching
+    [[3.3, 0, 0], [6.3, 0, 0]],                       # collinear, half a radius in
+    [[1.5, 0, 0], [2.5, 0, 0]],                       # coincident axes (inside A)
+    [[2.0, 0.3, 0], [2.0, 0.3 + 1e-12, 1.0]],         # tiny segment-length scale offsets
+])
+def test_degenerate_pairs_give_finite_bounded_forces(q):
+    f, c, m = _pair_forces([[0, 0, 0], [3, 0, 0]], q)
+    assert np.all(np.isfinite(f))
+    con = c.contacts()
+    assert np.all(np.isfinite(con["gap"])) and np.all(np.isfinite(con["fn"]))
+    # bounded by the penalty force at full overlap of every pair
+    sim = Simulation(m, CentralDifference(), failure=False)
+    kmax = vc.penalty_stiffness(c, sim, 0, m.n_elements - 1)
+    assert np.abs(f[:, :3]).sum() <= 2 * con["fn"].size * kmax * 2 * vc.D + 1e-30
+    # action = reaction
+    assert np.allclose(f[:, :3].sum(axis=0), 0.0, atol=1e-12)
+
+
+def test_end_to_end_force_grows_continuously_with_overlap():
+    """Collinear fibres end to end: the axial force rises continuously from zero as
+    the end caps overlap, along the common axis."""
+    fx = []
+    for o in np.linspace(0.0, 0.2, 41):
+        f, c, m = _pair_forces([[0, 0, 0], [3, 0, 0]], [[3.6 - o, 0, 0], [6.6 - o, 0, 0]])
+        b = vc._fibre_nodes(m, 1)
+        fx.append(f[b, 0].sum())
+        assert abs(f[b, 1].sum()) < 1e-15 and abs(f[b, 2].sum()) < 1e-15
+    fx = np.array(fx)
+    assert fx[0] == 0.0 and np.all(np.diff(fx) > 0)
+    slope = np.diff(fx)
+    assert slope.max() / slope.min() < 1.01  # linear penalty, no jumps
+
+
+def test_crossing_sweep_is_finite_and_repulsive():
+    r = vc.crossing_sweep(21)
+    assert np.all(np.isfinite(r)) and np.all(r[:, 2] > 0)
+
+
+# ---------------------------------------------------------------------------- friction history
+def test_stick_survives_contact_moving_to_neighbour_element():
+    r = vc.case_stick_across_node(quick=True)
+    _ok(r)
+    assert r.details["elements"] == [3, 4]
+    assert r.details["ft"] == pytest.approx(r.details["T"], rel=0.02)
+    assert r.details["T"] < r.details["slip_limit"]
+
+
+@pytest.mark.xfail(strict=True, reason=ENDPOINT_BUG + " (the duplicate's spring is lost at "
+                   "the node: a friction jolt)")
+def test_stick_has_no_jolt_when_contact_changes_element():
+    r = vc.case_stick_across_node(quick=True)
+    assert r.details["ux_amplitude"] < 0.1 * r.details["u_el"], r.note
+
+
+# ---------------------------------------------------------------------------- plane, erosion, bonds
+def test_rigid_plane_reaction_equals_load():
+    _ok(vc.case_rigid_plane(quick=True))
+
+
+def test_eroded_element_leaves_contact():
+    r = vc.case_erosion(quick=True)
+    _ok(r)
+    assert r.details["fn_before"] == pytest.approx(vc.LOAD, rel=0.01)
+
+
+def test_eroded_element_leaves_contact_in_reference_geometry():
+    """Static: the same overlapping crossing with and without its element active."""
+    m = vc.crossed_pair(gap=-0.01)
+    f, c = vc._contact_forces(m, BeamContact())
+    assert c.n_active == 1
+    e = int(c.contacts()["i"][0])
+    sim = Simulation(m, CentralDifference(), contact=[BeamContact()], failure=False)
+    sim.state.es["active"][e] = False
+    sim.state.f_con[:] = 0.0
+    sim.contact[0].compute(sim)
+    assert sim.contact[0].n_active == 0
+    assert np.all(sim.state.f_con == 0.0)
+
+
+def test_bonded_crosslink_carries_tension():
+    r = vc.case_bonded_tension(quick=True)
+    _ok(r)
+    assert r.details["n_bonds"] >= 1
+    # the fibres separated (tension), but only by the order of the penalty stretch
+    assert 0.0 < r.details["stretch"] < 2.0 * r.details["penalty_stretch"] + 1e-3
+
+
+def test_frictional_contact_does_not_carry_tension():
+    """Control for the bonded test: the same pull-off in the frictional mode lets B
+    leave (no reaction at the end)."""
+    model = vc.crossed_pair(gap=-0.001, length_b=3.0)
+    a = vc._fibre_nodes(model, 0)
+    b = vc._fibre_nodes(model, 1)
+    from fibredyn import Fixed, PointLoad, RigidBody
+    sim = Simulation(model, CentralDifference(), contact=[BeamContact()],
+                     constraints=[Fixed(a, name="A"),
+                                  RigidBody(b, {"x": 0.0, "z": 0.0, "rx": 0.0, "ry": 0.0,
+                                                "rz": 0.0}, name="B")],
+                     loads=[PointLoad(b, "y", vc.LOAD / len(b))], failure=False,
+                     history_every=100)
+    sim.run(n_steps=2000)
+    assert sim.contact[0].n_active == 0
+    assert abs(sim.histories()["A.fy"][-1]) < 1e-12
+
+
+# ---------------------------------------------------------------------------- suite plumbing
+def test_case_list_is_consistent():
+    assert len(set(vc.CASE_NAMES)) == len(vc.CASE_NAMES)
+    with pytest.raises(KeyError):
+        vc.run_case("no_such_case")
+    r = vc.run_case("contact_self_no_false")
+    assert r.passed and r.runtime_s >= 0 and math.isfinite(r.rel_error)
