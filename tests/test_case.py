@@ -121,7 +121,7 @@ def test_resume_refuses_another_network(smoke, tmp_path):
 def _fake_test(exc_factory, n_rows=5):
     """A tensile_test stand-in: a few curve rows through on_output, then an exception."""
     def fake(network, materials, options, progress=False, keep_simulation=False,
-             on_output=None):
+             on_output=None, **checkpoint_kw):
         class _S:
             class state:
                 t = 0.0
@@ -178,6 +178,46 @@ def test_interrupt_is_recorded(smoke, tmp_path, monkeypatch):
     m = json.loads((d / "manifest.json").read_text())
     assert m["finished"] is False and m["status"] == "interrupted"
     assert len(pd.read_csv(d / "curve.csv")) == 5
+
+
+def test_killed_run_resumes_to_the_same_curve(smoke, tmp_path, monkeypatch):
+    """Kill the test part-way (after a checkpoint), resume, compare with the uninterrupted run."""
+    ref, _ = smoke
+    cfg = CaseConfig.smoke()
+    every = cfg.output.checkpoint_every_us
+    t_total = float(ref.curve["time_us"].iloc[-1])
+    assert every is not None and every < 0.6 * t_total
+    import fibredyn.procedures.tensile as ten_mod
+
+    real = ten_mod.tensile_test
+
+    def killed(*a, on_output=None, **k):
+        def oo(sim, row):
+            on_output(sim, row)
+            if sim.state.t > 0.6 * t_total:
+                raise KeyboardInterrupt
+        return real(*a, on_output=oo, **k)
+
+    d = tmp_path / "killed"
+    monkeypatch.setattr(ten_mod, "tensile_test", killed)
+    with warnings.catch_warnings(), pytest.raises(KeyboardInterrupt):
+        warnings.simplefilter("ignore")
+        case_mod.run_case(cfg, d)
+    assert (d / case_mod.CHECKPOINT_NAME).is_file()
+    m = json.loads((d / "manifest.json").read_text())
+    assert m["status"] == "interrupted" and m["finished"] is False
+    n_partial = len(pd.read_csv(d / "curve.csv"))
+    assert 0 < n_partial < len(ref.curve)
+    monkeypatch.setattr(ten_mod, "tensile_test", real)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = case_mod.run_case(cfg, d, resume=True)
+    m = json.loads((d / "manifest.json").read_text())
+    assert m["finished"] is True and m["resumed"]["test_from_checkpoint_us"] > 0
+    assert not (d / case_mod.CHECKPOINT_NAME).exists()
+    for k in ("strain", "force_mN", "breaks", "kinetic_nJ", "hermans"):
+        np.testing.assert_allclose(res.curve[k], ref.curve[k], rtol=1e-9, atol=1e-12)
+    assert res.summary["max_force_mN"] == pytest.approx(ref.summary["max_force_mN"], rel=1e-9)
 
 
 def test_run_without_output_folder(monkeypatch):

@@ -432,3 +432,17 @@ def test_random_overrides_give_config_or_config_error(overrides):
     except ConfigError:
         return
     assert isinstance(cfg, CaseConfig)
+
+
+_FIELD_KEYS = [f"{s}.{k}" for s, ks in _SECTION_KEYS.items() for k in ks]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(_FIELD_KEYS), _values)
+def test_random_value_for_each_field(key, value):
+    try:
+        cfg = apply_overrides(CaseConfig(), {key: value})
+    except ConfigError as exc:
+        assert key.split(".")[0] in str(exc)  # the message names the section at least
+        return
+    assert isinstance(cfg, CaseConfig)

@@ -66,7 +66,6 @@ def test_dynamic_friction_plateau_is_fd_n():
     _ok(vc.case_friction_dynamic(quick=True))
 
 
-@pytest.mark.xfail(strict=True, reason=ENDPOINT_BUG)
 def test_dynamic_friction_has_no_spikes_at_element_boundaries():
     r = vc.case_friction_dynamic(quick=True)
     assert r.details["max_interval_deviation"] < 0.03, r.note
@@ -130,17 +129,14 @@ def test_folded_fibre_self_contact_balances_pinch():
 
 
 # ---------------------------------------------------------------------------- 5. degenerate pairs
-@pytest.mark.xfail(strict=True, reason=ENDPOINT_BUG)
 def test_parallel_sliding_keeps_normal_force():
     _ok(vc.case_parallel_sliding(quick=True))
 
 
-@pytest.mark.xfail(strict=True, reason=ENDPOINT_BUG)
 def test_crossing_force_is_continuous_across_a_node():
     _ok(vc.case_crossing_continuity(quick=True))
 
 
-@pytest.mark.xfail(strict=True, reason=LINE_CONTACT_BUG)
 def test_parallel_force_does_not_depend_on_node_alignment():
     _ok(vc.case_parallel_continuity(quick=True))
 
@@ -210,8 +206,6 @@ def test_stick_survives_contact_moving_to_neighbour_element():
     assert r.details["T"] < r.details["slip_limit"]
 
 
-@pytest.mark.xfail(strict=True, reason=ENDPOINT_BUG + " (the duplicate's spring is lost at "
-                   "the node: a friction jolt)")
 def test_stick_has_no_jolt_when_contact_changes_element():
     r = vc.case_stick_across_node(quick=True)
     assert r.details["ux_amplitude"] < 0.1 * r.details["u_el"], r.note

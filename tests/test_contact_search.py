@@ -473,7 +473,10 @@ def test_neighbour_list_growth_and_rebuilds():
     nl = NeighbourList(skin=skin, initial_capacity=1)
     pairs, rebuilt = nl.update(*net)
     assert rebuilt and nl.n_builds == 1 and nl.n_grows > 0
-    assert _as_set(pairs) == _as_set(_run_brute(net, skin))
+    # the list is the box-overlap candidates pruned to true capsule gap <= skin
+    brute = _as_set(_run_brute(net, skin))
+    within = set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1, 0.0, skin))
+    assert _as_set(pairs) == brute & within
 
     # every node moves by just under skin/2: no rebuild, list still covers all contacts
     rng = np.random.default_rng(0)
@@ -511,7 +514,8 @@ def test_neighbour_list_cutoff():
     pairs, _ = nl.update(*net)
     true = set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1, 0.0, 0.3))
     assert true <= _as_set(pairs)
-    assert _as_set(pairs) == _as_set(_run_brute(net, 0.5, excl=0.0))
+    assert _as_set(pairs) == set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1,
+                                                 0.0, 0.5))
 
 
 @pytest.mark.parametrize(

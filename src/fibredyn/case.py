@@ -43,12 +43,17 @@ and the manifest records the error.
 
 Resume
 ------
+With ``output.checkpoint_every_us`` the mechanical test writes its complete state to
+``test_checkpoint.npz`` (arrays + JSON, no pickle, atomic) at that interval of
+simulated time, and the curve so far is flushed to ``curve.csv`` at the same
+interval; the checkpoint is removed when the run finishes.
+
 ``resume=True`` on a folder that holds a finished run of the same configuration
-loads it instead of recomputing; if only generation and deposition had finished (and
+loads it instead of recomputing. If only generation and deposition had finished (and
 the network, material, contact and deposition settings are unchanged) they are
-reused and the test is run again from its start. The test itself has no mid-run
-checkpoint yet: ``output.checkpoint_every_us`` flushes the curve so far to
-``curve.csv`` at that interval of simulated time so that a killed run keeps it.
+reused; the test then continues from ``test_checkpoint.npz`` when there is one and
+the test options are unchanged (giving the same curve as an uninterrupted run), and
+runs from its start otherwise.
 """
 
 from __future__ import annotations
@@ -100,6 +105,8 @@ BREAK_COLUMNS = ("strain", "time_us", "fibre", "element", "x", "y", "z")
 QUASI_STATIC_LIMIT = 0.05
 #: contact gap tolerance of the network statistics, as a fraction of the mean diameter
 CONTACT_GAP_FRACTION = 0.05
+#: the mechanical test's checkpoint in the output folder (removed when the run finishes)
+CHECKPOINT_NAME = "test_checkpoint.npz"
 
 
 class QuasiStaticWarning(UserWarning):
@@ -369,7 +376,9 @@ _DEPOSITION_SECTIONS = ("network", "material", "contact", "deposition")
 
 
 def _resume_state(cfg: CaseConfig, out: Path) -> tuple[str, dict]:
-    """('none' | 'finished' | 'deposited', old manifest)."""
+    """('none' | 'finished' | 'deposited', old manifest). With 'deposited' the old
+    manifest gets ``_same_test`` (the test options are identical, so the test's
+    checkpoint may be continued)."""
     mpath = out / "manifest.json"
     if not mpath.is_file():
         return "none", {}
@@ -399,6 +408,11 @@ def _resume_state(cfg: CaseConfig, out: Path) -> tuple[str, dict]:
     if isinstance(stages, dict) and isinstance(stages.get("deposit"), dict) \
             and stages["deposit"].get("done") \
             and (out / "network.npz").is_file() and (out / "network_initial.npz").is_file():
+        try:
+            same = cfg.to_tensile_options() == old_cfg.to_tensile_options()
+        except ConfigError:
+            same = False
+        old["_same_test"] = bool(same)
         return "deposited", old
     return "none", old
 
@@ -486,6 +500,19 @@ def _generate_and_deposit(cfg: CaseConfig, out: Path | None, progress: bool,
     manifest.stage("deposit", timings["deposit"], n_contacts=stats.get("n_contacts"),
                    n_steps=int(dep.n_steps))
     return network, deposited, stats, dep
+
+
+def _checkpoint_rows(path: Path) -> list[dict] | None:
+    """The curve rows stored in a test checkpoint (None if it cannot be read)."""
+    from fibredyn.io.checkpoint import CheckpointError, load_checkpoint
+
+    try:
+        _, meta = load_checkpoint(path)
+        curve = meta["tensile"]["curve"]
+        n = len(curve["strain"])
+        return [{k: v[i] for k, v in curve.items()} for i in range(n)]
+    except (CheckpointError, KeyError, TypeError, IndexError):
+        return None
 
 
 def _partial_breaks(sim: Any, rows: list[dict]) -> list[dict]:
@@ -712,6 +739,21 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
         opts = cfg.to_tensile_options()
         every = cfg.output.checkpoint_every_us
         last_flush = [0.0]
+        ckpt = None if out is None else out / CHECKPOINT_NAME
+        continue_test = bool(ckpt is not None and state == "deposited"
+                             and old.get("_same_test") and ckpt.is_file())
+        saved = _checkpoint_rows(ckpt) if continue_test and ckpt is not None else None
+        if continue_test and saved is None:
+            logf(f"test: {CHECKPOINT_NAME} is unreadable; running the test from its start")
+            continue_test = False
+        if ckpt is not None and not continue_test:
+            with contextlib.suppress(OSError):
+                ckpt.unlink()  # a stale checkpoint of another run
+        if continue_test and saved is not None:
+            rows.extend(saved)
+            last_flush[0] = rows[-1]["time_us"] if rows else 0.0
+            logf(f"test: continuing from {CHECKPOINT_NAME} (t = {last_flush[0]:.4g} µs)")
+            manifest.data.setdefault("resumed", {})["test_from_checkpoint_us"] = last_flush[0]
 
         def on_output(sim: Any, row: dict) -> None:
             rows.append(dict(row))
@@ -723,9 +765,14 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
 
         logf(f"test: {cfg.test.load} to strain {cfg.test.max_strain:g}"
              + (" with fibre breaks" if cfg.test.failure else " without fibre breaks"))
+        ck_kw: dict[str, Any] = {}
+        if ckpt is not None and every is not None:
+            ck_kw = {"checkpoint": ckpt, "checkpoint_every": every, "resume": continue_test}
+        elif continue_test:
+            ck_kw = {"checkpoint": ckpt, "resume": True}
         with _timed(timings, "test"):
             result = tensile_test(deposited, cfg.to_materials(), opts, progress=progress,
-                                  on_output=on_output)
+                                  on_output=on_output, **ck_kw)
         manifest.stage("test", timings["test"], n_points=int(len(result.curve["strain"])),
                        n_breaks=len(result.breaks), n_steps=result.summary.get("n_steps"))
         got = [float(sn["strain"]) for sn in result.snapshots]
@@ -779,6 +826,9 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
         with contextlib.suppress(Exception):
             exc.paths = dict(paths)  # type: ignore[attr-defined]
         raise
+    if out is not None:
+        with contextlib.suppress(OSError):
+            (out / CHECKPOINT_NAME).unlink()
     timings["total"] = time.perf_counter() - t0
     _finish(manifest, timings, paths)
     return CaseResult(cfg, network, deposited, curve, breaks, summary, paths, timings,

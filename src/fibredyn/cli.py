@@ -445,7 +445,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.showwarning = _show_warning
             return int(cmd.run(args))
     except KeyboardInterrupt:
-        _eprint(f"interrupted after {time.perf_counter() - t0:.1f} s")
+        hint = ""
+        if cmd.name == "run":
+            hint = f"; continue it with: fibredyn run ... -o {args.out} --resume"
+        _eprint(f"interrupted after {time.perf_counter() - t0:.1f} s{hint}")
         return 130
     except InstabilityError as exc:
         if debug:

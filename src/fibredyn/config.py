@@ -101,6 +101,8 @@ PAPER_N_FIBRES = 20
 PAPER_ELEMENT_LENGTH = 1.0
 #: Number of ParaView frames of the default case.
 DEFAULT_VTK_FRAMES = 25
+#: Checkpoint interval of the test, µs of simulated time (the paper's case runs ~16 µs).
+DEFAULT_CHECKPOINT_US = 2.0
 
 _NONE_STRINGS = ("none",)
 _MAX_FIBRES = 1_000_000
@@ -239,8 +241,11 @@ def _orientation_tag(v: Any) -> str | None:
     if isinstance(v, BaseModel):
         v = {"dist": getattr(v, "dist", None)}
     if isinstance(v, Mapping):
+        dist = v.get("dist")
+        if not isinstance(dist, str):
+            return None
         return {"isotropic": "<isotropic>", "von_mises": "<von_mises>",
-                "table": "<table>"}.get(v.get("dist"))  # type: ignore[arg-type]
+                "table": "<table>"}.get(dist)
     return None
 
 
@@ -585,8 +590,9 @@ class OutputConfig(_Section):
     plots: bool = Field(default=True, description="write the PNG figures")
     lsdyna: bool = Field(default=True, description="write the LS-DYNA deck network.k")
     checkpoint_every_us: PosFloat | None = Field(
-        default=None, description="flush the curve so far to curve.csv every this many µs of "
-                          "simulated time (\"none\" = only at the end)",
+        default=DEFAULT_CHECKPOINT_US, description="checkpoint the test (test_checkpoint.npz, for --resume) "
+                                  "and flush curve.csv every this many µs of simulated "
+                                  "time (\"none\" = off)",
         json_schema_extra={"example": 2.0})
 
 
@@ -996,6 +1002,7 @@ SMOKE_OVERRIDES: dict[str, Any] = {
     "test.snapshot_strains": [0.0, 0.1, 0.2],
     "test.output_points": 60,
     "output.vtk_frames": 4,
+    "output.checkpoint_every_us": 0.5,
 }
 
 _EXCLUSIVE = [

@@ -50,6 +50,40 @@ def _find_key(keys, n, key):
 
 
 @njit(cache=True, inline="always")
+def _parallel_weight(p0, p1, q0, q1, n):
+    """1 for crossing segments; for segments within 10° of parallel, the fraction of
+    the shorter one covered by the overlap of their projections (smoothly blended), so
+    a line contact gets the same total stiffness however the nodes of the two fibres
+    are staggered."""
+    d1x = p1[0] - p0[0]
+    d1y = p1[1] - p0[1]
+    d1z = p1[2] - p0[2]
+    d2x = q1[0] - q0[0]
+    d2y = q1[1] - q0[1]
+    d2z = q1[2] - q0[2]
+    l1 = d1x * d1x + d1y * d1y + d1z * d1z
+    l2 = d2x * d2x + d2y * d2y + d2z * d2z
+    if l1 <= 0.0 or l2 <= 0.0:
+        return 1.0
+    c = abs(d1x * d2x + d1y * d2y + d1z * d2z) / np.sqrt(l1 * l2)
+    c0 = 0.984807753012208  # cos 10°
+    if c <= c0:
+        return 1.0
+    blend = (c - c0) / (1.0 - c0)
+    # overlap of q's projection on p, as a fraction of the shorter segment
+    ta = ((q0[0] - p0[0]) * d1x + (q0[1] - p0[1]) * d1y + (q0[2] - p0[2]) * d1z) / l1
+    tb = ((q1[0] - p0[0]) * d1x + (q1[1] - p0[1]) * d1y + (q1[2] - p0[2]) * d1z) / l1
+    lo = max(0.0, min(ta, tb))
+    hi = min(1.0, max(ta, tb))
+    ov = max(0.0, hi - lo) * np.sqrt(l1)
+    frac = min(1.0, ov / min(np.sqrt(l1), np.sqrt(l2)))
+    # lateral share of the normal: 1 side by side, 0 end to end along the axis
+    na = (n[0] * d1x + n[1] * d1y + n[2] * d1z)
+    lat = max(0.0, 1.0 - na * na / l1)
+    return 1.0 - blend * lat * (1.0 - frac)
+
+
+@njit(cache=True, inline="always")
 def _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp):
     """Force ``fn·n − sp`` on element (a, b) at parameter s and the opposite on (c, d)
     at t, split linearly, with the moments ``r (n × sp)`` of the tangential part acting
@@ -88,6 +122,9 @@ def bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspr
     stored = 0.0
     sp = np.empty(3)
     n = np.empty(3)
+    vt = np.empty(3)
+    wi = np.empty(3)
+    wj = np.empty(3)
     for k in range(n_bonds):
         i = bi[k]
         j = bj[k]
@@ -120,9 +157,17 @@ def bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspr
         sn = sp[0] * n[0] + sp[1] * n[1] + sp[2] * n[2]
         for q in range(3):
             sp[q] -= sn * n[q]
-        vt = np.empty(3)
         for q in range(3):
             vt[q] = ((1.0 - s) * v[a, q] + s * v[b, q]) - ((1.0 - t) * v[c, q] + t * v[d, q])
+            wi[q] = (1.0 - s) * w[a, q] + s * w[b, q]
+            wj[q] = (1.0 - t) * w[c, q] + t * w[d, q]
+        ri = radius[i]
+        rj = radius[j]
+        # surface points: ω_i × (−r_i n) − ω_j × (r_j n), as in the contact kernel
+        vt[0] += -ri * (wi[1] * n[2] - wi[2] * n[1]) - rj * (wj[1] * n[2] - wj[2] * n[1])
+        vt[1] += -ri * (wi[2] * n[0] - wi[0] * n[2]) - rj * (wj[2] * n[0] - wj[0] * n[2])
+        vt[2] += -ri * (wi[0] * n[1] - wi[1] * n[0]) - rj * (wj[0] * n[1] - wj[1] * n[0])
+        for q in range(3):
             vn += vt[q] * n[q]
         kt = kt_ratio * kn
         for q in range(3):
@@ -155,6 +200,12 @@ def beam_contact_forces(
     dissip = 0.0
     max_pen = 0.0
     worst = -1
+    n = np.empty(3)
+    pi = np.empty(3)
+    pj = np.empty(3)
+    vrel = np.empty(3)
+    sp = np.empty(3)
+    vt = np.empty(3)
     for k in range(n_pairs):
         i = pairs[k, 0]
         j = pairs[k, 1]
@@ -177,10 +228,19 @@ def beam_contact_forces(
         if t >= 1.0 - 1e-12 and j + 1 < n_el and fibre[j + 1] == fibre[j] \
                 and conn[j + 1, 0] == d and active[j + 1] and j + 1 != i:
             continue
+        # a closest point clamped to the start node is left to the previous element when
+        # that element sees the contact inside itself (else it is counted twice)
+        if s <= 1e-12 and i > 0 and fibre[i - 1] == fibre[i] and conn[i - 1, 1] == a \
+                and active[i - 1] and i - 1 != j:
+            s2, t2, _ = segment_closest_points(x[conn[i - 1, 0]], x[a], x[c], x[d])
+            if s2 < 1.0 - 1e-12:
+                continue
+        if t <= 1e-12 and j > 0 and fibre[j - 1] == fibre[j] and conn[j - 1, 1] == c \
+                and active[j - 1] and j - 1 != i:
+            s2, t2, _ = segment_closest_points(x[a], x[b], x[conn[j - 1, 0]], x[c])
+            if t2 < 1.0 - 1e-12:
+                continue
         dist = np.sqrt(d2)
-        n = np.empty(3)
-        pi = np.empty(3)
-        pj = np.empty(3)
         for q in range(3):
             pi[q] = (1.0 - s) * x[a, q] + s * x[b, q]
             pj[q] = (1.0 - t) * x[c, q] + t * x[d, q]
@@ -212,13 +272,16 @@ def beam_contact_forces(
             for q in range(3):
                 n[q] /= nn
         pen = rr - dist
+        # near-parallel pairs side by side share a line contact: weight each pair by the
+        # length over which the segments overlap, blended into point contact between
+        # 0° and 10° (end-to-end contact along the axis keeps its full weight)
+        wpar = _parallel_weight(x[a], x[b], x[c], x[d], n)
         mi = m_el[i]
         mj = m_el[j]
-        kn = k_scale * mi * mj / ((mi + mj) * dt * dt)
+        kn = wpar * k_scale * mi * mj / ((mi + mj) * dt * dt)
+        if kn <= 0.0:
+            continue
         # relative velocity of the surface points (i minus j)
-        vrel = np.empty(3)
-        for q in range(3):
-            vrel[q] = 0.0
         for q in range(3):
             wi_q = (1.0 - s) * w[a, q] + s * w[b, q]
             wj_q = (1.0 - t) * w[c, q] + t * w[d, q]
@@ -242,7 +305,9 @@ def beam_contact_forces(
             worst = k
         # --- tangential spring with history ---------------------------------------
         key = i * n_el + j
-        sp = np.zeros(3)
+        sp[0] = 0.0
+        sp[1] = 0.0
+        sp[2] = 0.0
         h = _find_key(prev_keys, n_prev, key)
         if h < 0:
             for di in range(-1, 2):
@@ -276,7 +341,6 @@ def beam_contact_forces(
             if new > 0.0:
                 for q in range(3):
                     sp[q] *= old / new
-            vt = np.empty(3)
             for q in range(3):
                 vt[q] = vrel[q] - vn * n[q]
             vtn = np.sqrt(vt[0] ** 2 + vt[1] ** 2 + vt[2] ** 2)

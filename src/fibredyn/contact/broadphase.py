@@ -32,7 +32,26 @@ import math
 import numpy as np
 from numba import njit
 
+from .narrowphase import segment_closest_points
+
 # --------------------------------------------------------------------------- kernels
+
+
+@njit(cache=True)
+def _prune_by_distance(x, conn, radius, pairs, n, extra):
+    """Compact ``pairs[:n]`` in place to those with capsule gap <= extra; return count."""
+    m = 0
+    for k in range(n):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        s, t, d2 = segment_closest_points(x[conn[i, 0]], x[conn[i, 1]], x[conn[j, 0]],
+                                          x[conn[j, 1]])
+        lim = radius[i] + radius[j] + extra
+        if d2 <= lim * lim:
+            pairs[m, 0] = i
+            pairs[m, 1] = j
+            m += 1
+    return m
 
 
 @njit(cache=True)
@@ -452,6 +471,9 @@ class NeighbourList:
                 cap *= 2
             self._buf = np.empty((cap, 2), dtype=np.int64)
             self.n_grows += 1
+        # keep only the pairs whose true capsule gap is within reach before the next
+        # rebuild (about a third of the box-overlap candidates): less work every step
+        n = _prune_by_distance(x, conn, radius, self._buf, int(n), extra)
         self.n_pairs = int(n)
         self.n_builds += 1
         self._x_ref = x.copy()
