@@ -46,7 +46,7 @@ def _prune_by_distance(x, conn, radius, pairs, n, extra):
         j = pairs[k, 1]
         s, t, d2 = segment_closest_points(x[conn[i, 0]], x[conn[i, 1]], x[conn[j, 0]],
                                           x[conn[j, 1]])
-        lim = radius[i] + radius[j] + extra
+        lim = (radius[i] + radius[j] + extra) * (1.0 + 1e-9)
         if d2 <= lim * lim:
             pairs[m, 0] = i
             pairs[m, 1] = j
