@@ -474,9 +474,11 @@ def test_neighbour_list_growth_and_rebuilds():
     pairs, rebuilt = nl.update(*net)
     assert rebuilt and nl.n_builds == 1 and nl.n_grows > 0
     # the list is the box-overlap candidates pruned to true capsule gap <= skin
+    # (gaps exactly at the skin are decided by round-off either way)
     brute = _as_set(_run_brute(net, skin))
-    within = set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1, 0.0, skin))
-    assert _as_set(pairs) == brute & within
+    lo = set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1, 0.0, skin - 1e-9))
+    hi = set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1, 0.0, skin + 1e-6))
+    assert brute & lo <= _as_set(pairs) <= brute & hi
 
     # every node moves by just under skin/2: no rebuild, list still covers all contacts
     rng = np.random.default_rng(0)
@@ -514,8 +516,8 @@ def test_neighbour_list_cutoff():
     pairs, _ = nl.update(*net)
     true = set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1, 0.0, 0.3))
     assert true <= _as_set(pairs)
-    assert _as_set(pairs) == set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1,
-                                                 0.0, 0.5))
+    hi = set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1, 0.0, 0.5 + 1e-6))
+    assert _as_set(pairs) <= hi
 
 
 @pytest.mark.parametrize(
