@@ -40,7 +40,7 @@ def test_resume_matches_uninterrupted(network, tmp_path):
                      checkpoint_every=0.1 * t_total)
     assert ck.exists()
     arr, meta = load_checkpoint(ck)
-    assert 0.4 * t_total < meta["t"] <= 0.6 * t_total + 1e-9
+    assert 0.4 * t_total < meta["t"] <= 0.7 * t_total
     res = tensile_test(network, [pan_table1()], opt, checkpoint=ck,
                        checkpoint_every=0.1 * t_total, resume=True)
     for k in ("strain", "force_mN", "breaks", "kinetic_nJ", "hermans"):

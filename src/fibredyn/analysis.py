@@ -80,17 +80,20 @@ def total_failure_strain(strain: np.ndarray, force: np.ndarray, frac: float = 0.
 
 
 def curve_summary(strain: np.ndarray, force: np.ndarray, breaks_strain: np.ndarray,
-                  kinetic: np.ndarray, internal: np.ndarray, length: float) -> dict:
+                  kinetic: np.ndarray, internal: np.ndarray, length: float,
+                  skip_strain: float = 0.01) -> dict:
     """The summary.json metrics of one tensile curve (units: mN, nJ).
 
     ``length``: initial cell length in the loading direction (µm), so that the
-    absorbed energy ∫F du = length·∫F dε is in nJ."""
+    absorbed energy ∫F du = length·∫F dε is in nJ. The kinetic/internal energy ratio
+    is taken after the start-up transient (strain > ``skip_strain``), where internal
+    energy is still ~0 and any motion dominates the ratio."""
     ip = int(np.argmax(force)) if force.size else 0
     absorbed = float(length * np.trapezoid(force, strain)) if force.size > 1 else 0.0
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(internal > 1e-12, kinetic / internal, 0.0)
-    # skip the start-up transient (first 2% of the run)
-    start = max(1, int(0.02 * ratio.size))
+    past = np.nonzero(strain > skip_strain)[0]
+    start = int(past[0]) if past.size else ratio.size
     return {
         "max_force_mN": float(force[ip]) if force.size else 0.0,
         "strain_at_max_force": float(strain[ip]) if force.size else 0.0,

@@ -98,7 +98,7 @@ __all__ = [
 #: time. 20 straight fibres in the 100 µm cell is our choice (length density ≈ 0.2 µm⁻¹).
 PAPER_N_FIBRES = 20
 #: Element length of the default case, µm (≈ 1.7 diameters; the paper gives none).
-PAPER_ELEMENT_LENGTH = 1.0
+PAPER_ELEMENT_LENGTH = 2.0
 #: Number of ParaView frames of the default case.
 DEFAULT_VTK_FRAMES = 25
 #: Checkpoint interval of the test, µs of simulated time (the paper's case runs ~16 µs).
@@ -528,6 +528,8 @@ class DepositionConfig(_Section):
         default=_d(_DEP, "contact_mode", "frictional"), description="contact during deposition")
     penalty_scale: PosFloat = Field(default=_d(_DEP, "penalty_scale", 1.0),
                                     description="contact penalty factor during deposition")
+    safety: Annotated[float, Field(gt=0, le=1)] = Field(
+        default=_d(_DEP, "safety", 0.8), description="fraction of the critical time step")
 
 
 class TestConfig(_Section):

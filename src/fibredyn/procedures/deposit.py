@@ -5,8 +5,8 @@ One by one, from the lowest up, each fibre's two ends are pulled down by prescri
 displacement to the lowest plane (the substrate, a rigid plane), with beam contact
 and friction active, and the network is damped to rest before the next fibre
 moves. Deposited fibres keep their ends on the substrate (the paper's "mechanical
-gripping"); fibres still waiting are held in their planes and left out of the
-element and contact loops. The final positions become a new stress-free network:
+gripping"); fibres still waiting are held in their planes and stay in contact (a
+fibre that bows up while draping meets them). The final positions become a new stress-free network:
 residual stresses are dropped, as the paper does.
 
 Acceleration that does not change the outcome: before a fibre's ends are pulled, the
@@ -60,14 +60,25 @@ class DepositionOptions:
     friction: Friction = field(default_factory=Friction)
     contact_mode: str = "frictional"
     penalty_scale: float = 1.0
+    safety: float = 0.8
 
     def __post_init__(self) -> None:
         for name in ("velocity", "settle_time"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"deposition.{name} = {v!r}: must be > 0")
-        if not (self.damping >= 0):
-            raise ValueError(f"deposition.damping = {self.damping!r}: must be >= 0")
+        if not (np.isfinite(self.damping) and self.damping >= 0):
+            raise ValueError(f"deposition.damping = {self.damping!r} 1/µs: must be >= 0")
+        for name in ("final_settle_time", "gap", "rest_tolerance"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"deposition.{name} = {v!r}: must be >= 0")
+        if self.target_dt is not None and not (np.isfinite(self.target_dt) and self.target_dt > 0):
+            raise ValueError(f"deposition.target_dt = {self.target_dt!r} µs: must be > 0 or None")
+        if not (0 < self.safety <= 1):
+            raise ValueError(f"deposition.safety = {self.safety!r}: must be in (0, 1]")
+        if not (self.penalty_scale > 0):
+            raise ValueError(f"deposition.penalty_scale = {self.penalty_scale!r}: must be > 0")
         if self.mode not in ("sequential", "simultaneous"):
             raise ValueError(f"deposition.mode = {self.mode!r}: allowed 'sequential', "
                              "'simultaneous'")
@@ -130,15 +141,15 @@ def deposit(network: Network, materials: list[ElastoPlastic],
     contact = BeamContact(mode=opt.contact_mode, friction=opt.friction,
                           penalty_scale=opt.penalty_scale)
     plane = RigidPlane(point=(0.0, y_sub, 0.0), normal=(0.0, 1.0, 0.0), friction=opt.friction)
-    sim = Simulation(model, CentralDifference(damping=opt.damping, safety=0.8), contact=[contact, plane],
+    sim = Simulation(model, CentralDifference(damping=opt.damping, safety=opt.safety), contact=[contact, plane],
                      constraints=constraints, failure=False,
                      mass=MassOptions(target_dt=opt.target_dt), history_every=500)
     by_name = {c.name: c for c in constraints}
-    active = sim.state.es["active"]
-    if opt.mode == "sequential":
-        for f in range(F):
-            if f != order[0]:
-                active[model.fibre_elems[f]:model.fibre_elems[f + 1]] = False
+    # elements of the fibres already down (waiting fibres stay in contact as obstacles,
+    # held in their planes, as in the paper where every fibre is present throughout)
+    deposited = np.zeros(model.n_elements, dtype=bool)
+    f0 = int(order[0])
+    deposited[model.fibre_elems[f0]:model.fibre_elems[f0 + 1]] = True
 
     def settle(t_min: float, t_max: float) -> None:
         t_start = sim.state.t
@@ -164,7 +175,7 @@ def deposit(network: Network, materials: list[ElastoPlastic],
                 # rigid pre-lowering onto the current stack
                 lo = min(model.fibre_elems[f], model.fibre_elems[f + 1])
                 el = np.arange(lo, model.fibre_elems[f + 1])
-                others = np.nonzero(active)[0]
+                others = np.nonzero(deposited)[0]
                 x = sim.state.x
                 top = y_sub + r_f
                 if others.size:
@@ -180,7 +191,7 @@ def deposit(network: Network, materials: list[ElastoPlastic],
                 shift = float(x[nodes_f, 1].min()) - top
                 if shift > 0:
                     x[nodes_f, 1] -= shift
-                active[el] = True
+                deposited[el] = True
                 sim.release(waiting[f])
             dist = float(sim.state.x[ends[f], 1].max() - (y_sub + r_f))
             dist = max(dist, 0.0)

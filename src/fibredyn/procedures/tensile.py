@@ -27,6 +27,7 @@ from ..elements.section import CircularSection
 from ..io.checkpoint import load_checkpoint, save_checkpoint
 from ..materials import ElastoPlastic
 from ..model import Model
+from ..network.stats import count_fibre_contacts
 from ..network.types import Network
 from ..solver import CentralDifference, MassOptions, Simulation
 from .frame import bridging_fibres, split_halves, split_sides
@@ -83,6 +84,16 @@ class TensileOptions:
                 continue
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"test.{name} = {v!r}: must be > 0")
+        if not (np.isfinite(self.damping) and self.damping >= 0):
+            raise ValueError(f"test.damping = {self.damping!r} 1/µs: must be >= 0")
+        if self.target_dt is not None and not (np.isfinite(self.target_dt) and self.target_dt > 0):
+            raise ValueError(f"test.target_dt = {self.target_dt!r} µs: must be > 0 or None")
+        if not (0 < self.safety <= 1):
+            raise ValueError(f"test.safety = {self.safety!r}: must be in (0, 1]")
+        if int(self.output_points) < 10:
+            raise ValueError(f"test.output_points = {self.output_points!r}: must be >= 10")
+        if not (self.penalty_scale > 0):
+            raise ValueError(f"test.penalty_scale = {self.penalty_scale!r}: must be > 0")
         if not (0 <= self.ramp_strain < self.max_strain):
             raise ValueError(f"test.ramp_strain = {self.ramp_strain!r}: must be in "
                              f"[0, max_strain = {self.max_strain})")
@@ -155,7 +166,9 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     for name in fixed:
         constraints.append(RigidBody.clamped(sides[name], name=name))
     for name, dof in movers.items():
-        disp = {dof: _smooth_displacement(vel, t_ramp)}
+        # every moving side at the same strain rate (its own length × rate)
+        v_side = vel * float(lengths[name]) / L_main
+        disp = {dof: _smooth_displacement(v_side, t_ramp)}
         pres = {d: 0.0 for d in range(6) if d != dof}
         constraints.append(RigidBody(sides[name], prescribed=pres, displacement=disp, name=name))
     contact = []
@@ -283,6 +296,8 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
 
     desc = f"{opt.load} test" if progress else False
     sim.run(t_end=t_end, until=failed, check_every=sim.history_every, progress=desc)
+    if not curve["time_us"] or curve["time_us"][-1] < sim.state.t:
+        record(sim)  # the final state is always a curve point (and a due snapshot)
     arrays = {k: np.asarray(v) for k, v in curve.items()}
     br = []
     for b in sim.breaks:
@@ -294,11 +309,13 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     internal = arrays["strain_energy_nJ"] + arrays["plastic_work_nJ"]
     summ = curve_summary(arrays["strain"], arrays["force_mN"],
                          np.array([b["strain"] for b in br]), arrays["kinetic_nJ"],
-                         internal, L_main)
+                         internal, L_main, skip_strain=max(2.0 * opt.ramp_strain, 0.01))
     bridging = bridging_fibres(model, left, right)
     summ.update({"n_fibres": model.n_fibres, "n_elements": model.n_elements,
                  "n_bridging_fibres": int(bridging.sum()),
-                 "n_contacts": int(arrays["n_contacts"][0]) if arrays["n_contacts"].size else 0,
+                 "n_contacts": int(len(count_fibre_contacts(
+                     network, gap_tol=0.05 * float(np.mean(network.diameter))))),
+                 "n_contact_pairs": int(arrays["n_contacts"][0]) if arrays["n_contacts"].size else 0,
                  "load": opt.load, "velocity_m_per_s": vel, "dt_us": sim.dt,
                  "added_mass_fraction": sim.added_mass / sim.physical_mass,
                  "n_steps": sim.state.step, "final_energy_error": sim.energy_error()})
