@@ -1017,6 +1017,9 @@ def run_study(study: Study, out_dir: str | os.PathLike, workers: int | None = No
     else:
         table = collect(out, write=True)
         summary = aggregate(table)
+    if len(table):  # the folders have the last word
+        final = dict(zip(table["run_id"], table["status"], strict=True))
+        failed = {k: v for k, v in failed.items() if final.get(k) == "failed"}
     n_finished = int((table["status"] == "finished").sum()) if len(table) else 0
     n_failed = int((table["status"] == "failed").sum()) if len(table) else 0
     return StudyResult(study=study, out_dir=out, table=table, summary=summary,
@@ -1101,9 +1104,14 @@ def _run_pool(pending: list[RunSpec], runs_dir: Path, run_fn, n_workers: int, th
         ex.shutdown(wait=True)
         for spec in sorted(broken, key=lambda sp: sp.run_id):
             rd = runs_dir / spec.run_id
-            if _manifest_finished(rd):
-                note(_read_json(rd / _RUN_STATUS_FILE) or {"run_id": spec.run_id,
-                                                           "status": "finished"})
+            if _manifest_finished(rd):  # it finished; the pool broke before it reported
+                st = _read_json(rd / _RUN_STATUS_FILE) or {}
+                if st.get("status") != "finished":
+                    st.update(run_id=spec.run_id, status="finished", error=None,
+                              ended=st.get("ended") or _now(), recorded_by="study driver")
+                    with contextlib.suppress(OSError):
+                        _write_json(rd / _RUN_STATUS_FILE, st)
+                note(st)
                 continue
             st = _read_json(rd / _RUN_STATUS_FILE) or {}
             started = st.get("status") == "running" and \

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..bc import NodalMotion
+from ..bc import NodalMotion, PointLoad
 from ..contact.beam_contact import BeamContact, Friction, RigidPlane
 from ..materials import ElastoPlastic
 from ..model import Model
@@ -46,6 +46,12 @@ class DepositionOptions:
         fraction of the strain energy (and after at least a tenth of settle_time).
     gap : clearance left by the rigid pre-lowering, µm.
     mode : "sequential" (the paper's) or "simultaneous".
+    attraction : force per unit length pulling a released fibre toward the substrate,
+        mN/µm (the collector's electric field in electrospinning). The paper pulls only
+        the fibre ends; without a distributed pull, long slender spans stay arched over
+        the fibres below instead of resting on them, and crossings are left without
+        contact. The default 2e-5 mN/µm sags a 30 µm free span by about 1.6 µm and is
+        0.2 % of a fibre's yield force per 100 µm; 0 gives the paper's ends-only pull.
     target_dt : mass scaling for the (quasi-static) deposition, µs; None = none.
     """
 
@@ -61,6 +67,7 @@ class DepositionOptions:
     contact_mode: str = "frictional"
     penalty_scale: float = 1.0
     safety: float = 0.8
+    attraction: float = 2e-5
 
     def __post_init__(self) -> None:
         for name in ("velocity", "settle_time"):
@@ -69,7 +76,7 @@ class DepositionOptions:
                 raise ValueError(f"deposition.{name} = {v!r}: must be > 0")
         if not (np.isfinite(self.damping) and self.damping >= 0):
             raise ValueError(f"deposition.damping = {self.damping!r} 1/µs: must be >= 0")
-        for name in ("final_settle_time", "gap", "rest_tolerance"):
+        for name in ("final_settle_time", "gap", "rest_tolerance", "attraction"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"deposition.{name} = {v!r}: must be >= 0")
@@ -138,11 +145,26 @@ def deposit(network: Network, materials: list[ElastoPlastic],
             if interior.size:
                 constraints.append(NodalMotion(interior, dofs="all", name=f"wait_{f}"))
                 waiting[f] = f"wait_{f}"
+    loads = []
+    starts: dict[int, float] = {}
+    if opt.attraction > 0:
+        L = model.lengths()
+        for f in range(F):
+            interior = np.arange(model.fibre_nodes[f] + 1, model.fibre_nodes[f + 1] - 1)
+            if interior.size == 0:
+                continue
+            le = float(L[model.fibre_elems[f]])
+            starts[f] = 0.0 if (opt.mode == "simultaneous" or f == order[0]) else np.inf
+
+            def hist(t: float, f: int = f) -> float:
+                return 1.0 if t >= starts[f] else 0.0
+            loads.append(PointLoad(interior, "y", -opt.attraction * le, history=hist,
+                                   name=f"attraction_{f}"))
     contact = BeamContact(mode=opt.contact_mode, friction=opt.friction,
                           penalty_scale=opt.penalty_scale)
     plane = RigidPlane(point=(0.0, y_sub, 0.0), normal=(0.0, 1.0, 0.0), friction=opt.friction)
     sim = Simulation(model, CentralDifference(damping=opt.damping, safety=opt.safety), contact=[contact, plane],
-                     constraints=constraints, failure=False,
+                     constraints=constraints, loads=loads, failure=False,
                      mass=MassOptions(target_dt=opt.target_dt), history_every=500)
     by_name = {c.name: c for c in constraints}
     # elements of the fibres already down (waiting fibres stay in contact as obstacles,
@@ -193,6 +215,7 @@ def deposit(network: Network, materials: list[ElastoPlastic],
                     x[nodes_f, 1] -= shift
                 deposited[el] = True
                 sim.release(waiting[f])
+                starts[f] = sim.state.t
             dist = float(sim.state.x[ends[f], 1].max() - (y_sub + r_f))
             dist = max(dist, 0.0)
             by_name[f"ends_y_{f}"].displacement = _ramp(t0, dist, opt.velocity)
