@@ -86,8 +86,9 @@ def curve_summary(strain: np.ndarray, force: np.ndarray, breaks_strain: np.ndarr
 
     ``length``: initial cell length in the loading direction (µm), so that the
     absorbed energy ∫F du = length·∫F dε is in nJ. The kinetic/internal energy ratio
-    is taken after the start-up transient (strain > ``skip_strain``), where internal
-    energy is still ~0 and any motion dominates the ratio."""
+    is taken after the start-up (strain > ``skip_strain``; the test uses 0.03): before
+    it the internal energy is still tiny and the ratio is dominated by the kinetic
+    energy of the fibres that simply translate with the moving frame half."""
     ip = int(np.argmax(force)) if force.size else 0
     absorbed = float(length * np.trapezoid(force, strain)) if force.size > 1 else 0.0
     with np.errstate(divide="ignore", invalid="ignore"):

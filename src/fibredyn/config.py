@@ -96,7 +96,7 @@ __all__ = [
 #: fibres, and a dilute network with a peak force of ~0.14 mN (about one fibre's
 #: failure load, 0.17 mN for D = 0.6 µm) has only a few fibres bridging the cut at any
 #: time. 20 straight fibres in the 100 µm cell is our choice (length density ≈ 0.2 µm⁻¹).
-PAPER_N_FIBRES = 20
+PAPER_N_FIBRES = 10
 #: Element length of the default case, µm (≈ 1.7 diameters; the paper gives none).
 PAPER_ELEMENT_LENGTH = 2.0
 #: Number of ParaView frames of the default case.

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .analysis import total_failure_strain
 from .errors import ConfigError
@@ -222,7 +223,7 @@ def load_curves(items: Any, kind: str = "experiment") -> list[Curve]:
     return out
 
 
-def experiment_metrics(strain: Sequence[float], force: Sequence[float]) -> dict[str, Any]:
+def experiment_metrics(strain: ArrayLike, force: ArrayLike) -> dict[str, Any]:
     """max_force_mN, strain_at_max_force and total_failure_strain (None if the curve
     never fails) of a force–strain curve, with the simulations' definitions."""
     s = np.asarray(strain, dtype=float)
@@ -313,7 +314,7 @@ def _stats(values: Iterable[Any]) -> tuple[int, float, float]:
 
 
 def _metrics_list(items: Any) -> list[Mapping[str, Any]]:
-    out = []
+    out: list[Mapping[str, Any]] = []
     for it in items or []:
         if isinstance(it, Curve):
             out.append(it.metrics())

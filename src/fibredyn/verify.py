@@ -52,6 +52,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import verify_refs as vr
 from .bc import Fixed, NodalMotion, PointLoad
@@ -142,7 +143,7 @@ def _straight_fibre(L: float, D: float, n: int, material: ElastoPlastic,
     return m
 
 
-def _rot(axis: Sequence[float], angle) -> np.ndarray:
+def _rot(axis: ArrayLike, angle: ArrayLike) -> np.ndarray:
     """Rotation matrices (…, 3, 3) about the unit ``axis`` by ``angle`` (scalar or array)."""
     a = np.asarray(axis, dtype=np.float64)
     a = a / np.linalg.norm(a)
@@ -496,6 +497,9 @@ def _tension_run(quick: bool) -> dict:
     X = L with a prescribed displacement whose velocity rises smoothly to V over 20
     axial periods (then constant) until the first break."""
     mat = pan_table1()
+    ef = mat.failure_strain
+    if ef is None:
+        raise RuntimeError("pan_table1() has no failure_strain; the tension case needs one")
     L, D = 20.0, 0.6
     n = 4
     V = 2.0 if quick else 1.0
@@ -516,7 +520,7 @@ def _tension_run(quick: bool) -> dict:
                                   Fixed([tip], dofs=("y", "z", "rx", "ry", "rz"), name="guide")],
                      failure=True, history_every=20)
     t0 = time.perf_counter()
-    t_end = 1.05 * (mat.failure_strain * L / V + 0.5 * Ta)
+    t_end = 1.05 * (ef * L / V + 0.5 * Ta)
     sim.run(t_end=t_end, until=lambda s: len(s.breaks) > 0, check_every=1)
     h = sim.histories()
     A = math.pi * D * D / 4.0

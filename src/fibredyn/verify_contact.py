@@ -43,6 +43,7 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .bc import Fixed, NodalMotion, PointLoad, RigidBody
 from .contact import beam_contact as _beam_contact
@@ -549,7 +550,7 @@ def case_end_to_end(quick: bool = False) -> CaseResult:
                    **r)
 
 
-def _sweep(geometry: Callable[[float], Sequence[tuple[np.ndarray, float]]],
+def _sweep(geometry: Callable[[float], Sequence[tuple[ArrayLike, float]]],
            offsets: np.ndarray) -> np.ndarray:
     """(K, 4) rows ``[offset, ΣFx, ΣFy, n_contacts]`` on the second fibre for each offset."""
     mat = _material()

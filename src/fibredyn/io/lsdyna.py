@@ -102,7 +102,7 @@ def _fmt_real(v: float, width: int) -> str:
     raise ValueError(f"value {v!r} does not fit in {width} columns")
 
 
-def _fmt_int(v: int, width: int) -> str:
+def _fmt_int(v: int | np.integer, width: int) -> str:
     s = str(int(v))
     if len(s) >= width:
         raise ValueError(f"id {v} does not fit in {width} columns")
@@ -602,10 +602,10 @@ def read_keyword(path: str | os.PathLike) -> Network:
     points = np.array([nodes[n] for c in fibres_nodes for n in c], dtype=np.float64)
     diameter = np.array([sections[s][0] for s in secids], dtype=np.float64)
     angle = np.empty(len(fibres_nodes))
-    for f in range(len(fibres_nodes)):
-        a, b = points[ptr[f]], points[ptr[f + 1] - 1]
+    for fi in range(len(fibres_nodes)):
+        a, b = points[ptr[fi]], points[ptr[fi + 1] - 1]
         th = math.atan2(b[2] - a[2], b[0] - a[0]) % math.pi
-        angle[f] = 0.0 if th >= math.pi else th
+        angle[fi] = 0.0 if th >= math.pi else th
     if cell_comment is not None:
         lx, lz, cln = cell_comment
         if not (lx > 0.0 and lz > 0.0):

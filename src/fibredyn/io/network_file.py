@@ -156,7 +156,9 @@ def save_network(path: str | os.PathLike, network: Network, *, compress: bool = 
     arrays["header"] = _json_bytes({"format": FORMAT_NAME, "version": FORMAT_VERSION}, "header")
     writer = np.savez_compressed if compress else np.savez
     with atomic_output(path, "wb") as fh:
-        writer(fh, **arrays)
+        # allow_pickle given explicitly (numpy's default) so the ** unpacking of the
+        # array dict is not matched against it by the type checker
+        writer(fh, allow_pickle=True, **arrays)
 
 
 # ----------------------------------------------------------------------------- load

@@ -68,7 +68,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -228,7 +228,8 @@ def parse_diameter(spec: Any) -> Diameter:
     if isinstance(spec, (Fixed, Lognormal, Normal)):
         return spec
     if isinstance(spec, (int, float, np.integer, np.floating)) and not isinstance(spec, bool):
-        return Fixed(spec)
+        # Fixed.__post_init__ validates and converts the value to float
+        return Fixed(cast(float, spec))
     allowed = (
         "a positive number, ('fixed', d), ('lognormal', mean, std), ('normal', mean, std), "
         "or a dict {'kind': ..., 'mean': ..., 'std': ...} / {'kind': 'fixed', 'value': ...}"
@@ -768,9 +769,10 @@ def generate_network(
         mass = rho * math.pi * 0.25 * d * d * length
 
         stop, keep = False, True
-        if target_length is not None or target_mass is not None:
-            before, add, target = ((total_len, length, target_length) if target_length is not None
-                                   else (total_mass, mass, target_mass))
+        target = target_length if target_length is not None else target_mass
+        if target is not None:
+            before, add = ((total_len, length) if target_length is not None
+                           else (total_mass, mass))
             if before + add >= target:
                 stop = True
                 if fibres_xz and abs(before + add - target) > abs(before - target):

@@ -50,7 +50,7 @@ def network_views_figure(network: Network, title: str | None = None,
     if network.n_fibres:
         for ax, (a, b) in ((ax_p, (0, 2)), (ax_v, (0, 1))):
             segs, fib = _segments_2d(network, a, b)
-            ax.add_collection(LineCollection(segs, colors=colours[fib], linewidths=0.8))
+            ax.add_collection(LineCollection(list(segs), colors=colours[fib], linewidths=0.8))
             ax.autoscale_view()
     ax_p.plot([0, lx, lx, 0, 0], [0, 0, lz, lz, 0], color="0.4", lw=0.8, ls="--")
     ax_p.set_aspect("equal")

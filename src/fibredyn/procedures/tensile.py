@@ -309,7 +309,7 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     internal = arrays["strain_energy_nJ"] + arrays["plastic_work_nJ"]
     summ = curve_summary(arrays["strain"], arrays["force_mN"],
                          np.array([b["strain"] for b in br]), arrays["kinetic_nJ"],
-                         internal, L_main, skip_strain=max(2.0 * opt.ramp_strain, 0.01))
+                         internal, L_main, skip_strain=max(2.0 * opt.ramp_strain, 0.03))
     bridging = bridging_fibres(model, left, right)
     summ.update({"n_fibres": model.n_fibres, "n_elements": model.n_elements,
                  "n_bridging_fibres": int(bridging.sum()),
