@@ -530,6 +530,10 @@ class DepositionConfig(_Section):
                                     description="contact penalty factor during deposition")
     safety: Annotated[float, Field(gt=0, le=1)] = Field(
         default=_d(_DEP, "safety", 0.8), description="fraction of the critical time step")
+    attraction: NonNegFloat = Field(
+        default=_d(_DEP, "attraction", 2e-5),
+        description="collector pull per unit length on released fibres, mN/µm "
+                    "(0 = the paper's ends-only pull)")
 
 
 class TestConfig(_Section):

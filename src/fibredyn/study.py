@@ -102,7 +102,7 @@ import traceback
 import types
 import typing
 import warnings
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -694,7 +694,9 @@ def _limit_numba_threads(threads: int, import_it: bool) -> int | None:
     except ImportError:  # pragma: no cover - numba is a dependency
         return None
     prev = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    # numba.config sets its NUMBA_* attributes at run time (invisible to type checkers)
+    numba_config: Any = numba.config
+    numba.set_num_threads(max(1, min(int(threads), numba_config.NUMBA_NUM_THREADS)))
     return prev
 
 
@@ -717,7 +719,7 @@ def _complete_outputs(run_dir: Path, result: Any) -> None:
 
 
 @contextlib.contextmanager
-def _captured_warnings(into: list[str], enabled: bool) -> Iterable[None]:
+def _captured_warnings(into: list[str], enabled: bool) -> Iterator[None]:
     """Collect warnings of a run (they go to study_status.json and the table instead
     of scrolling through the progress bar). Not in Dask worker threads: the warnings
     machinery is process-global."""
@@ -839,7 +841,7 @@ class StudyResult:
 
 
 @contextlib.contextmanager
-def _sweep_lock(out: Path) -> Iterable[None]:
+def _sweep_lock(out: Path) -> Iterator[None]:
     """Refuse a second sweep writing the same folder at the same time."""
     lock = out / _LOCK_FILE
     me = {"host": socket.gethostname(), "pid": os.getpid(), "since": _now()}
@@ -938,7 +940,9 @@ def run_study(study: Study, out_dir: str | os.PathLike, workers: int | None = No
     """
     t_start = time.perf_counter()
     if run_fn is None:
-        from .case import run_case as run_fn
+        from .case import run_case
+
+        run_fn = run_case
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"workers = {workers!r}: must be an integer >= 1 (or None for all cores)")
     if threads_per_worker is not None and (isinstance(threads_per_worker, bool)
@@ -1030,7 +1034,7 @@ def run_study(study: Study, out_dir: str | os.PathLike, workers: int | None = No
 
 
 @contextlib.contextmanager
-def _env(**values: str) -> Iterable[None]:
+def _env(**values: str) -> Iterator[None]:
     old = {k: os.environ.get(k) for k in values}
     os.environ.update(values)
     try:
@@ -1574,7 +1578,9 @@ def report(out_dir: str | os.PathLike, experiment: Any = None) -> ReportResult:
 
     exp_curves = load_curves(experiment) if experiment else []
     plan = _plan_of(out) or {}
-    labels = {p.get("point_id"): p.get("label") for p in plan.get("points", []) if isinstance(p, dict)}
+    # point_id → label as stored in the plan JSON (untyped; a label may be missing)
+    labels: dict[Any, Any] = {p.get("point_id"): p.get("label") for p in plan.get("points", [])
+                              if isinstance(p, dict)}
     sim_by_point: dict[str, list[Any]] = {}
     for point in dict.fromkeys(table["point"]):
         if point is None:
