@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .broadphase import NeighbourList
 from ._forces import (
     MODE_BONDED,
     MODE_FRICTIONAL,
@@ -19,6 +18,7 @@ from ._forces import (
     bond_forces,
     plane_contact_forces,
 )
+from .broadphase import NeighbourList
 
 #: penalty stiffness k = PENALTY_BASE · penalty_scale · m_eff / dt²
 PENALTY_BASE = 0.5
@@ -99,6 +99,7 @@ class BeamContact:
         self._ready = False
         self.n_active = 0
         self.max_penetration_seen = 0.0
+        self.worst_penetration: dict = {}
         self.info = np.zeros((0, 8))
         self.new_keys = np.zeros(0, dtype=np.int64)
         self.new_springs = np.zeros((0, 3))
@@ -171,7 +172,12 @@ class BeamContact:
             rr = self.radius[self.info[:n_act, 0].astype(np.int64)] + \
                 self.radius[self.info[:n_act, 1].astype(np.int64)]
             rel = float(np.max(-self.info[:n_act, 4] / rr))
-        self.max_penetration_seen = max(self.max_penetration_seen, rel)
+        if rel > self.max_penetration_seen:
+            self.max_penetration_seen = rel
+            k = int(np.argmax(-self.info[:n_act, 4] / rr))
+            self.worst_penetration = {"time_us": s.t, "step": s.step,
+                                      "i": int(self.info[k, 0]), "j": int(self.info[k, 1]),
+                                      "relative": rel, "normal_force_mN": float(self.info[k, 5])}
         if rel > self.max_penetration:
             self._pen_alarm = rel
         else:
