@@ -23,10 +23,14 @@ def test_every_end_on_lowest_plane(deposited):
     net, res = deposited
     d = res.network
     y_sub = d.meta["y_substrate"]
+    blocked = {(b["fibre"], b["end"]) for b in res.blocked_ends}
     for f in range(d.n_fibres):
         p = d.fibre_points(f)
         r = 0.5 * d.diameter[f]
-        for end in (p[0], p[-1]):
+        for k, end in enumerate((p[0], p[-1])):
+            if (f, k) in blocked:  # resting on another fibre's end: above the substrate
+                assert end[1] > y_sub + r
+                continue
             # resting on the substrate: centre at y_sub + r within 5 % of the diameter
             assert abs(end[1] - (y_sub + r)) < 0.05 * d.diameter[f] + 1e-9
 

@@ -534,6 +534,9 @@ class DepositionConfig(_Section):
         default=_d(_DEP, "attraction", 2e-5),
         description="collector pull per unit length on released fibres, mN/µm "
                     "(0 = the paper's ends-only pull)")
+    end_block_force: NonNegFloat = Field(
+        default=_d(_DEP, "end_block_force", 0.02),
+        description="an end needing more than this pull (mN) rests on the fibre under it")
 
 
 class TestConfig(_Section):

@@ -52,6 +52,10 @@ class DepositionOptions:
         the fibres below instead of resting on them, and crossings are left without
         contact. The default 2e-5 mN/µm sags a 30 µm free span by about 1.6 µm and is
         0.2 % of a fibre's yield force per 100 µm; 0 gives the paper's ends-only pull.
+    end_block_force : an end whose downward pull needs more than this force (mN; about
+        15 % of a fibre's yield force) is blocked by a fibre under it — typically the
+        end of another fibre on the same cell side — and stops where it is instead of
+        being driven through it; such ends are listed in ``blocked_ends``.
     target_dt : mass scaling for the (quasi-static) deposition, µs; None = none.
     """
 
@@ -68,6 +72,7 @@ class DepositionOptions:
     penalty_scale: float = 1.0
     safety: float = 0.8
     attraction: float = 2e-5
+    end_block_force: float = 0.02
 
     def __post_init__(self) -> None:
         for name in ("velocity", "settle_time"):
@@ -76,7 +81,8 @@ class DepositionOptions:
                 raise ValueError(f"deposition.{name} = {v!r}: must be > 0")
         if not (np.isfinite(self.damping) and self.damping >= 0):
             raise ValueError(f"deposition.damping = {self.damping!r} 1/µs: must be >= 0")
-        for name in ("final_settle_time", "gap", "rest_tolerance", "attraction"):
+        for name in ("final_settle_time", "gap", "rest_tolerance", "attraction",
+                     "end_block_force"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"deposition.{name} = {v!r}: must be >= 0")
@@ -104,13 +110,25 @@ class DepositionResult:
     contact_pairs: np.ndarray
     stages: list
     simulation: Simulation | None = None
+    blocked_ends: list = field(default_factory=list)
 
 
-def _ramp(t0: float, dist: float, vel: float):
-    """Displacement history: 0 before t0, then −vel·(t − t0) down to −dist."""
-    def u(t: float) -> float:
-        return -min(dist, max(0.0, t - t0) * vel)
-    return u
+class _EndRamp:
+    """Displacement history of a pulled end: 0 before t0, then −vel·(t − t0) down to
+    −dist; :meth:`block` freezes it where it is (the end rests on a fibre)."""
+
+    def __init__(self, t0: float, dist: float, vel: float) -> None:
+        self.t0, self.dist, self.vel = t0, dist, vel
+        self.blocked: float | None = None
+
+    def __call__(self, t: float) -> float:
+        if self.blocked is not None:
+            return self.blocked
+        return -min(self.dist, max(0.0, t - self.t0) * self.vel)
+
+    def block(self, t: float) -> None:
+        if self.blocked is None:
+            self.blocked = self(t)
 
 
 def deposit(network: Network, materials: list[ElastoPlastic],
@@ -139,7 +157,8 @@ def deposit(network: Network, materials: list[ElastoPlastic],
             on_x_side = min(abs(px), abs(Lx - px)) <= min(abs(pz), abs(Lz - pz))
             constraints.append(NodalMotion([e], dofs="x" if on_x_side else "z",
                                            name=f"end_side_{f}_{k}"))
-        constraints.append(NodalMotion(ends[f], dofs="y", velocity=0.0, name=f"ends_y_{f}"))
+        for k, e in enumerate(ends[f]):
+            constraints.append(NodalMotion([e], dofs="y", velocity=0.0, name=f"ends_y_{f}_{k}"))
         if opt.mode == "sequential" and f != order[0]:
             interior = nodes_f[1:-1]
             if interior.size:
@@ -181,6 +200,19 @@ def deposit(network: Network, materials: list[ElastoPlastic],
             return el >= t_min and e["kinetic"] <= opt.rest_tolerance * max(e["strain"], 1e-12)
         sim.run(t_end=t_start + t_max, until=rest, check_every=100)
 
+    # an end pushed down onto another fibre's end with more than end_block_force stops
+    # there (it rests on that fibre) instead of being driven through it
+    ramps: dict[tuple[int, int], tuple[int, _EndRamp]] = {}
+    blocked: list[dict] = []
+
+    class _Watch:
+        def maybe_record(self, s: Simulation, force: bool = False) -> None:
+            for e, ramp in ramps.values():
+                if ramp.blocked is None and s.state.react[e, 1] < -opt.end_block_force:
+                    ramp.block(s.state.t)
+
+    sim.outputs.append(_Watch())
+
     stages = []
     groups = [list(order)] if opt.mode == "simultaneous" else [[f] for f in order]
     bar = None
@@ -216,15 +248,21 @@ def deposit(network: Network, materials: list[ElastoPlastic],
                 deposited[el] = True
                 sim.release(waiting[f])
                 starts[f] = sim.state.t
-            dist = float(sim.state.x[ends[f], 1].max() - (y_sub + r_f))
-            dist = max(dist, 0.0)
-            by_name[f"ends_y_{f}"].displacement = _ramp(t0, dist, opt.velocity)
-            by_name[f"ends_y_{f}"].velocity = 0.0
-            longest = max(longest, dist / opt.velocity)
+            for k, e in enumerate(ends[f]):
+                dist = max(float(sim.state.x[e, 1] - (y_sub + r_f)), 0.0)
+                ramp = _EndRamp(t0, dist, opt.velocity)
+                ramps[(int(f), k)] = (int(e), ramp)
+                by_name[f"ends_y_{f}_{k}"].displacement = ramp
+                longest = max(longest, dist / opt.velocity)
         sim._compile_constraints()
         sim.run(t_end=t0 + longest)
         for f in group:  # ends have arrived: hold them (no per-step callable any more)
-            by_name[f"ends_y_{f}"].displacement = None
+            for k in range(2):
+                by_name[f"ends_y_{f}_{k}"].displacement = None
+                e, ramp = ramps.pop((int(f), k))
+                if ramp.blocked is not None:
+                    blocked.append({"fibre": int(f), "end": k, "node": e,
+                                    "height_um": float(sim.state.x[e, 1] - y_sub - r_f)})
         sim._compile_constraints()
         last = gi == len(groups) - 1
         settle(0.1 * opt.settle_time, (opt.final_settle_time if last else opt.settle_time))
@@ -239,4 +277,4 @@ def deposit(network: Network, materials: list[ElastoPlastic],
                               y_substrate=y_sub)
     return DepositionResult(net, sim.state.step, sim.state.t, time.perf_counter() - t_wall,
                             contact.n_active, contact.max_penetration_seen,
-                            contact.fibre_contacts(), stages, sim)
+                            contact.fibre_contacts(), stages, sim, blocked)
