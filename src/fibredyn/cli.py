@@ -364,6 +364,18 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             print(ln)
         print(f"  error: RMS {res.piecewise_rms_error:.4g} GPa, max "
               f"{res.piecewise_max_error:.4g} GPa")
+    if res.bilinear.failure_strain is not None:
+        import numpy as np
+
+        from fibredyn.single_fibre import single_fibre_test
+        sim = single_fibre_test(res.bilinear)
+        sel = (strain > 0.0) & (strain < min(res.bilinear.failure_strain, sim["strain"][-1]))
+        pred = np.interp(strain[sel], sim["strain"], sim["stress"])
+        dev = float(np.max(np.abs(pred - stress[sel])) / np.max(stress))
+        br = sim["break_strain"]
+        print(f"check: a simulated single-fibre test with the bilinear material follows the "
+              f"data within {100 * dev:.3g} % of the peak stress and breaks at strain "
+              f"{br if br is None else format(br, '.4g')}")
     print(f"wrote {out / 'material.toml'} and {out / 'fit.png'}")
     return 0
 
