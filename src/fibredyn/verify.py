@@ -864,11 +864,23 @@ def single_thread():
             numba.set_num_threads(old)
 
 
-def run_case(name: str, quick: bool = False) -> CaseResult:
-    """Run one case by name; an exception becomes a failed result naming it."""
-    fn = dict(CASES).get(name)
+Registry = Sequence[tuple[str, Callable[..., CaseResult]]]
+
+
+def all_cases() -> list[tuple[str, Callable[..., CaseResult]]]:
+    """The solver cases followed by the contact cases of :mod:`fibredyn.verify_contact`."""
+    from . import verify_contact
+    return list(CASES) + list(verify_contact.CASES)
+
+
+def run_case(name: str, quick: bool = False, cases: Registry | None = None) -> CaseResult:
+    """Run one case by name (from ``cases``, default the solver cases) on one Numba
+    thread; an exception becomes a failed result naming it."""
+    reg = CASES if cases is None else cases
+    fn = dict(reg).get(name)
     if fn is None:
-        raise KeyError(f"verification case {name!r} is not known; allowed: {CASE_NAMES}")
+        raise KeyError(f"verification case {name!r} is not known; "
+                       f"allowed: {[n for n, _ in reg]}")
     t0 = time.perf_counter()
     try:
         with single_thread():
@@ -881,11 +893,14 @@ def run_case(name: str, quick: bool = False) -> CaseResult:
 
 
 def run_all(quick: bool = False, names: Sequence[str] | None = None,
-            progress: Callable[[CaseResult], None] | None = None) -> list[CaseResult]:
-    """Run every case (or those in ``names``) and return their results in order."""
+            progress: Callable[[CaseResult], None] | None = None,
+            cases: Registry | None = None) -> list[CaseResult]:
+    """Run every case of ``cases`` (default the solver cases), or those in ``names``,
+    and return their results in order."""
+    reg = CASES if cases is None else cases
     out = []
-    for name in (CASE_NAMES if names is None else names):
-        r = run_case(name, quick)
+    for name in ([n for n, _ in reg] if names is None else names):
+        r = run_case(name, quick, reg)
         out.append(r)
         if progress is not None:
             progress(r)
@@ -929,24 +944,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="fibredyn verify",
                                  description="Run the solver verification suite.")
     ap.add_argument("--quick", action="store_true", help="coarser, faster settings")
+    reg = all_cases()
+    names_all = [n for n, _ in reg]
     ap.add_argument("--case", action="append", default=None, metavar="NAME",
-                    help=f"run only this case (repeatable); one of {', '.join(CASE_NAMES)}")
+                    help=f"run only this case (repeatable); one of {', '.join(names_all)}")
     ap.add_argument("--notes", action="store_true", help="print each case's note")
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     args = ap.parse_args(list(argv) if argv is not None else None)
     if args.list:
-        for name, fn in CASES:
+        for name, fn in reg:
             doc = (fn.__doc__ or "").strip().splitlines()
             print(f"{name:26s} {doc[0] if doc else ''}")
         return 0
     names = args.case
     if names:
-        bad = [n for n in names if n not in CASE_NAMES]
+        bad = [n for n in names if n not in names_all]
         if bad:
-            print(f"unknown case(s) {bad}; allowed: {CASE_NAMES}", file=sys.stderr)
+            print(f"unknown case(s) {bad}; allowed: {names_all}", file=sys.stderr)
             return 2
-    results = run_all(quick=args.quick, names=names)
+    results = run_all(quick=args.quick, names=names, cases=reg)
     print(format_table(results, notes=args.notes))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:

@@ -39,7 +39,6 @@ contact_bonded_tension         bonded cross-link pulled by T: support reaction v
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -51,29 +50,9 @@ from .contact.beam_contact import BeamContact, Friction, RigidPlane
 from .materials import ElastoPlastic
 from .model import Model
 from .solver import CentralDifference, MassOptions, Simulation
-
-try:  # the solver verification suite defines the result record and the thread guard
-    from .verify import CaseResult, single_thread
-except ImportError:  # pragma: no cover - verify.py absent: compatible local versions
-    import contextlib
-    from dataclasses import dataclass, field
-
-    @dataclass
-    class CaseResult:  # type: ignore[no-redef]
-        name: str
-        reference: float
-        computed: float
-        rel_error: float
-        tolerance: float
-        passed: bool
-        note: str = ""
-        runtime_s: float = 0.0
-        details: dict = field(default_factory=dict)
-
-    @contextlib.contextmanager
-    def single_thread():  # type: ignore[no-redef]
-        yield
-
+from .verify import CaseResult
+from .verify import run_all as _run_all
+from .verify import run_case as _run_case
 
 E_PAN = 20.77
 RHO_PAN = 1.18e-6
@@ -804,31 +783,14 @@ CASE_NAMES = [n for n, _ in CASES]
 
 
 def run_case(name: str, quick: bool = False) -> CaseResult:
-    """Run one case by name on one Numba thread; an exception becomes a failed result."""
-    fn = dict(CASES).get(name)
-    if fn is None:
-        raise KeyError(f"contact verification case {name!r} is not known; allowed: {CASE_NAMES}")
-    t0 = time.perf_counter()
-    try:
-        with single_thread():
-            res = fn(quick=quick)
-    except Exception as exc:  # noqa: BLE001 - report, don't abort the suite
-        res = CaseResult(name, math.nan, math.nan, math.inf, math.nan, False,
-                         f"error: {type(exc).__name__}: {exc}")
-    res.runtime_s = time.perf_counter() - t0
-    return res
+    """Run one contact case by name on one Numba thread (see :func:`fibredyn.verify.run_case`)."""
+    return _run_case(name, quick, CASES)
 
 
 def run_all(quick: bool = False, names: Sequence[str] | None = None,
             progress: Callable[[CaseResult], None] | None = None) -> list[CaseResult]:
     """Run every contact case (or those in ``names``) and return their results."""
-    out = []
-    for name in (CASE_NAMES if names is None else names):
-        r = run_case(name, quick)
-        out.append(r)
-        if progress is not None:
-            progress(r)
-    return out
+    return _run_all(quick, names, progress, CASES)
 
 
 if __name__ == "__main__":  # pragma: no cover
