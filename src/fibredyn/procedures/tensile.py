@@ -44,7 +44,8 @@ class TensileOptions:
     stop_at_failure : also stop once the network has failed completely (force below
         2 % of its peak for a further strain of 0.05).
     strain_rate : engineering strain rate, 1/µs (default 0.1 = 10 m/s on the paper's
-        100 µm cell; quasi-static for these networks, see docs/validation.md).
+        100 µm cell; quasi-static for these networks: halving it changes the peak force by < 0.3 %,
+        see docs/performance.md).
     velocity : frame speed, µm/µs (= m/s); when given it overrides strain_rate.
     ramp_strain : strain over which the speed ramps up smoothly from 0.
     damping : mass-proportional damping α, 1/µs (0 = none).
