@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .narrowphase import segment_closest_points
+from .narrowphase import closest_of_nodes
 
 MODE_FRICTIONAL = 0
 MODE_FRICTIONLESS = 1
@@ -215,7 +215,7 @@ def beam_contact_forces(
         b = conn[i, 1]
         c = conn[j, 0]
         d = conn[j, 1]
-        s, t, d2 = segment_closest_points(x[a], x[b], x[c], x[d])
+        s, t, d2 = closest_of_nodes(x, a, b, c, d)
         ri = radius[i]
         rj = radius[j]
         rr = ri + rj
@@ -232,12 +232,12 @@ def beam_contact_forces(
         # that element sees the contact inside itself (else it is counted twice)
         if s <= 1e-12 and i > 0 and fibre[i - 1] == fibre[i] and conn[i - 1, 1] == a \
                 and active[i - 1] and i - 1 != j:
-            s2, t2, _ = segment_closest_points(x[conn[i - 1, 0]], x[a], x[c], x[d])
+            s2, t2, _ = closest_of_nodes(x, conn[i - 1, 0], a, c, d)
             if s2 < 1.0 - 1e-12:
                 continue
         if t <= 1e-12 and j > 0 and fibre[j - 1] == fibre[j] and conn[j - 1, 1] == c \
                 and active[j - 1] and j - 1 != i:
-            s2, t2, _ = segment_closest_points(x[a], x[b], x[conn[j - 1, 0]], x[c])
+            s2, t2, _ = closest_of_nodes(x, a, b, conn[j - 1, 0], c)
             if t2 < 1.0 - 1e-12:
                 continue
         dist = np.sqrt(d2)

@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .narrowphase import segment_closest_points
+from .narrowphase import closest_of_nodes
 
 # --------------------------------------------------------------------------- kernels
 
@@ -44,8 +44,7 @@ def _prune_by_distance(x, conn, radius, pairs, n, extra):
     for k in range(n):
         i = pairs[k, 0]
         j = pairs[k, 1]
-        s, t, d2 = segment_closest_points(x[conn[i, 0]], x[conn[i, 1]], x[conn[j, 0]],
-                                          x[conn[j, 1]])
+        s, t, d2 = closest_of_nodes(x, conn[i, 0], conn[i, 1], conn[j, 0], conn[j, 1])
         lim = (radius[i] + radius[j] + extra) * (1.0 + 1e-9)
         if d2 <= lim * lim:
             pairs[m, 0] = i

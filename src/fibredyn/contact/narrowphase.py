@@ -93,6 +93,18 @@ def _closest(d1x, d1y, d1z, d2x, d2y, d2z, rx, ry, rz):
     return s, t, dx, dy, dz
 
 
+@njit(cache=True, inline="always")
+def closest_of_nodes(x, a, b, c, d):
+    """:func:`segment_closest_points` of segments (x[a], x[b]) and (x[c], x[d]), reading
+    the coordinates straight from x (N, 3): no array views in the per-pair loops."""
+    s, t, dx, dy, dz = _closest(
+        x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2],
+        x[d, 0] - x[c, 0], x[d, 1] - x[c, 1], x[d, 2] - x[c, 2],
+        x[a, 0] - x[c, 0], x[a, 1] - x[c, 1], x[a, 2] - x[c, 2],
+    )
+    return s, t, dx * dx + dy * dy + dz * dz
+
+
 @njit(cache=True)
 def segment_closest_points(p0, p1, q0, q1):
     """Closest points of segments ``P(s) = p0 + s (p1 - p0)`` and ``Q(t) = q0 + t (q1 - q0)``.
