@@ -137,12 +137,13 @@ def _beam_element(
         Mz = 0.0
         r2 = r * r
         nt = ntab[m]
+        tab = table[m]
         for iq in range(nq):
             yq = r * qy[iq]
             zq = r * qz[iq]
             wq = r2 * qw[iq]
             eps = eps0 - yq * kz + zq * ky
-            sig, epn, aln, dg = return_map(E_, table[m], nt, eps, eps_p[e, iq], alpha[e, iq])
+            sig, epn, aln, dg = return_map(E_, tab, nt, eps, eps_p[e, iq], alpha[e, iq])
             if dg > 0.0:
                 yielded[e] = True
                 wpe += abs(sig) * dg * wq * L
