@@ -97,18 +97,12 @@ def _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp):
         f_con[b, q] += s * fq
         f_con[c, q] -= (1.0 - t) * fq
         f_con[d, q] -= t * fq
-    f_con[a, 3] += (1.0 - s) * ri * mx
-    f_con[a, 4] += (1.0 - s) * ri * my
-    f_con[a, 5] += (1.0 - s) * ri * mz
-    f_con[b, 3] += s * ri * mx
-    f_con[b, 4] += s * ri * my
-    f_con[b, 5] += s * ri * mz
-    f_con[c, 3] += (1.0 - t) * rj * mx
-    f_con[c, 4] += (1.0 - t) * rj * my
-    f_con[c, 5] += (1.0 - t) * rj * mz
-    f_con[d, 3] += t * rj * mx
-    f_con[d, 4] += t * rj * my
-    f_con[d, 5] += t * rj * mz
+    for q in range(3):
+        mq = mx if q == 0 else (my if q == 1 else mz)
+        f_con[a, 3 + q] += (1.0 - s) * ri * mq
+        f_con[b, 3 + q] += s * ri * mq
+        f_con[c, 3 + q] += (1.0 - t) * rj * mq
+        f_con[d, 3 + q] += t * rj * mq
 
 
 @njit(cache=True)
