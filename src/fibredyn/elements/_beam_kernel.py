@@ -145,10 +145,11 @@ def _beam_element(
             eps = eps0 - yq * kz + zq * ky
             sig, epn, aln, dg = return_map(E_, tab, nt, eps, eps_p[e, iq], alpha[e, iq])
             if dg > 0.0:
+                # write the section state only where it changes (saves memory traffic)
                 yielded[e] = True
                 wpe += abs(sig) * dg * wq * L
-            eps_p[e, iq] = epn
-            alpha[e, iq] = aln
+                eps_p[e, iq] = epn
+                alpha[e, iq] = aln
             if aln > amax:
                 amax = aln
             Nf += wq * sig
