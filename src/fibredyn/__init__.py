@@ -9,7 +9,7 @@ The public API is re-exported here; submodules hold one concept each::
 """
 
 from .bc import Fixed, NodalMotion, PointLoad, RigidBody
-from .contact.beam_contact import BeamContact, Friction, RigidPlane
+from .contact.beam_contact import BeamContact, Friction, RigidPlane, RigidSphere
 from .elements.section import CircularSection
 from .errors import ConfigError, FibredynError, InstabilityError
 from .materials import ElastoPlastic, pan_table1
@@ -25,7 +25,7 @@ __version__ = "0.1.0"
 __all__ = [
     "BeamContact", "CentralDifference", "CircularSection", "ConfigError", "DepositionOptions",
     "ElastoPlastic", "FibredynError", "Fixed", "Friction", "InstabilityError", "MassOptions",
-    "Model", "Network", "NodalMotion", "PointLoad", "RigidBody", "RigidPlane", "Simulation",
+    "Model", "Network", "NodalMotion", "PointLoad", "RigidBody", "RigidPlane", "RigidSphere", "Simulation",
     "Snapshots", "State", "TensileOptions", "__version__", "deposit", "generate_network",
     "pan_table1", "tensile_test",
 ]

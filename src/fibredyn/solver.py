@@ -561,7 +561,8 @@ class Simulation:
         ke = e["kinetic"]
         bad = not np.isfinite(ke) or not np.isfinite(e["strain"])
         if not bad and s.step % 10 == 0:
-            e_in = abs(e["external_work"]) + abs(e["reaction_work"]) + abs(self._e0) + 1e-30
+            e_in = (abs(e["external_work"]) + abs(e["reaction_work"]) + abs(self._e0)
+                    + abs(e["contact_stored"]) + 1e-30)
             if ke + e["strain"] > self.runaway_factor * e_in and ke + e["strain"] > 1e-12:
                 bad = True
         reason = None

@@ -420,3 +420,68 @@ def plane_contact_forces(x, v, node_radius, m, point, normal, dt, k_scale, kt_ra
         for q in range(3):
             f_con[p, q] += fn * normal[q] - spring[p, q]
     return n_c, stored, dissip, max_pen, worst
+
+
+@njit(cache=True)
+def sphere_contact_forces(x, v, node_radius, m, centre, velocity, radius, dt, k_scale,
+                          kt_ratio, fs, fd, dc, frictional, spring, f_con, f_body):
+    """Nodes against a rigid sphere (centre, µm; velocity, µm/µs; radius, µm) that moves
+    with a prescribed velocity. Penalty ``k = k_scale·m/dt²`` on the penetration
+    ``r_node + R − |x − c|``, friction of eq. (1) on the slip relative to the sphere's
+    surface. f_body (3,) receives the force the fibres exert on the sphere (mN).
+    Returns ``(n_contacts, stored, dissipated, max_penetration)``."""
+    n_c = 0
+    stored = 0.0
+    dissip = 0.0
+    max_pen = 0.0
+    f_body[0] = 0.0
+    f_body[1] = 0.0
+    f_body[2] = 0.0
+    nrm = np.empty(3)
+    for p in range(x.shape[0]):
+        dx = x[p, 0] - centre[0]
+        dy = x[p, 1] - centre[1]
+        dz = x[p, 2] - centre[2]
+        d = np.sqrt(dx * dx + dy * dy + dz * dz)
+        pen = node_radius[p] + radius - d
+        if pen <= 0.0 or d <= 1e-12:
+            spring[p, 0] = 0.0
+            spring[p, 1] = 0.0
+            spring[p, 2] = 0.0
+            continue
+        nrm[0] = dx / d
+        nrm[1] = dy / d
+        nrm[2] = dz / d
+        n_c += 1
+        kn = k_scale * m[p] / (dt * dt)
+        fn = kn * pen
+        stored += 0.5 * kn * pen * pen
+        if pen > max_pen:
+            max_pen = pen
+        if frictional:
+            vr0 = v[p, 0] - velocity[0]
+            vr1 = v[p, 1] - velocity[1]
+            vr2 = v[p, 2] - velocity[2]
+            vn = vr0 * nrm[0] + vr1 * nrm[1] + vr2 * nrm[2]
+            kt = kt_ratio * kn
+            sn = spring[p, 0] * nrm[0] + spring[p, 1] * nrm[1] + spring[p, 2] * nrm[2]
+            vt2 = 0.0
+            for q in range(3):
+                spring[p, q] -= sn * nrm[q]
+                vq = (vr0, vr1, vr2)[q] - vn * nrm[q]
+                vt2 += vq * vq
+                spring[p, q] += kt * dt * vq
+            trial = np.sqrt(spring[p, 0] ** 2 + spring[p, 1] ** 2 + spring[p, 2] ** 2)
+            mu = fd + (fs - fd) * np.exp(-dc * np.sqrt(vt2))
+            limit = mu * fn
+            if trial > limit:
+                dissip += (trial - limit) / kt * limit
+                for q in range(3):
+                    spring[p, q] *= limit / trial
+                trial = limit
+            stored += 0.5 * trial * trial / kt
+        for q in range(3):
+            fq = fn * nrm[q] - spring[p, q]
+            f_con[p, q] += fq
+            f_body[q] -= fq
+    return n_c, stored, dissip, max_pen

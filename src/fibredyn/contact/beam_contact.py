@@ -17,6 +17,7 @@ from ._forces import (
     beam_contact_forces,
     bond_forces,
     plane_contact_forces,
+    sphere_contact_forces,
 )
 from .broadphase import NeighbourList
 
@@ -341,3 +342,62 @@ class RigidPlane:
             self.spring, s.f_con)
         self.n_active = nc
         return stored, dissip
+
+
+class RigidSphere:
+    """A rigid sphere (an indenter, a particle) moving with a prescribed velocity,
+    in frictional or frictionless contact with the fibre nodes.
+
+    ``centre`` (µm) at t = 0, ``radius`` (µm), ``velocity`` (µm/µs, constant). The force
+    the fibres exert on the sphere is ``self.force`` (mN) after every step; its history
+    is kept in ``self.history`` as (t, fx, fy, fz) rows. Penalty
+    ``k = 0.5·penalty_scale·m_node/dt²`` as for :class:`RigidPlane`. The work the moving
+    sphere does on the fibres (``work_in``, nJ) is subtracted from the stored energy this
+    provider reports, so the solver's energy balance stays closed.
+    """
+
+    def __init__(self, centre, radius: float, velocity=(0.0, 0.0, 0.0),
+                 friction: Friction | None = None, penalty_scale: float = 1.0,
+                 tangential_ratio: float = 1.0) -> None:
+        self.centre0 = np.asarray(centre, dtype=np.float64)
+        self.velocity = np.asarray(velocity, dtype=np.float64)
+        if self.centre0.shape != (3,) or self.velocity.shape != (3,) or \
+                not (np.all(np.isfinite(self.centre0)) and np.all(np.isfinite(self.velocity))):
+            raise ValueError(f"sphere: centre {centre!r} and velocity {velocity!r} must be "
+                             "finite 3-vectors")
+        self.radius = _check("sphere.radius", radius, 0.0, lo_open=True)
+        self.friction = friction
+        self.penalty_scale = _check("sphere.penalty_scale", penalty_scale, 0.0, lo_open=True)
+        self.tangential_ratio = _check("sphere.tangential_ratio", tangential_ratio, 0.0,
+                                       lo_open=True)
+        self._ready = False
+        self.n_active = 0
+        self.force = np.zeros(3)
+        self.work_in = 0.0
+        self.history: list[tuple[float, float, float, float]] = []
+
+    def centre(self, t: float) -> np.ndarray:
+        return self.centre0 + t * self.velocity
+
+    def compute(self, sim) -> tuple[float, float]:
+        s = sim.state
+        if not self._ready:
+            n = sim.model.n_nodes
+            self.node_radius = np.zeros(n)
+            for k in range(2):
+                np.maximum.at(self.node_radius, sim.model.conn[:, k], sim.model.radius)
+            self.spring = np.zeros((n, 3))
+            self._ready = True
+        fr = self.friction
+        fs, fd, dc = (fr.fs, fr.fd, fr.dc) if fr is not None else (0.0, 0.0, 0.0)
+        nc, stored, dissip, _ = sphere_contact_forces(
+            s.x, s.v, self.node_radius, sim.m, self.centre(s.t), self.velocity, self.radius,
+            sim.dt, PENALTY_BASE * self.penalty_scale, self.tangential_ratio, fs, fd, dc,
+            fr is not None, self.spring, s.f_con, self.force)
+        self.n_active = nc
+        # work the moving sphere does on the fibres, −f_body·v per unit time: it enters
+        # the energy balance as (negative) stored energy of this provider
+        self.work_in += -sim.dt * float(self.force @ self.velocity)
+        if s.step % sim.history_every == 0:
+            self.history.append((s.t, *map(float, self.force)))
+        return stored - self.work_in, dissip
