@@ -2,8 +2,8 @@
 
 DOFs are numbered 0..5 = (ux, uy, uz, rx, ry, rz); names "x", "y", "z", "rx", "ry",
 "rz" and "all" are accepted. A motion is given as a *velocity* in µm/µs (= m/s) or
-rad/µs: a constant, a callable ``v(t)`` (t in µs), or ``displacement=u(t)`` (µm)
-from which the velocity of each step is the exact increment ``(u(t+dt)-u(t))/dt``.
+rad/µs: a constant, a callable ``v(t)`` (t in µs), or ``displacement=u(t)`` (µm),
+whose exact increment ``(u(t+dt)-u(t))/dt`` gives the velocity of each step.
 """
 
 from __future__ import annotations

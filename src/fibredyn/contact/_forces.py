@@ -368,6 +368,29 @@ def beam_contact_forces(
     return n_act, stored, dissip, max_pen, worst
 
 
+@njit(cache=True, inline="always")
+def _node_friction(spring, p, normal, vr0, vr1, vr2, kt, fn, dt, fs, fd, dc):
+    """Tangential spring of node p against a rigid surface with unit ``normal`` and
+    relative velocity (vr0, vr1, vr2): rotate into the tangent plane, add k_t·v_t·dt,
+    return-map onto μ(v_t)·F_n (eq. 1). Updates ``spring[p]``; returns (stored, dissipated)."""
+    vn = vr0 * normal[0] + vr1 * normal[1] + vr2 * normal[2]
+    sn = spring[p, 0] * normal[0] + spring[p, 1] * normal[1] + spring[p, 2] * normal[2]
+    vt2 = 0.0
+    for q in range(3):
+        vq = (vr0 if q == 0 else (vr1 if q == 1 else vr2)) - vn * normal[q]
+        spring[p, q] += kt * dt * vq - sn * normal[q]
+        vt2 += vq * vq
+    trial = np.sqrt(spring[p, 0] ** 2 + spring[p, 1] ** 2 + spring[p, 2] ** 2)
+    limit = (fd + (fs - fd) * np.exp(-dc * np.sqrt(vt2))) * fn
+    dissip = 0.0
+    if trial > limit:
+        dissip = (trial - limit) / kt * limit
+        for q in range(3):
+            spring[p, q] *= limit / trial
+        trial = limit
+    return 0.5 * trial * trial / kt, dissip
+
+
 @njit(cache=True)
 def plane_contact_forces(x, v, node_radius, m, point, normal, dt, k_scale, kt_ratio,
                          fs, fd, dc, frictional, spring, f_con):
@@ -399,24 +422,10 @@ def plane_contact_forces(x, v, node_radius, m, point, normal, dt, k_scale, kt_ra
             max_pen = pen
             worst = p
         if frictional:
-            vn = v[p, 0] * normal[0] + v[p, 1] * normal[1] + v[p, 2] * normal[2]
-            kt = kt_ratio * kn
-            sn = spring[p, 0] * normal[0] + spring[p, 1] * normal[1] + spring[p, 2] * normal[2]
-            vt2 = 0.0
-            for q in range(3):
-                spring[p, q] -= sn * normal[q]
-                vt = v[p, q] - vn * normal[q]
-                vt2 += vt * vt
-                spring[p, q] += kt * dt * vt
-            trial = np.sqrt(spring[p, 0] ** 2 + spring[p, 1] ** 2 + spring[p, 2] ** 2)
-            mu = fd + (fs - fd) * np.exp(-dc * np.sqrt(vt2))
-            limit = mu * fn
-            if trial > limit:
-                dissip += (trial - limit) / kt * limit
-                for q in range(3):
-                    spring[p, q] *= limit / trial
-                trial = limit
-            stored += 0.5 * trial * trial / kt
+            st, di = _node_friction(spring, p, normal, v[p, 0], v[p, 1], v[p, 2],
+                                    kt_ratio * kn, fn, dt, fs, fd, dc)
+            stored += st
+            dissip += di
         for q in range(3):
             f_con[p, q] += fn * normal[q] - spring[p, q]
     return n_c, stored, dissip, max_pen, worst
@@ -459,27 +468,11 @@ def sphere_contact_forces(x, v, node_radius, m, centre, velocity, radius, dt, k_
         if pen > max_pen:
             max_pen = pen
         if frictional:
-            vr0 = v[p, 0] - velocity[0]
-            vr1 = v[p, 1] - velocity[1]
-            vr2 = v[p, 2] - velocity[2]
-            vn = vr0 * nrm[0] + vr1 * nrm[1] + vr2 * nrm[2]
-            kt = kt_ratio * kn
-            sn = spring[p, 0] * nrm[0] + spring[p, 1] * nrm[1] + spring[p, 2] * nrm[2]
-            vt2 = 0.0
-            for q in range(3):
-                spring[p, q] -= sn * nrm[q]
-                vq = (vr0, vr1, vr2)[q] - vn * nrm[q]
-                vt2 += vq * vq
-                spring[p, q] += kt * dt * vq
-            trial = np.sqrt(spring[p, 0] ** 2 + spring[p, 1] ** 2 + spring[p, 2] ** 2)
-            mu = fd + (fs - fd) * np.exp(-dc * np.sqrt(vt2))
-            limit = mu * fn
-            if trial > limit:
-                dissip += (trial - limit) / kt * limit
-                for q in range(3):
-                    spring[p, q] *= limit / trial
-                trial = limit
-            stored += 0.5 * trial * trial / kt
+            st, di = _node_friction(spring, p, nrm, v[p, 0] - velocity[0],
+                                    v[p, 1] - velocity[1], v[p, 2] - velocity[2],
+                                    kt_ratio * kn, fn, dt, fs, fd, dc)
+            stored += st
+            dissip += di
         for q in range(3):
             fq = fn * nrm[q] - spring[p, q]
             f_con[p, q] += fq

@@ -28,6 +28,15 @@ MODES = {"frictional": MODE_FRICTIONAL, "frictionless": MODE_FRICTIONLESS,
          "bonded": MODE_BONDED}
 
 
+def node_contact_radius(model) -> np.ndarray:
+    """(N,) contact radius of every node against rigid surfaces: the largest radius of
+    the fibre elements attached to it, µm."""
+    r = np.zeros(model.n_nodes)
+    for k in range(2):
+        np.maximum.at(r, model.conn[:, k], model.radius)
+    return r
+
+
 def _check(name: str, value: float, lo: float, hi: float = np.inf, lo_open=False) -> float:
     v = float(value)
     ok = np.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
@@ -323,11 +332,8 @@ class RigidPlane:
             self.n_active = int(sc["n_active"])
 
     def _init(self, sim) -> None:
-        n = sim.model.n_nodes
-        self.node_radius = np.zeros(n)
-        for k in range(2):
-            np.maximum.at(self.node_radius, sim.model.conn[:, k], sim.model.radius)
-        self.spring = np.zeros((n, 3))
+        self.node_radius = node_contact_radius(sim.model)
+        self.spring = np.zeros((sim.model.n_nodes, 3))
         self._ready = True
 
     def compute(self, sim) -> tuple[float, float]:
@@ -382,11 +388,8 @@ class RigidSphere:
     def compute(self, sim) -> tuple[float, float]:
         s = sim.state
         if not self._ready:
-            n = sim.model.n_nodes
-            self.node_radius = np.zeros(n)
-            for k in range(2):
-                np.maximum.at(self.node_radius, sim.model.conn[:, k], sim.model.radius)
-            self.spring = np.zeros((n, 3))
+            self.node_radius = node_contact_radius(sim.model)
+            self.spring = np.zeros((sim.model.n_nodes, 3))
             self._ready = True
         fr = self.friction
         fs, fd, dc = (fr.fs, fr.fd, fr.dc) if fr is not None else (0.0, 0.0, 0.0)
