@@ -50,7 +50,7 @@ from .contact.beam_contact import BeamContact, Friction, RigidPlane
 from .materials import ElastoPlastic
 from .model import Model
 from .solver import CentralDifference, MassOptions, Simulation
-from .verify import CaseResult
+from .verify import _CACHE, CaseResult, _cached, clear_cache  # noqa: F401 (re-exported)
 from .verify import run_all as _run_all
 from .verify import run_case as _run_case
 
@@ -143,25 +143,12 @@ def _contact_forces(model: Model, contact: BeamContact) -> tuple[np.ndarray, Bea
     return sim.state.f_con.copy(), contact
 
 
-_CACHE: dict = {}
 
 
-def _cached(key, fn):
-    if key not in _CACHE:
-        _CACHE[key] = fn()
-    return _CACHE[key]
-
-
-def clear_cache() -> None:
-    """Forget shared runs."""
-    _CACHE.clear()
-
-
-# ---------------------------------------------------------------------------- 1. press
-def _press_run(quick: bool) -> dict:
-    """Crossed fibres: A clamped at both ends, B held at its ends in x, z and all
-    rotations (free in y) and pressed onto A by LOAD (split over its two middle
-    nodes, ramped), mass-damped to rest."""
+def _pressed_crossing():
+    """(model, sim, contact): the crossed pair, A clamped at both ends, B held at its
+    ends in x, z and all rotations and pressed onto A by LOAD (split over its two
+    middle nodes, ramped over 0.2 µs), mass-damped."""
     model = crossed_pair()
     a = _fibre_nodes(model, 0)
     b = _fibre_nodes(model, 1)
@@ -173,6 +160,15 @@ def _press_run(quick: bool) -> dict:
                      NodalMotion([b[0], b[-1]], dofs=("x", "z", "rx", "ry", "rz"), name="B")],
         loads=[PointLoad(mid, "y", -0.5 * LOAD, history=lambda t: _smooth(t, 0.0, 0.2))],
         failure=False, history_every=200)
+    return model, sim, contact
+
+
+# ---------------------------------------------------------------------------- 1. press
+def _press_run(quick: bool) -> dict:
+    """Crossed fibres: A clamped at both ends, B held at its ends in x, z and all
+    rotations (free in y) and pressed onto A by LOAD (split over its two middle
+    nodes, ramped), mass-damped to rest."""
+    model, sim, contact = _pressed_crossing()
     sim.run(t_end=0.8 if quick else 1.2)
     h = sim.histories()
     c = contact.contacts()
@@ -682,17 +678,7 @@ def case_rigid_plane(quick: bool = False) -> CaseResult:
 def _erosion_run(quick: bool) -> dict:
     """The press run's crossing; after it is at rest, A's element under the contact is
     eroded: from then on it has no contact (B falls through it)."""
-    model = crossed_pair()
-    a = _fibre_nodes(model, 0)
-    b = _fibre_nodes(model, 1)
-    mid = b[len(b) // 2 - 1: len(b) // 2 + 1]
-    contact = BeamContact()
-    sim = Simulation(
-        model, CentralDifference(damping=100.0), contact=[contact],
-        constraints=[Fixed([a[0], a[-1]], name="A"),
-                     NodalMotion([b[0], b[-1]], dofs=("x", "z", "rx", "ry", "rz"), name="B")],
-        loads=[PointLoad(mid, "y", -0.5 * LOAD, history=lambda t: _smooth(t, 0.0, 0.2))],
-        failure=False, history_every=200)
+    model, sim, contact = _pressed_crossing()
     sim.run(t_end=0.5)
     c = contact.contacts()
     e = int(c["i"][np.argmax(c["fn"])])
