@@ -756,15 +756,21 @@ def _call_run_fn(run_fn: Callable[..., Any], config: Any, rd: Path) -> Any:
 
 
 def _run_one(run_id: str, config: Any, run_dir: str, run_fn: Callable[..., Any],
-             threads: int | None = None) -> dict[str, Any]:
+             threads: int | None = None, attempt: str | None = None) -> dict[str, Any]:
     """Run one case into ``run_dir`` and record its status there; never raises for a
-    failure of the run itself (the failure is written to ``error.txt``)."""
+    failure of the run itself (the failure is written to ``error.txt``).
+
+    ``attempt`` is a token of the pool round that started it, written to the status
+    file so that the driver can tell a run that started in this round from one left
+    "running" by an earlier round."""
     rd = Path(run_dir)
     rd.mkdir(parents=True, exist_ok=True)
     with contextlib.suppress(FileNotFoundError):
         (rd / "error.txt").unlink()
     status: dict[str, Any] = {"run_id": run_id, "status": "running", "host": socket.gethostname(),
                               "pid": os.getpid(), "started": _now(), "started_ts": time.time()}
+    if attempt is not None:
+        status["attempt"] = attempt
     _write_json(rd / _RUN_STATUS_FILE, status)
     prev = None
     if threads and not _IN_POOL_WORKER:
@@ -1068,6 +1074,7 @@ def _run_pool(pending: list[RunSpec], runs_dir: Path, run_fn, n_workers: int, th
     todo = list(pending)
     suspects: list[RunSpec] = []
     deaths: dict[str, int] = {}
+    n_round = 0
     while todo or suspects:
         isolate = bool(suspects)
         batch = suspects if isolate else todo
@@ -1075,7 +1082,8 @@ def _run_pool(pending: list[RunSpec], runs_dir: Path, run_fn, n_workers: int, th
             suspects = []
         else:
             todo = []
-        round_start = time.time()
+        n_round += 1
+        token = f"{os.getpid()}-{n_round}-{time.time_ns()}"
         broken: list[RunSpec] = []
         # children inherit the environment at start: Numba reads its thread count
         # when it is first imported there
@@ -1086,7 +1094,7 @@ def _run_pool(pending: list[RunSpec], runs_dir: Path, run_fn, n_workers: int, th
                                      initargs=(threads,))
             try:
                 futs = {ex.submit(_run_one, s.run_id, s.config, str(runs_dir / s.run_id),
-                                  run_fn, threads): s for s in batch}
+                                  run_fn, threads, token): s for s in batch}
             except BaseException:
                 ex.shutdown(wait=False, cancel_futures=True)
                 raise
@@ -1118,8 +1126,8 @@ def _run_pool(pending: list[RunSpec], runs_dir: Path, run_fn, n_workers: int, th
                 note(st)
                 continue
             st = _read_json(rd / _RUN_STATUS_FILE) or {}
-            started = st.get("status") == "running" and \
-                float(st.get("started_ts") or 0.0) >= round_start - 1.0
+            # started in this round (not a "running" left by an earlier round)
+            started = st.get("status") == "running" and st.get("attempt") == token
             if not started:
                 (suspects if isolate else todo).append(spec)
             elif not isolate:
