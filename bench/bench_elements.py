@@ -42,23 +42,39 @@ def random_fibres(n_fibres: int, n_el: int, material, seed: int = 0, planar: boo
 
 
 def kernel_rate(model: Model, plastic: bool, threads: int, repeats: int) -> float:
+    """Element-steps per second of ``BeamForces.compute`` (kernel + assembly).
+
+    Elasto-plastic: every fibre is stretched 5 % along its axis (all section points
+    yield), then 1e-5 more before each timed call, so that every point flows
+    plastically at every call — the costly path, not a frozen plastic state.
+    The best of three blocks of ``repeats`` calls is reported (timeit's rule: the
+    fastest block is the one least disturbed by other jobs on a shared machine)."""
     numba.set_num_threads(threads)
     b = BeamForces(model, failure=False)
     es = b.init_state()
-    x = model.x0.copy()
-    if plastic:
-        # stretch every fibre by 5 % along its axis: all section points yield
-        for f in range(model.n_fibres):
-            a, c = model.fibre_nodes[f], model.fibre_nodes[f + 1]
-            x[a:c] = x[a] + 1.05 * (x[a:c] - x[a])
+    anchor = np.empty_like(model.x0)
+    for f in range(model.n_fibres):
+        a, c = model.fibre_nodes[f], model.fibre_nodes[f + 1]
+        anchor[a:c] = model.x0[a]
+    span = model.x0 - anchor
     R = np.tile(np.eye(3), (model.n_nodes, 1, 1))
     f = np.zeros((model.n_nodes, 6))
+    stretch = 1.05 if plastic else 1.0
+    x = anchor + stretch * span
     b.compute(x, R, es, f)
-    t = time.perf_counter()
-    for _ in range(repeats):
-        b.compute(x, R, es, f)
-    dt = (time.perf_counter() - t) / repeats
-    return model.n_elements / dt
+    best = np.inf
+    k = 0
+    for _block in range(3):
+        elapsed = 0.0
+        for _ in range(repeats):
+            k += 1
+            if plastic:
+                x = anchor + (stretch + 1e-5 * k) * span
+            t = time.perf_counter()
+            b.compute(x, R, es, f)
+            elapsed += time.perf_counter() - t
+        best = min(best, elapsed)
+    return model.n_elements * repeats / best
 
 
 def fixed_case(threads: int, t_end: float) -> tuple[float, int, float]:
@@ -83,6 +99,16 @@ def fixed_case(threads: int, t_end: float) -> tuple[float, int, float]:
     return m.n_elements * steps / wall, steps, wall
 
 
+# the paper's Table 1 (bilinear), and a 4-point hardening table (the general path)
+MATERIALS = [
+    ("elastic", pan_table1(), False),
+    ("elasto-plastic, bilinear (Table 1)", pan_table1(), True),
+    ("elasto-plastic, 4-point table", ElastoPlastic(
+        "table", 20.77, yield_stress=0.2,
+        hardening_table=[(0.0, 0.2), (0.05, 0.35), (0.2, 0.45), (0.7, 0.5)]), True),
+]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="10k elements only, fewer repeats")
@@ -99,12 +125,11 @@ def main() -> None:
     print("| elements | material | threads | M element-steps/s |")
     print("|---:|---|---:|---:|")
     for n in sizes:
-        model = random_fibres(n // 100, 100, pan_table1(), planar=False)
-        for plastic in (False, True):
+        for label, mat, plastic in MATERIALS:
+            model = random_fibres(n // 100, 100, mat, planar=False)
             for th in sorted({1, ncores}):
-                rate = kernel_rate(model, plastic, th, 20 if n <= 10_000 else 5)
-                print(f"| {model.n_elements} | {'elasto-plastic' if plastic else 'elastic'} | "
-                      f"{th} | {rate / 1e6:.2f} |")
+                rate = kernel_rate(model, plastic, th, 20 if n <= 10_000 else 8)
+                print(f"| {model.n_elements} | {label} | {th} | {rate / 1e6:.2f} |")
     b = BeamForces(random_fibres(10, 100, pan_table1()))
     es = b.init_state()
     per_el = sum(a.nbytes for a in es.values()) / b.conn.shape[0]

@@ -29,6 +29,56 @@ from numba import njit, prange
 from ..rotations import inv_left_jacobian_T_apply, matrix_to_rotvec
 from ._plasticity import return_map
 
+# Floating-point licence for the section loop only: reassociation (so that the sums
+# over the section points vectorise), contraction to FMA, reciprocals and signed
+# zeros. No "nnan"/"ninf": a NaN must still reach the solver's instability guard.
+_SECTION_FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
+
+
+@njit(cache=True, fastmath=_SECTION_FASTMATH)
+def _section_linear_hardening(E, a0, s0, H, r, L, eps0, ky, kz, qy, qz, qw, ep, al):
+    """Section integration with the 1D return mapping for linear isotropic hardening
+    ``σ_y(α) = s0 + H (α − a0)`` (Simo & Hughes 1998, Box 1.4), written without
+    branches so that LLVM vectorises it over the Q section points.
+
+    ``ep``, ``al`` : (Q,) plastic strain and equivalent plastic strain, updated in place.
+    Returns ``(N, My, Mz, U_e/L·L, W_p, max α, flowed)``: resultants (mN, mN·µm),
+    elastic strain energy and plastic work of this step (nJ), whether any point flowed.
+    """
+    inv_e = 1.0 / E
+    inv_eh = 1.0 / (E + H)
+    r2 = r * r
+    Nf = 0.0
+    My = 0.0
+    Mz = 0.0
+    u2 = 0.0
+    wp = 0.0
+    flow = 0.0
+    for iq in range(qw.shape[0]):
+        yq = r * qy[iq]
+        zq = r * qz[iq]
+        wq = r2 * qw[iq]
+        sig = E * (eps0 - yq * kz + zq * ky - ep[iq])
+        sgn = 1.0 if sig > 0.0 else -1.0
+        ov = abs(sig) - (s0 + H * (al[iq] - a0))
+        dg = (ov if ov > 0.0 else 0.0) * inv_eh
+        sig -= sgn * E * dg
+        ep[iq] += sgn * dg
+        al[iq] += dg
+        wp += abs(sig) * dg * wq
+        flow += dg
+        Nf += wq * sig
+        My += wq * zq * sig
+        Mz -= wq * yq * sig
+        u2 += wq * sig * sig
+    # the max in a loop of its own: a float max reduction would stop LLVM from
+    # vectorising the loop above (it needs "nnan" for that)
+    amax = 0.0
+    for iq in range(al.shape[0]):
+        if al[iq] > amax:
+            amax = al[iq]
+    return Nf, My, Mz, 0.5 * u2 * inv_e, wp * L, amax, flow > 0.0
+
 
 @njit(cache=True, inline="always")
 def _beam_element(
@@ -132,30 +182,41 @@ def _beam_element(
         Mz = E_ * Ir * kz
         Ue = 0.5 * (E_ * A * eps0 * eps0 + E_ * Ir * kap * kap)
     else:
-        Nf = 0.0
-        My = 0.0
-        Mz = 0.0
-        r2 = r * r
         nt = ntab[m]
         tab = table[m]
-        for iq in range(nq):
-            yq = r * qy[iq]
-            zq = r * qz[iq]
-            wq = r2 * qw[iq]
-            eps = eps0 - yq * kz + zq * ky
-            sig, epn, aln, dg = return_map(E_, tab, nt, eps, eps_p[e, iq], alpha[e, iq])
-            if dg > 0.0:
-                # write the section state only where it changes (saves memory traffic)
+        if nt <= 2:
+            # linear (or no) hardening: the branch-free, vectorisable section loop
+            H = 0.0
+            if nt == 2 and tab[1, 0] > tab[0, 0]:
+                H = (tab[1, 1] - tab[0, 1]) / (tab[1, 0] - tab[0, 0])
+            Nf, My, Mz, Ue, wpe, amax, flowed = _section_linear_hardening(
+                E_, tab[0, 0], tab[0, 1], H, r, L, eps0, ky, kz, qy, qz, qw,
+                eps_p[e], alpha[e])
+            if flowed:
                 yielded[e] = True
-                wpe += abs(sig) * dg * wq * L
-                eps_p[e, iq] = epn
-                alpha[e, iq] = aln
-            if aln > amax:
-                amax = aln
-            Nf += wq * sig
-            My += wq * zq * sig
-            Mz -= wq * yq * sig
-            Ue += 0.5 * wq * sig * sig / E_
+        else:
+            Nf = 0.0
+            My = 0.0
+            Mz = 0.0
+            r2 = r * r
+            for iq in range(nq):
+                yq = r * qy[iq]
+                zq = r * qz[iq]
+                wq = r2 * qw[iq]
+                eps = eps0 - yq * kz + zq * ky
+                sig, epn, aln, dg = return_map(E_, tab, nt, eps, eps_p[e, iq], alpha[e, iq])
+                if dg > 0.0:
+                    # write the section state only where it changes
+                    yielded[e] = True
+                    wpe += abs(sig) * dg * wq * L
+                    eps_p[e, iq] = epn
+                    alpha[e, iq] = aln
+                if aln > amax:
+                    amax = aln
+                Nf += wq * sig
+                My += wq * zq * sig
+                Mz -= wq * yq * sig
+                Ue += 0.5 * wq * sig * sig / E_
     Tq = G_ * Jp * kx
     ksGA = shear_k[m] * G_ * A
     Vy = ksGA * gy
