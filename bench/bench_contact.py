@@ -15,7 +15,12 @@ Per step it times, best of ``--reps``:
 (b) the contact force kernel (``beam_contact_forces``) and the whole
     ``BeamContact.compute`` (check + kernel + history sort);
 (c) the beam element kernel (``BeamForces.compute``);
-(d) ``Simulation.step`` over a short run with contact on and off, and the slowdown.
+(d) ``Simulation.step`` over a short run with contact on and off, and the slowdown;
+(e) the contact cost per step averaged over a run in which the mat is stretched in x
+    (an affine motion whose edge moves at ``v``, the rest proportionally, as in the
+    tensile test), rebuilds and the automatic skin included: at the paper's frame speed
+    (10 µm/µs, the regime before fibres break) and at 150 µm/µs (the speed of broken
+    fibre ends snapping back, measured in the paper's case 2).
 
 Run: ``python bench/bench_contact.py [--sizes 10000 100000] [--steps 200]``.
 """
@@ -78,6 +83,35 @@ def _best(fn, reps: int) -> float:
     return best
 
 
+MOVING_SPEEDS = (10.0, 150.0)  # µm/µs: the paper's frame speed; broken ends snapping back
+
+
+def moving_cost(model: Model, v: float, steps: int) -> dict:
+    """Mean ``BeamContact.compute`` time per step (rebuilds included) while the mat is
+    stretched in x with its edge moving at ``v`` µm/µs (see the module docstring)."""
+    bc = BeamContact()
+    sim = Simulation(model, CentralDifference(), contact=[bc], failure=False,
+                     history_every=10**9)
+    s = sim.state
+    bc.compute(sim)  # set up and build the first list
+    x0 = s.x.copy()
+    u = (x0[:, 0] - x0[:, 0].min()) / np.ptp(x0[:, 0])
+    b0 = bc.nlist.n_builds
+    total = 0.0
+    pairs = 0
+    for k in range(1, steps + 1):
+        s.x[:, 0] = x0[:, 0] + k * v * sim.dt * u
+        s.step = k
+        s.f_con[:] = 0.0
+        t0 = time.perf_counter()
+        bc.compute(sim)
+        total += time.perf_counter() - t0
+        pairs += bc.nlist.n_pairs
+    builds = bc.nlist.n_builds - b0
+    return {"per_step": total / steps, "builds": builds, "skin": bc.nlist.skin,
+            "pairs": pairs / steps, "dt": sim.dt}
+
+
 def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
     model = layered_mat(n, layers)
     E = model.n_elements
@@ -107,13 +141,16 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
     from fibredyn.contact import beam_contact as bcm
     base = getattr(bcm, "PENALTY_BASE", 0.1)
 
+    gap_all = np.full(n_pairs, -np.inf)  # every candidate tested: the worst case
+
     def kernel():
         f_con[:] = 0.0
         beam_contact_forces(s.x, s.v, s.w, bc.conn, bc.radius, active, bc.fibre, bc.m_el,
                             pairs, n_pairs, sim.dt, base * bc.penalty_scale,
                             bc.tangential_ratio, bc.damping_ratio, fr.fs, fr.fd, fr.dc,
                             MODE_FRICTIONAL, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
-                            bc.new_springs, bc.info, f_con)
+                            bc.new_springs, bc.info, bc._hit, bc._work, gap_all,
+                            0.0, f_con)
 
     t_kernel = _best(kernel, max(reps, 10))
 
@@ -143,7 +180,9 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
     t0 = time.perf_counter()
     sim_off.run(n_steps=steps)
     t_off = (time.perf_counter() - t0) / steps
+    moving = {v: moving_cost(model, v, steps) for v in MOVING_SPEEDS}
     return {"E": E, "fibres": model.n_fibres, "pairs": n_pairs, "contacts": n_contacts,
+            "moving": moving,
             "build": t_build, "check": t_check, "kernel": t_kernel, "compute": t_compute,
             "beam": t_beam, "step_on": t_on, "step_off": t_off, "builds": builds,
             "steps": steps, "max_pen": sim_on.contact[0].max_penetration_seen}
@@ -156,7 +195,7 @@ def main(argv=None) -> None:
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--layers", type=int, default=5)
     ap.add_argument("--threads", type=int, default=None,
-                    help="Numba threads (default: all); the contact kernels are serial")
+                    help="Numba threads (default: all)")
     a = ap.parse_args(argv)
     if a.threads:
         numba.set_num_threads(a.threads)
@@ -204,10 +243,32 @@ def main(argv=None) -> None:
     print("'contact per step' = BeamContact.compute + rebuild × (rebuilds per step in the run); "
           "max penetration seen in the runs: "
           + ", ".join(f"{r['max_pen']:.2%} of r_i + r_j" for r in rows) + ".")
-    met = all(r["compute"] + r["build"] * r["builds"] / r["steps"] < r["beam"] for r in rows)
-    print(f"Issue 3 target 'contact costs less per step than the element forces': "
-          f"{'met' if met else 'NOT met'} (threads: {numba.get_num_threads()}; the contact "
-          f"kernels are serial, the beam kernel is parallel).")
+    print()
+    print(f"(e) Mat stretched in x for {a.steps} steps, edge speed v; automatic skin; contact "
+          "per step = mean BeamContact.compute, rebuilds included:")
+    print()
+    head = ["elements", "v µm/µs", "edge motion per step µm", "steps per rebuild",
+            "final skin µm", "mean cand. pairs", "contact per step ms", "beam kernel ms",
+            "contact / beam kernel"]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for r in rows:
+        for v, mv in r["moving"].items():
+            spr = f"{a.steps / mv['builds']:.0f}" if mv["builds"] else f"> {a.steps}"
+            cells = [f"{r['E']}", f"{v:g}", f"{v * mv['dt']:.2g}", spr, f"{mv['skin']:.3g}",
+                     f"{mv['pairs']:.0f}", f"{1e3 * mv['per_step']:.3f}",
+                     f"{1e3 * r['beam']:.3f}", f"{mv['per_step'] / r['beam']:.2f}"]
+            print("| " + " | ".join(cells) + " |")
+    print()
+    met_static = all(r["compute"] + r["build"] * r["builds"] / r["steps"] < r["beam"]
+                     for r in rows)
+    met_moving = {v: all(r["moving"][v]["per_step"] < r["beam"] for r in rows)
+                  for v in MOVING_SPEEDS}
+    print(f"Issue 3 target 'contact costs less per step than the element forces' "
+          f"(threads: {numba.get_num_threads()}; elastic beam kernel): static mat "
+          f"{'met' if met_static else 'NOT met'}; "
+          + "; ".join(f"stretched at {v:g} µm/µs {'met' if ok else 'NOT met'}"
+                      for v, ok in met_moving.items()) + ".")
 
 
 if __name__ == "__main__":

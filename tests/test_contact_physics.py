@@ -269,3 +269,50 @@ def test_case_list_is_consistent():
         vc.run_case("no_such_case")
     r = vc.run_case("contact_self_no_false")
     assert r.passed and r.runtime_s >= 0 and math.isfinite(r.rel_error)
+
+
+# ------------------------------------------------------------ the skin is performance only
+def _sliding_crossings(skin):
+    """A fibre dragged fast (5 µm/µs) across two clamped fibres it presses on: contacts
+    start, slide, change elements and end; the neighbour list is rebuilt often."""
+    from fibredyn.bc import Fixed, NodalMotion, PointLoad
+    from fibredyn.materials import pan_table1
+
+    m = Model()
+    mat = pan_table1()
+    m.add_fibre(np.array([[0.0, 0.0, 5.0], [12.0, 0.0, 5.0]]), 0.6, mat, element_length=1.0)
+    m.add_fibre(np.array([[0.0, 0.0, 8.0], [12.0, 0.0, 8.0]]), 0.6, mat, element_length=1.0)
+    m.add_fibre(np.array([[2.0, 0.595, 0.0], [3.0, 0.595, 13.0]]), 0.6, mat,
+                element_length=1.0)
+    ends = [int(m.fibre_nodes[f]) for f in range(3)] + \
+        [int(m.fibre_nodes[f + 1] - 1) for f in range(3)]
+    cons = [Fixed([ends[0], ends[3], ends[1], ends[4]], name="clamp"),
+            NodalMotion([ends[2], ends[5]], dofs=0, velocity=5.0, name="drag"),
+            Fixed([ends[2], ends[5]], dofs=(1, 2), name="guide")]
+    bc = BeamContact(skin=skin)
+    dragged = np.arange(int(m.fibre_nodes[2]) + 1, int(m.fibre_nodes[3]) - 1)
+    press = PointLoad(dragged, 1, -0.002, name="press")
+    sim = Simulation(m, CentralDifference(damping=0.05), contact=[bc], constraints=cons,
+                     loads=[press], failure=False)
+    n_contacts = []
+    for _ in range(30):
+        sim.run(n_steps=100)
+        n_contacts.append(bc.n_active)
+    return sim, bc, n_contacts
+
+
+def test_skin_never_changes_the_contact_forces():
+    """The skin (fixed small, fixed large, automatic) changes which pairs are tested,
+    not which are in contact: the trajectories are the same to round-off."""
+    runs = {k: _sliding_crossings(k) for k in (0.05, None, 1.5)}
+    ref, bc_ref, nc = runs[0.05]
+    assert max(nc) >= 2 and ref.state.energy["friction_work"] > 0
+    assert bc_ref.nlist.n_builds > 20  # fast motion: many rebuilds of the small skin
+    assert runs[None][1].nlist.n_builds < bc_ref.nlist.n_builds
+    assert runs[None][1].nlist.skin > 0.15  # the automatic skin grew
+    for sim, bc, nc_k in runs.values():
+        assert nc_k == nc
+        assert bc.nlist.n_builds >= 1
+        np.testing.assert_allclose(sim.state.x, ref.state.x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(sim.state.energy["friction_work"],
+                                   ref.state.energy["friction_work"], rtol=1e-9)

@@ -498,15 +498,48 @@ def test_neighbour_list_growth_and_rebuilds():
     _, rebuilt = nl.update(x2, conn, radius, active, fibre, arc0, arc1)
     assert not rebuilt
 
-    # erosion triggers a rebuild without motion, and the eroded element is gone
+    # erosion alone does not rebuild (the contact kernels skip eroded elements) ...
     e = int(pairs1[0, 0])
     active2 = active.copy()
     active2[e] = False
     pairs3, rebuilt = nl.update(x2, conn, radius, active2, fibre, arc0, arc1)
-    assert rebuilt and nl.n_builds == 3
-    assert e not in pairs3
+    assert not rebuilt and nl.n_builds == 2
+    # ... and the nodes left only to eroded elements (debris) no longer count
+    lone = np.setdiff1d(conn[e], conn[active2].ravel())
+    if lone.size:
+        x3 = x2.copy()
+        x3[lone] += 10.0 * skin
+        assert not nl.update(x3, conn, radius, active2, fibre, arc0, arc1)[1]
+    # an element that comes back needs a rebuild; after one, the eroded element is gone
+    assert nl.update(x2, conn, radius, active, fibre, arc0, arc1)[1]
+    pairs4, rebuilt = nl.update(x2, conn, radius, active2, fibre, arc0, arc1)
+    assert not rebuilt
     nl.invalidate()
-    assert nl.update(x2, conn, radius, active2, fibre, arc0, arc1)[1]
+    pairs5, rebuilt = nl.update(x2, conn, radius, active2, fibre, arc0, arc1)
+    assert rebuilt and e not in pairs5
+    # the list is sorted by (i, j), with the gaps of the build
+    keys = pairs5[:, 0] * conn.shape[0] + pairs5[:, 1]
+    assert np.all(np.diff(keys) > 0)
+    for (i, j), g in zip(pairs5[:20], nl.gaps[:20], strict=True):
+        _, _, d2 = segment_closest_points(x2[conn[i, 0]], x2[conn[i, 1]], x2[conn[j, 0]],
+                                          x2[conn[j, 1]])
+        assert g == pytest.approx(np.sqrt(d2) - radius[i] - radius[j], abs=1e-12)
+
+
+def test_skin_changes_take_effect_at_the_next_build():
+    net = fibre_network(20, 30, box=20.0, height=4.0, seed=3)
+    x = net[0]
+    nl = NeighbourList(skin=0.2)
+    nl.update(*net)
+    nl.skin = 2.0  # a larger skin must not stretch the validity of the current list
+    x1 = x.copy()
+    x1[0] += [0.15, 0.0, 0.0]
+    assert nl.update(x1, *net[1:])[1] and nl.built_skin == 2.0
+    assert nl.max_displacement == 0.0
+    x2 = x1.copy()
+    x2[1] += [0.5, 0.0, 0.0]
+    assert not nl.update(x2, *net[1:])[1]
+    assert nl.max_displacement == pytest.approx(0.5)
 
 
 def test_neighbour_list_cutoff():

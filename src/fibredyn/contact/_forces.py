@@ -25,7 +25,7 @@ stick survives the contact point moving to a neighbouring element.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .narrowphase import closest_of_nodes
 
@@ -35,8 +35,8 @@ MODE_BONDED = 2
 
 
 @njit(cache=True, inline="always")
-def _find_key(keys, n, key):
-    lo = 0
+def _lower_bound(keys, lo, n, key):
+    """First index in ``[lo, n)`` of the sorted ``keys`` with ``keys[idx] >= key``."""
     hi = n
     while lo < hi:
         mid = (lo + hi) // 2
@@ -44,9 +44,32 @@ def _find_key(keys, n, key):
             lo = mid + 1
         else:
             hi = mid
+    return lo
+
+
+@njit(cache=True, inline="always")
+def _find_key(keys, n, key):
+    """Index of ``key`` in the sorted ``keys[:n]``, or −1."""
+    lo = _lower_bound(keys, 0, n, key)
     if lo < n and keys[lo] == key:
         return lo
     return -1
+
+
+@njit(cache=True, inline="always")
+def _advance(keys, n, cur, cur_key, key):
+    """Lower bound of ``key`` in the sorted ``keys[:n]``, given ``cur``, the lower bound
+    of an earlier ``cur_key`` (−1: none): walks forward when the keys come in increasing
+    order (the candidates are sorted), searches otherwise."""
+    if cur < 0 or key < cur_key:
+        return _lower_bound(keys, 0, n, key)
+    k = 0
+    while cur < n and keys[cur] < key:
+        cur += 1
+        k += 1
+        if k == 8:
+            return _lower_bound(keys, cur, n, key)
+    return cur
 
 
 @njit(cache=True, inline="always")
@@ -172,200 +195,333 @@ def bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspr
     return stored
 
 
-@njit(cache=True)
+# Columns of the per-pair work array of :func:`beam_contact_forces` (pass 1 writes a
+# row for every candidate in contact, pass 2 reads it).
+_W_S = 0
+_W_T = 1
+_W_FN = 2
+_W_N = 3  # 3..5 unit normal
+_W_SP = 6  # 6..8 tangential spring
+_W_PEN = 9
+_W_STORED = 10
+_W_DISSIP = 11
+_W_FT = 12
+_W_MU = 13
+WORK_COLUMNS = 14
+
+
+@njit(cache=True, inline="always")
+def _pair_contact(k, x, v, w, conn, radius, active, fibre, m_el, pairs, dt, k_scale,
+                  kt_ratio, damp_ratio, fs, fd, dc, mode, prev_keys, prev_spring, n_prev,
+                  cur, cur_key, work, n, pi, pj, vrel, sp, vt):
+    """Contact of candidate pair k: returns ``(hit, cur, cur_key)``, with hit True and
+    ``work[k]`` filled when the pair is in contact (and is the element pair that owns
+    the contact point). ``cur`` is the history cursor (lower bound of ``cur_key`` in
+    ``prev_keys``; −1 at the start of a chunk). Reads only shared state, so candidates
+    may be processed in parallel. n, pi, pj, vrel, sp, vt: (3,) scratch."""
+    n_el = conn.shape[0]
+    i = pairs[k, 0]
+    j = pairs[k, 1]
+    if not (active[i] and active[j]):
+        return False, cur, cur_key
+    a = conn[i, 0]
+    b = conn[i, 1]
+    c = conn[j, 0]
+    d = conn[j, 1]
+    s, t, d2 = closest_of_nodes(x, a, b, c, d)
+    ri = radius[i]
+    rj = radius[j]
+    rr = ri + rj
+    if d2 >= rr * rr:
+        return False, cur, cur_key
+    # a closest point on the shared end node belongs to the next element
+    if s >= 1.0 - 1e-12 and i + 1 < n_el and fibre[i + 1] == fibre[i] \
+            and conn[i + 1, 0] == b and active[i + 1] and i + 1 != j:
+        return False, cur, cur_key
+    if t >= 1.0 - 1e-12 and j + 1 < n_el and fibre[j + 1] == fibre[j] \
+            and conn[j + 1, 0] == d and active[j + 1] and j + 1 != i:
+        return False, cur, cur_key
+    # a closest point clamped to the start node is left to the previous element when
+    # that element sees the contact inside itself (else it is counted twice)
+    if s <= 1e-12 and i > 0 and fibre[i - 1] == fibre[i] and conn[i - 1, 1] == a \
+            and active[i - 1] and i - 1 != j:
+        s2, t2, _ = closest_of_nodes(x, conn[i - 1, 0], a, c, d)
+        if s2 < 1.0 - 1e-12:
+            return False, cur, cur_key
+    if t <= 1e-12 and j > 0 and fibre[j - 1] == fibre[j] and conn[j - 1, 1] == c \
+            and active[j - 1] and j - 1 != i:
+        s2, t2, _ = closest_of_nodes(x, a, b, conn[j - 1, 0], c)
+        if t2 < 1.0 - 1e-12:
+            return False, cur, cur_key
+    dist = np.sqrt(d2)
+    for q in range(3):
+        pi[q] = (1.0 - s) * x[a, q] + s * x[b, q]
+        pj[q] = (1.0 - t) * x[c, q] + t * x[d, q]
+    if dist > 1e-12 * rr:
+        for q in range(3):
+            n[q] = (pi[q] - pj[q]) / dist
+    else:
+        # coincident axes: push along the direction perpendicular to both
+        e1x = x[b, 0] - x[a, 0]
+        e1y = x[b, 1] - x[a, 1]
+        e1z = x[b, 2] - x[a, 2]
+        e2x = x[d, 0] - x[c, 0]
+        e2y = x[d, 1] - x[c, 1]
+        e2z = x[d, 2] - x[c, 2]
+        n[0] = e1y * e2z - e1z * e2y
+        n[1] = e1z * e2x - e1x * e2z
+        n[2] = e1x * e2y - e1y * e2x
+        nn = np.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
+        if nn < 1e-30:
+            n[0] = -e1y
+            n[1] = e1x
+            n[2] = 0.0
+            nn = np.sqrt(n[0] ** 2 + n[1] ** 2)
+            if nn < 1e-30:
+                n[0] = 0.0
+                n[1] = 0.0
+                n[2] = 1.0
+                nn = 1.0
+        for q in range(3):
+            n[q] /= nn
+    pen = rr - dist
+    # near-parallel pairs side by side share a line contact: weight each pair by the
+    # length over which the segments overlap, blended into point contact between
+    # 0° and 10° (end-to-end contact along the axis keeps its full weight)
+    wpar = _parallel_weight(x[a], x[b], x[c], x[d], n)
+    mi = m_el[i]
+    mj = m_el[j]
+    kn = wpar * k_scale * mi * mj / ((mi + mj) * dt * dt)
+    if kn <= 0.0:
+        return False, cur, cur_key
+    # relative velocity of the surface points (i minus j)
+    for q in range(3):
+        vrel[q] = ((1.0 - s) * v[a, q] + s * v[b, q]) - ((1.0 - t) * v[c, q] + t * v[d, q])
+        # angular velocities at the closest points, for the surface terms below
+        pi[q] = (1.0 - s) * w[a, q] + s * w[b, q]
+        pj[q] = (1.0 - t) * w[c, q] + t * w[d, q]
+    # ω_i × (−r_i n) − ω_j × (r_j n)
+    vrel[0] += -ri * (pi[1] * n[2] - pi[2] * n[1]) - rj * (pj[1] * n[2] - pj[2] * n[1])
+    vrel[1] += -ri * (pi[2] * n[0] - pi[0] * n[2]) - rj * (pj[2] * n[0] - pj[0] * n[2])
+    vrel[2] += -ri * (pi[0] * n[1] - pi[1] * n[0]) - rj * (pj[0] * n[1] - pj[1] * n[0])
+    vn = vrel[0] * n[0] + vrel[1] * n[1] + vrel[2] * n[2]
+    fn = kn * pen
+    dissip = 0.0
+    if vn < 0.0:
+        cdamp = damp_ratio * 2.0 * np.sqrt(kn * mi * mj / (mi + mj))
+        fn -= cdamp * vn
+        dissip += cdamp * vn * vn * dt
+    stored = 0.5 * kn * pen * pen
+    # --- tangential spring with history ---------------------------------------
+    sp[0] = 0.0
+    sp[1] = 0.0
+    sp[2] = 0.0
+    key = i * n_el + j
+    cur = _advance(prev_keys, n_prev, cur, cur_key, key)
+    cur_key = key
+    h = cur if cur < n_prev and prev_keys[cur] == key else -1
+    if h < 0:
+        for di in range(-1, 2):
+            ii = i + di
+            if ii < 0 or ii >= n_el or fibre[ii] != fibre[i]:
+                continue
+            for dj in range(-1, 2):
+                jj = j + dj
+                if jj < 0 or jj >= n_el or fibre[jj] != fibre[j] or (di == 0 and dj == 0):
+                    continue
+                lo = min(ii, jj)
+                hi = max(ii, jj)
+                h = _find_key(prev_keys, n_prev, lo * n_el + hi)
+                if h >= 0:
+                    break
+            if h >= 0:
+                break
+    if h >= 0:
+        for q in range(3):
+            sp[q] = prev_spring[h, q]
+    ft = 0.0
+    mu = 0.0
+    if mode == MODE_FRICTIONAL:
+        kt = kt_ratio * kn
+        # rotate the old spring into the current tangent plane (keep its length)
+        sn = sp[0] * n[0] + sp[1] * n[1] + sp[2] * n[2]
+        old = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2)
+        for q in range(3):
+            sp[q] -= sn * n[q]
+        new = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2)
+        if new > 0.0:
+            for q in range(3):
+                sp[q] *= old / new
+        for q in range(3):
+            vt[q] = vrel[q] - vn * n[q]
+        vtn = np.sqrt(vt[0] ** 2 + vt[1] ** 2 + vt[2] ** 2)
+        for q in range(3):
+            sp[q] += kt * dt * vt[q]
+        trial = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2)
+        mu = fd + (fs - fd) * np.exp(-dc * vtn)
+        limit = mu * fn
+        if trial > limit:
+            scale = limit / trial
+            dissip += (trial - limit) / kt * limit
+            for q in range(3):
+                sp[q] *= scale
+            trial = limit
+        ft = trial
+        stored += 0.5 * trial * trial / kt
+    work[k, _W_S] = s
+    work[k, _W_T] = t
+    work[k, _W_FN] = fn
+    for q in range(3):
+        work[k, _W_N + q] = n[q]
+        work[k, _W_SP + q] = sp[q]
+    work[k, _W_PEN] = pen
+    work[k, _W_STORED] = stored
+    work[k, _W_DISSIP] = dissip
+    work[k, _W_FT] = ft
+    work[k, _W_MU] = mu
+    return True, cur, cur_key
+
+
+@njit(cache=True, parallel=True)
 def beam_contact_forces(
     x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
     k_scale, kt_ratio, damp_ratio, fs, fd, dc, mode,
-    prev_keys, prev_spring, n_prev, new_keys, new_spring, info, f_con,
+    prev_keys, prev_spring, n_prev, new_keys, new_spring, info, hit, work, gap0, reach,
+    f_con,
 ):
     """Add contact forces of the candidate pairs into ``f_con`` (N, 6).
 
     m_el : (E,) half element mass (µg) used for the penalty stiffness
     ``k = k_scale·m_i m_j/(m_i + m_j)/dt²``. prev_keys/prev_spring : sorted pair keys
-    ``i·E + j`` and tangential springs (mN) of the previous step; new_* receive this
-    step's (caller sorts them). info : (P, 8) out, per active contact
-    ``[i, j, s, t, gap, F_n, |F_t|, μ]``.
+    ``i·E + j`` and tangential springs (mN) of the previous step. new_keys/new_spring
+    receive this step's, in candidate order (sorted when the candidates are sorted by
+    key, as :class:`NeighbourList` keeps them). info : (P, 8) out, per active contact
+    ``[i, j, s, t, gap, F_n, |F_t|, μ]``. hit (P,) uint8 and work (P, 14) are scratch.
+    gap0 (P,) : capsule gaps of the candidates when the list was built (µm); reach :
+    twice the largest node displacement since then (µm). A candidate with
+    ``gap0 > reach`` cannot touch (its gap shrank by at most ``reach``) and is skipped
+    exactly; pass ``gap0 = −inf`` to test every candidate.
 
-    Returns ``(n_active, stored_energy, dissipated, max_penetration, worst_pair)``.
+    Three passes over fixed chunks of the candidates: (1) in parallel, every candidate
+    is tested and, in contact, its forces and friction update computed (reading shared
+    state only, writing its own row of ``work``); (2) in parallel, each chunk writes its
+    contacts to their places in the compacted history and ``info`` (offsets from a
+    prefix sum of the chunk counts); (3) serially, the forces are added to the nodes.
+    Sums and maxima are combined in chunk order, so the result does not depend on the
+    number of threads.
+
+    Returns ``(n_active, stored_energy, dissipated, max_penetration, worst_candidate,
+    max_relative_penetration, worst_contact, keys_sorted)``: penetrations in µm and as
+    a fraction of r_i + r_j; worst_contact indexes ``info``.
     """
     n_el = conn.shape[0]
-    n_act = 0
+    n_chunks = min(max(1, n_pairs // 512), 256)
+    c_hits = np.zeros(n_chunks + 1, dtype=np.int64)
+    c_sum = np.zeros((n_chunks, 2))
+    c_pen = np.zeros((n_chunks, 2))
+    c_at = np.full((n_chunks, 2), -1, dtype=np.int64)
+    for ch in prange(n_chunks):
+        lo = (n_pairs * ch) // n_chunks
+        hi = (n_pairs * (ch + 1)) // n_chunks
+        n = np.empty(3)
+        pi = np.empty(3)
+        pj = np.empty(3)
+        vrel = np.empty(3)
+        sp = np.empty(3)
+        vt = np.empty(3)
+        cur = -1
+        cur_key = -1
+        nh = 0
+        st = 0.0
+        di = 0.0
+        for k in range(lo, hi):
+            if gap0[k] > reach:
+                hit[k] = 0
+                continue
+            h, cur, cur_key = _pair_contact(
+                k, x, v, w, conn, radius, active, fibre, m_el, pairs, dt, k_scale, kt_ratio,
+                damp_ratio, fs, fd, dc, mode, prev_keys, prev_spring, n_prev, cur, cur_key,
+                work, n, pi, pj, vrel, sp, vt)
+            hit[k] = h
+            if h:
+                st += work[k, _W_STORED]
+                di += work[k, _W_DISSIP]
+                pen = work[k, _W_PEN]
+                if pen > c_pen[ch, 0]:
+                    c_pen[ch, 0] = pen
+                    c_at[ch, 0] = k
+                rel = pen / (radius[pairs[k, 0]] + radius[pairs[k, 1]])
+                if rel > c_pen[ch, 1]:
+                    c_pen[ch, 1] = rel
+                    c_at[ch, 1] = nh  # within the chunk; shifted by the offset below
+                nh += 1
+        c_hits[ch + 1] = nh
+        c_sum[ch, 0] = st
+        c_sum[ch, 1] = di
+    for ch in range(n_chunks):
+        c_hits[ch + 1] += c_hits[ch]
+    for ch in prange(n_chunks):
+        lo = (n_pairs * ch) // n_chunks
+        hi = (n_pairs * (ch + 1)) // n_chunks
+        m = c_hits[ch]
+        for k in range(lo, hi):
+            if not hit[k]:
+                continue
+            i = pairs[k, 0]
+            j = pairs[k, 1]
+            new_keys[m] = i * n_el + j
+            for q in range(3):
+                new_spring[m, q] = work[k, _W_SP + q]
+            info[m, 0] = i
+            info[m, 1] = j
+            info[m, 2] = work[k, _W_S]
+            info[m, 3] = work[k, _W_T]
+            info[m, 4] = -work[k, _W_PEN]
+            info[m, 5] = work[k, _W_FN]
+            info[m, 6] = work[k, _W_FT]
+            info[m, 7] = work[k, _W_MU]
+            m += 1
     stored = 0.0
     dissip = 0.0
     max_pen = 0.0
     worst = -1
+    max_rel = 0.0
+    worst_rel = -1
+    for ch in range(n_chunks):
+        stored += c_sum[ch, 0]
+        dissip += c_sum[ch, 1]
+        if c_pen[ch, 0] > max_pen:
+            max_pen = c_pen[ch, 0]
+            worst = c_at[ch, 0]
+        if c_pen[ch, 1] > max_rel:
+            max_rel = c_pen[ch, 1]
+            worst_rel = c_hits[ch] + c_at[ch, 1]
+    keys_sorted = _scatter_contacts(conn, radius, pairs, n_pairs, hit, work, new_keys, f_con)
+    return c_hits[n_chunks], stored, dissip, max_pen, worst, max_rel, worst_rel, keys_sorted
+
+
+@njit(cache=True)
+def _scatter_contacts(conn, radius, pairs, n_pairs, hit, work, new_keys, f_con):
+    """Pass 3 of :func:`beam_contact_forces`: add the contact forces to the nodes
+    (serial: contacts share nodes). Returns whether the new keys are sorted."""
     n = np.empty(3)
-    pi = np.empty(3)
-    pj = np.empty(3)
-    vrel = np.empty(3)
     sp = np.empty(3)
-    vt = np.empty(3)
+    m = 0
+    keys_sorted = True
     for k in range(n_pairs):
+        if not hit[k]:
+            continue
         i = pairs[k, 0]
         j = pairs[k, 1]
-        if not (active[i] and active[j]):
-            continue
-        a = conn[i, 0]
-        b = conn[i, 1]
-        c = conn[j, 0]
-        d = conn[j, 1]
-        s, t, d2 = closest_of_nodes(x, a, b, c, d)
-        ri = radius[i]
-        rj = radius[j]
-        rr = ri + rj
-        if d2 >= rr * rr:
-            continue
-        # a closest point on the shared end node belongs to the next element
-        if s >= 1.0 - 1e-12 and i + 1 < n_el and fibre[i + 1] == fibre[i] \
-                and conn[i + 1, 0] == b and active[i + 1] and i + 1 != j:
-            continue
-        if t >= 1.0 - 1e-12 and j + 1 < n_el and fibre[j + 1] == fibre[j] \
-                and conn[j + 1, 0] == d and active[j + 1] and j + 1 != i:
-            continue
-        # a closest point clamped to the start node is left to the previous element when
-        # that element sees the contact inside itself (else it is counted twice)
-        if s <= 1e-12 and i > 0 and fibre[i - 1] == fibre[i] and conn[i - 1, 1] == a \
-                and active[i - 1] and i - 1 != j:
-            s2, t2, _ = closest_of_nodes(x, conn[i - 1, 0], a, c, d)
-            if s2 < 1.0 - 1e-12:
-                continue
-        if t <= 1e-12 and j > 0 and fibre[j - 1] == fibre[j] and conn[j - 1, 1] == c \
-                and active[j - 1] and j - 1 != i:
-            s2, t2, _ = closest_of_nodes(x, a, b, conn[j - 1, 0], c)
-            if t2 < 1.0 - 1e-12:
-                continue
-        dist = np.sqrt(d2)
         for q in range(3):
-            pi[q] = (1.0 - s) * x[a, q] + s * x[b, q]
-            pj[q] = (1.0 - t) * x[c, q] + t * x[d, q]
-        if dist > 1e-12 * rr:
-            for q in range(3):
-                n[q] = (pi[q] - pj[q]) / dist
-        else:
-            # coincident axes: push along the direction perpendicular to both
-            e1x = x[b, 0] - x[a, 0]
-            e1y = x[b, 1] - x[a, 1]
-            e1z = x[b, 2] - x[a, 2]
-            e2x = x[d, 0] - x[c, 0]
-            e2y = x[d, 1] - x[c, 1]
-            e2z = x[d, 2] - x[c, 2]
-            n[0] = e1y * e2z - e1z * e2y
-            n[1] = e1z * e2x - e1x * e2z
-            n[2] = e1x * e2y - e1y * e2x
-            nn = np.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
-            if nn < 1e-30:
-                n[0] = -e1y
-                n[1] = e1x
-                n[2] = 0.0
-                nn = np.sqrt(n[0] ** 2 + n[1] ** 2)
-                if nn < 1e-30:
-                    n[0] = 0.0
-                    n[1] = 0.0
-                    n[2] = 1.0
-                    nn = 1.0
-            for q in range(3):
-                n[q] /= nn
-        pen = rr - dist
-        # near-parallel pairs side by side share a line contact: weight each pair by the
-        # length over which the segments overlap, blended into point contact between
-        # 0° and 10° (end-to-end contact along the axis keeps its full weight)
-        wpar = _parallel_weight(x[a], x[b], x[c], x[d], n)
-        mi = m_el[i]
-        mj = m_el[j]
-        kn = wpar * k_scale * mi * mj / ((mi + mj) * dt * dt)
-        if kn <= 0.0:
-            continue
-        # relative velocity of the surface points (i minus j)
-        for q in range(3):
-            wi_q = (1.0 - s) * w[a, q] + s * w[b, q]
-            wj_q = (1.0 - t) * w[c, q] + t * w[d, q]
-            vrel[q] = ((1.0 - s) * v[a, q] + s * v[b, q]) - ((1.0 - t) * v[c, q] + t * v[d, q])
-            # store angular velocities for the surface terms below
-            pi[q] = wi_q
-            pj[q] = wj_q
-        # ω_i × (−r_i n) − ω_j × (r_j n)
-        vrel[0] += -ri * (pi[1] * n[2] - pi[2] * n[1]) - rj * (pj[1] * n[2] - pj[2] * n[1])
-        vrel[1] += -ri * (pi[2] * n[0] - pi[0] * n[2]) - rj * (pj[2] * n[0] - pj[0] * n[2])
-        vrel[2] += -ri * (pi[0] * n[1] - pi[1] * n[0]) - rj * (pj[0] * n[1] - pj[1] * n[0])
-        vn = vrel[0] * n[0] + vrel[1] * n[1] + vrel[2] * n[2]
-        fn = kn * pen
-        if vn < 0.0:
-            cdamp = damp_ratio * 2.0 * np.sqrt(kn * mi * mj / (mi + mj))
-            fn -= cdamp * vn
-            dissip += cdamp * vn * vn * dt
-        stored += 0.5 * kn * pen * pen
-        if pen > max_pen:
-            max_pen = pen
-            worst = k
-        # --- tangential spring with history ---------------------------------------
-        key = i * n_el + j
-        sp[0] = 0.0
-        sp[1] = 0.0
-        sp[2] = 0.0
-        h = _find_key(prev_keys, n_prev, key)
-        if h < 0:
-            for di in range(-1, 2):
-                ii = i + di
-                if ii < 0 or ii >= n_el or fibre[ii] != fibre[i]:
-                    continue
-                for dj in range(-1, 2):
-                    jj = j + dj
-                    if jj < 0 or jj >= n_el or fibre[jj] != fibre[j] or (di == 0 and dj == 0):
-                        continue
-                    lo = min(ii, jj)
-                    hi = max(ii, jj)
-                    h = _find_key(prev_keys, n_prev, lo * n_el + hi)
-                    if h >= 0:
-                        break
-                if h >= 0:
-                    break
-        if h >= 0:
-            for q in range(3):
-                sp[q] = prev_spring[h, q]
-        ft = 0.0
-        mu = 0.0
-        if mode == MODE_FRICTIONAL:
-            kt = kt_ratio * kn
-            # rotate the old spring into the current tangent plane (keep its length)
-            sn = sp[0] * n[0] + sp[1] * n[1] + sp[2] * n[2]
-            old = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2)
-            for q in range(3):
-                sp[q] -= sn * n[q]
-            new = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2)
-            if new > 0.0:
-                for q in range(3):
-                    sp[q] *= old / new
-            for q in range(3):
-                vt[q] = vrel[q] - vn * n[q]
-            vtn = np.sqrt(vt[0] ** 2 + vt[1] ** 2 + vt[2] ** 2)
-            for q in range(3):
-                sp[q] += kt * dt * vt[q]
-            trial = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2)
-            mu = fd + (fs - fd) * np.exp(-dc * vtn)
-            limit = mu * fn
-            if trial > limit:
-                scale = limit / trial
-                dissip += (trial - limit) / kt * limit
-                for q in range(3):
-                    sp[q] *= scale
-                trial = limit
-            ft = trial
-            stored += 0.5 * trial * trial / kt
-        # --- forces on the nodes ---------------------------------------------------
-        _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp)
-        new_keys[n_act] = key
-        for q in range(3):
-            new_spring[n_act, q] = sp[q]
-        info[n_act, 0] = i
-        info[n_act, 1] = j
-        info[n_act, 2] = s
-        info[n_act, 3] = t
-        info[n_act, 4] = -pen
-        info[n_act, 5] = fn
-        info[n_act, 6] = ft
-        info[n_act, 7] = mu
-        n_act += 1
-    return n_act, stored, dissip, max_pen, worst
+            n[q] = work[k, _W_N + q]
+            sp[q] = work[k, _W_SP + q]
+        _distribute(f_con, conn[i, 0], conn[i, 1], conn[j, 0], conn[j, 1], work[k, _W_S],
+                    work[k, _W_T], radius[i], radius[j], work[k, _W_FN], n, sp)
+        if m > 0 and new_keys[m] < new_keys[m - 1]:
+            keys_sorted = False
+        m += 1
+    return keys_sorted
 
 
 @njit(cache=True, inline="always")

@@ -14,15 +14,23 @@ from ._forces import (
     MODE_BONDED,
     MODE_FRICTIONAL,
     MODE_FRICTIONLESS,
+    WORK_COLUMNS,
     beam_contact_forces,
     bond_forces,
     plane_contact_forces,
     sphere_contact_forces,
 )
-from .broadphase import NeighbourList
+from .broadphase import NeighbourList, _live_nodes
 
 #: penalty stiffness k = PENALTY_BASE · penalty_scale · m_eff / dt²
 PENALTY_BASE = 0.5
+
+#: cost of a neighbour-list rebuild per active element over the per-step cost of one
+#: candidate pair that is not in contact (measured by bench/bench_contact.py: 1.1 µs
+#: against 18 ns on one core); the automatic skin balances the two
+REBUILD_COST_RATIO = 60.0
+#: range of the automatic skin, in units of the smallest fibre radius
+AUTO_SKIN_RANGE = (0.5, 10.0)
 
 MODES = {"frictional": MODE_FRICTIONAL, "frictionless": MODE_FRICTIONLESS,
          "bonded": MODE_BONDED}
@@ -84,7 +92,12 @@ class BeamContact:
         safety factor.
     tangential_ratio : k_t / k_n.
     damping_ratio : fraction of critical damping of the normal contact spring.
-    skin : Verlet skin of the neighbour list, µm (default: 0.5 × smallest radius).
+    skin : Verlet skin of the neighbour list, µm. Default (None): automatic, starting
+        at 0.5 × the smallest radius and adapted at each rebuild (×1.25 or ×0.8, within
+        0.5–10 radii) so that the rebuild cost per step (rebuilds come sooner when
+        fibres move fast, e.g. broken ends that snap back) balances the cost of the
+        extra candidate pairs a larger skin brings. The skin only changes which pairs
+        are tested, never which are in contact: the forces do not depend on it.
     exclusion_factor : same-fibre pairs closer along the fibre than this × (r_i + r_j)
         are not checked (neighbours in a bent fibre never touch; a fold does).
     max_penetration : a penetration beyond this fraction of r_i + r_j stops the run
@@ -113,6 +126,8 @@ class BeamContact:
         self.info = np.zeros((0, 8))
         self.new_keys = np.zeros(0, dtype=np.int64)
         self.new_springs = np.zeros((0, 3))
+        self._hit = np.zeros(0, dtype=np.uint8)
+        self._work = np.zeros((0, WORK_COLUMNS))
 
     def _setup(self, sim) -> None:
         model = sim.model
@@ -122,7 +137,10 @@ class BeamContact:
         self.fibre = np.ascontiguousarray(model.fibre, dtype=np.int64)
         self.arc0, self.arc1 = model.arc_coordinates()
         self.m_el = 0.5 * b.element_masses() * sim.mass_scale
-        skin = self.skin if self.skin is not None else 0.5 * float(self.radius.min())
+        r_min = float(self.radius.min())
+        skin = self.skin if self.skin is not None else AUTO_SKIN_RANGE[0] * r_min
+        self._skin_range = (AUTO_SKIN_RANGE[0] * r_min, AUTO_SKIN_RANGE[1] * r_min)
+        self._last_build_step = -1
         self.nlist = NeighbourList(skin=skin, exclusion_factor=self.exclusion_factor,
                                    initial_capacity=max(1024, 4 * model.n_elements))
         cap = 1024
@@ -139,9 +157,14 @@ class BeamContact:
         self._ready = True
 
     def _buffers(self, n: int) -> None:
+        """Room for ``n`` candidate pairs in every per-step buffer (the history arrays
+        ``keys``/``new_keys`` swap roles each step, so both are checked)."""
+        cap = max(1024, 2 * n)
         if self.info.shape[0] < n:
-            cap = max(1024, 2 * n)
             self.info = np.zeros((cap, 8))
+            self._hit = np.zeros(cap, dtype=np.uint8)
+            self._work = np.zeros((cap, WORK_COLUMNS))
+        if self.new_keys.shape[0] < n:
             self.new_keys = np.zeros(cap, dtype=np.int64)
             self.new_springs = np.zeros((cap, 3))
 
@@ -151,23 +174,31 @@ class BeamContact:
             self._setup(sim)
         s = sim.state
         active = s.es["active"]
-        pairs, _ = self.nlist.update(s.x, self.conn, self.radius, active, self.fibre,
-                                     self.arc0, self.arc1)
+        pairs, rebuilt = self.nlist.update(s.x, self.conn, self.radius, active, self.fibre,
+                                           self.arc0, self.arc1)
         n_pairs = pairs.shape[0]
+        if rebuilt:
+            if self.skin is None and self._last_build_step >= 0:
+                self._adapt_skin(s.step - self._last_build_step, int(np.count_nonzero(active)),
+                                 n_pairs)
+            self._last_build_step = s.step
         self._buffers(n_pairs)
         fr = self.friction
-        n_act, stored, dissip, max_pen, worst = beam_contact_forces(
+        n_act, stored, dissip, _, _, rel, k_rel, keys_sorted = beam_contact_forces(
             s.x, s.v, s.w, self.conn, self.radius, active, self.fibre, self.m_el,
             pairs, n_pairs, sim.dt, PENALTY_BASE * self.penalty_scale, self.tangential_ratio,
             self.damping_ratio, fr.fs, fr.fd, fr.dc, MODES[self.mode],
             self.keys, self.springs, self.n_keys, self.new_keys, self.new_springs,
-            self.info, s.f_con)
-        order = np.argsort(self.new_keys[:n_act], kind="stable")
-        if self.keys.shape[0] < n_act:
-            self.keys = np.zeros(2 * n_act, dtype=np.int64)
-            self.springs = np.zeros((2 * n_act, 3))
-        self.keys[:n_act] = self.new_keys[:n_act][order]
-        self.springs[:n_act] = self.new_springs[:n_act][order]
+            self.info, self._hit, self._work, self.nlist.gaps,
+            2.0 * self.nlist.max_displacement * (1.0 + 1e-9) + 1e-12, s.f_con)
+        # this step's history becomes the next step's (sorted by key for its lookups;
+        # the neighbour list keeps its pairs sorted, so the keys come out sorted)
+        self.keys, self.new_keys = self.new_keys, self.keys
+        self.springs, self.new_springs = self.new_springs, self.springs
+        if not keys_sorted:
+            order = np.argsort(self.keys[:n_act], kind="stable")
+            self.keys[:n_act] = self.keys[:n_act][order]
+            self.springs[:n_act] = self.springs[:n_act][order]
         self.n_keys = n_act
         self.n_active = n_act
         if self.mode == "bonded":
@@ -177,22 +208,30 @@ class BeamContact:
                                   self.bonds_rest, self.bonds_spring, self.bonds_i.shape[0],
                                   sim.dt, PENALTY_BASE * self.penalty_scale, self.tangential_ratio,
                                   s.f_con)
-        rel = 0.0
-        if n_act:
-            rr = self.radius[self.info[:n_act, 0].astype(np.int64)] + \
-                self.radius[self.info[:n_act, 1].astype(np.int64)]
-            rel = float(np.max(-self.info[:n_act, 4] / rr))
         if rel > self.max_penetration_seen:
             self.max_penetration_seen = rel
-            k = int(np.argmax(-self.info[:n_act, 4] / rr))
             self.worst_penetration = {"time_us": s.t, "step": s.step,
-                                      "i": int(self.info[k, 0]), "j": int(self.info[k, 1]),
-                                      "relative": rel, "normal_force_mN": float(self.info[k, 5])}
+                                      "i": int(self.info[k_rel, 0]),
+                                      "j": int(self.info[k_rel, 1]), "relative": rel,
+                                      "normal_force_mN": float(self.info[k_rel, 5])}
         if rel > self.max_penetration:
             self._pen_alarm = rel
         else:
             self._pen_alarm = 0.0
         return stored, dissip
+
+    def _adapt_skin(self, interval: int, n_active_el: int, n_pairs: int) -> None:
+        """Next build's skin from the last rebuild interval (steps): grow it while the
+        rebuilds cost more per step than the candidate pairs, shrink it when they cost
+        less than half as much (a dead band against oscillation). Counts only, no
+        timings, so a run is reproducible."""
+        rebuild = REBUILD_COST_RATIO * n_active_el / max(interval, 1)
+        nl = self.nlist
+        lo, hi = self._skin_range
+        if rebuild > n_pairs:
+            nl.skin = min(hi, 1.25 * nl.skin)
+        elif rebuild < 0.5 * n_pairs:
+            nl.skin = max(lo, 0.8 * nl.skin)
 
     # ------------------------------------------------------------------ checkpoints
     _STATE = ("keys", "springs", "bonds_i", "bonds_j", "bonds_s", "bonds_t", "bonds_rest",
@@ -206,12 +245,14 @@ class BeamContact:
         arr = {k: getattr(self, k) for k in self._STATE}
         nl = self.nlist
         arr["nl_buf"] = nl._buf
+        arr["nl_gaps"] = nl._gaps
         if nl._x_ref is not None:
             arr["nl_x_ref"] = nl._x_ref
             arr["nl_active_ref"] = nl._active_ref
         sc = {"ready": True, "n_keys": self.n_keys, "n_active": self.n_active,
               "max_penetration_seen": self.max_penetration_seen, "nl_n_pairs": nl.n_pairs,
-              "nl_n_builds": nl.n_builds, "nl_n_grows": nl.n_grows}
+              "nl_n_builds": nl.n_builds, "nl_n_grows": nl.n_grows, "nl_skin": nl.skin,
+              "nl_built_skin": nl.built_skin, "last_build_step": self._last_build_step}
         return arr, sc
 
     def set_state(self, sim, arr: dict, sc: dict) -> None:
@@ -227,12 +268,20 @@ class BeamContact:
         self.max_penetration_seen = float(sc["max_penetration_seen"])
         nl = self.nlist
         nl._buf = np.array(arr["nl_buf"])
+        # gaps at the build (older checkpoints have none: then every pair is tested)
+        nl._gaps = np.array(arr["nl_gaps"]) if "nl_gaps" in arr else \
+            np.full(nl._buf.shape[0], -np.inf)
         nl.n_pairs = int(sc["nl_n_pairs"])
         nl.n_builds = int(sc["nl_n_builds"])
         nl.n_grows = int(sc["nl_n_grows"])
+        nl.skin = float(sc.get("nl_skin", nl.skin))
+        nl.built_skin = float(sc.get("nl_built_skin", nl.skin))
+        self._last_build_step = int(sc.get("last_build_step", -1))
         if "nl_x_ref" in arr:
             nl._x_ref = np.array(arr["nl_x_ref"])
             nl._active_ref = np.array(arr["nl_active_ref"])
+            nl._live = np.zeros(nl._x_ref.shape[0], dtype=np.bool_)
+            _live_nodes(self.conn, nl._active_ref, nl._live)
             nl._conn_shape = self.conn.shape
         self._buffers(max(nl.n_pairs, 1))
 

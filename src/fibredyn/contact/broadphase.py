@@ -38,17 +38,20 @@ from .narrowphase import closest_of_nodes
 
 
 @njit(cache=True)
-def _prune_by_distance(x, conn, radius, pairs, n, extra):
-    """Compact ``pairs[:n]`` in place to those with capsule gap <= extra; return count."""
+def _prune_by_distance(x, conn, radius, pairs, n, extra, gaps):
+    """Compact ``pairs[:n]`` in place to those with capsule gap <= extra; return count.
+    ``gaps[:count]`` receives their capsule gaps (µm) at ``x``."""
     m = 0
     for k in range(n):
         i = pairs[k, 0]
         j = pairs[k, 1]
         s, t, d2 = closest_of_nodes(x, conn[i, 0], conn[i, 1], conn[j, 0], conn[j, 1])
-        lim = (radius[i] + radius[j] + extra) * (1.0 + 1e-9)
+        rr = radius[i] + radius[j]
+        lim = (rr + extra) * (1.0 + 1e-9)
         if d2 <= lim * lim:
             pairs[m, 0] = i
             pairs[m, 1] = j
+            gaps[m] = np.sqrt(d2) - rr
             m += 1
     return m
 
@@ -301,18 +304,44 @@ def default_cell_size(x, conn, radius, active, cutoff_extra):
 
 
 @njit(cache=True)
-def _needs_rebuild(x, x_ref, active, active_ref, limit2):
-    """True if an ``active`` flag changed or a node moved more than ``sqrt(limit2)``."""
+def _live_nodes(conn, active, live):
+    """``live[node]`` = the node belongs to an active element."""
+    live[:] = False
+    for e in range(conn.shape[0]):
+        if active[e]:
+            live[conn[e, 0]] = True
+            live[conn[e, 1]] = True
+
+
+@njit(cache=True)
+def _max_displacement(x, x_ref, conn, active, active_ref, live, limit2):
+    """Largest displacement since the build (µm) of a node of an active element, or −1
+    if a rebuild is needed: an element became active again, or such a node moved more
+    than ``sqrt(limit2)``. Elements that were eroded since the build need no rebuild
+    (the contact kernels skip them); ``active_ref`` and ``live`` are updated for them,
+    so that the nodes left only to eroded elements (debris) no longer count."""
+    changed = False
     for e in range(active.shape[0]):
         if active[e] != active_ref[e]:
-            return True
+            if active[e]:
+                return -1.0
+            active_ref[e] = False
+            changed = True
+    if changed:
+        _live_nodes(conn, active, live)
+    dmax = 0.0
     for i in range(x.shape[0]):
+        if not live[i]:
+            continue
         d0 = x[i, 0] - x_ref[i, 0]
         d1 = x[i, 1] - x_ref[i, 1]
         d2 = x[i, 2] - x_ref[i, 2]
-        if not (d0 * d0 + d1 * d1 + d2 * d2 <= limit2):  # also catches NaN
-            return True
-    return False
+        dd = d0 * d0 + d1 * d1 + d2 * d2
+        if not (dd <= limit2):  # also catches NaN
+            return -1.0
+        if dd > dmax:
+            dmax = dd
+    return np.sqrt(dmax)
 
 
 # --------------------------------------------------------------------------- class
@@ -334,9 +363,12 @@ class NeighbourList:
     Parameters
     ----------
     skin : float, µm, > 0
-        Verlet skin. The list is rebuilt when a node has moved more than ``skin / 2``
-        since the last build, so between builds it contains every pair whose capsule
-        gap is ``<= cutoff`` (radii and connectivity unchanged).
+        Verlet skin. The list is rebuilt when a node has moved more than half the skin
+        it was built with since the last build, so between builds it contains every
+        pair whose capsule gap is ``<= cutoff`` (radii and connectivity unchanged).
+        The attribute may be changed between updates: the new value is used from the
+        next build on (the current list keeps the skin it was built with,
+        ``built_skin``).
     exclusion_factor : float, >= 0
         Same-fibre exclusion factor (see the module docstring).
     initial_capacity : int, >= 1
@@ -353,6 +385,13 @@ class NeighbourList:
         Number of builds (kernel runs that produced a list) and buffer growths.
     n_pairs : int
         Number of pairs in the current list.
+    gaps : (n_pairs,) float64, µm
+        Capsule gap (segment distance − r_i − r_j) of each pair at the last build.
+    max_displacement : float, µm
+        Largest node displacement since the last build (at the last :meth:`update`).
+        No pair's gap can have shrunk by more than twice this, so a pair whose build
+        gap exceeds ``2 · max_displacement`` cannot be in contact now: the contact
+        kernel skips it without computing its closest points.
     """
 
     def __init__(
@@ -387,6 +426,9 @@ class NeighbourList:
         ):
             raise ValueError(f"initial_capacity must be an integer >= 1, got {initial_capacity!r}")
         self._buf = np.empty((int(initial_capacity), 2), dtype=np.int64)
+        self._gaps = np.empty(int(initial_capacity))
+        self.max_displacement = 0.0
+        self.built_skin = self.skin
         self.n_pairs = 0
         self.n_builds = 0
         self.n_grows = 0
@@ -400,8 +442,14 @@ class NeighbourList:
 
     @property
     def pairs(self) -> np.ndarray:
-        """(n_pairs, 2) int64 view of the current list (valid until the next rebuild)."""
+        """(n_pairs, 2) int64 view of the current list, sorted by ``(i, j)`` (valid until
+        the next rebuild)."""
         return self._buf[: self.n_pairs]
+
+    @property
+    def gaps(self) -> np.ndarray:
+        """(n_pairs,) capsule gaps of the listed pairs at the last build, µm."""
+        return self._gaps[: self.n_pairs]
 
     def invalidate(self) -> None:
         """Force a rebuild at the next :meth:`update` (e.g. after radii or topology change)."""
@@ -411,8 +459,10 @@ class NeighbourList:
         """Return ``(pairs, rebuilt)``; rebuild first if needed.
 
         Rebuilds on the first call, after :meth:`invalidate`, when the array shapes
-        change, when any ``active`` flag differs from the last build, or when a node has
-        moved more than ``skin / 2`` since the last build. ``pairs`` is a (n_pairs, 2)
+        change, when an element that was inactive at the last build is active, or when a
+        node of an active element has moved more than ``skin / 2`` since the last build.
+        Erosion alone does not rebuild: pairs of eroded elements stay listed until the
+        next rebuild, and the contact kernels skip them. ``pairs`` is a (n_pairs, 2)
         int64 view (``i < j``) valid until the next rebuild.
         """
         x = np.asarray(x, dtype=np.float64)
@@ -441,10 +491,16 @@ class NeighbourList:
             self._x_ref is not None
             and self._x_ref.shape == x.shape
             and self._conn_shape == conn.shape
-            and not _needs_rebuild(x, self._x_ref, active, self._active_ref, (0.5 * self.skin) ** 2)
         ):
-            return self.pairs, False
+            dmax = _max_displacement(x, self._x_ref, conn, active, self._active_ref,
+                                     self._live, (0.5 * self.built_skin) ** 2)
+            if dmax >= 0.0:
+                self.max_displacement = float(dmax)
+                return self.pairs, False
 
+        self.skin = _check_number(
+            "skin", self.skin, minimum=0.0, strict=True, allowed="a finite number > 0 (µm)"
+        )
         extra = self.cutoff + self.skin
         h = self.cell_size
         if h is None:
@@ -469,13 +525,27 @@ class NeighbourList:
             while cap < n:
                 cap *= 2
             self._buf = np.empty((cap, 2), dtype=np.int64)
+            self._gaps = np.empty(cap)
             self.n_grows += 1
         # keep only the pairs whose true capsule gap is within reach before the next
         # rebuild (about a third of the box-overlap candidates): less work every step
-        n = _prune_by_distance(x, conn, radius, self._buf, int(n), extra)
+        if self._gaps.shape[0] < self._buf.shape[0]:
+            self._gaps = np.empty(self._buf.shape[0])
+        n = _prune_by_distance(x, conn, radius, self._buf, int(n), extra, self._gaps)
+        # sorted by (i, j): the contact history (keyed i·E + j) then comes out sorted
+        # from the force kernel, with no sort per step
+        if n > 1:
+            head = self._buf[:n]
+            order = np.argsort(head[:, 0] * n_el + head[:, 1], kind="stable")
+            head[:] = head[order]
+            self._gaps[:n] = self._gaps[:n][order]
         self.n_pairs = int(n)
+        self.max_displacement = 0.0
+        self.built_skin = self.skin
         self.n_builds += 1
         self._x_ref = x.copy()
         self._active_ref = active.copy()
+        self._live = np.zeros(x.shape[0], dtype=np.bool_)
+        _live_nodes(conn, active, self._live)
         self._conn_shape = conn.shape
         return self.pairs, True
