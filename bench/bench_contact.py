@@ -16,11 +16,11 @@ Per step it times, best of ``--reps``:
     ``BeamContact.compute`` (check + kernel + history sort);
 (c) the beam element kernel (``BeamForces.compute``);
 (d) ``Simulation.step`` over a short run with contact on and off, and the slowdown;
-(e) the contact cost per step averaged over a run in which the mat is stretched in x
-    (an affine motion whose edge moves at ``v``, the rest proportionally, as in the
-    tensile test), rebuilds and the automatic skin included: at the paper's frame speed
-    (10 µm/µs, the regime before fibres break) and at 150 µm/µs (the speed of broken
-    fibre ends snapping back, measured in the paper's case 2).
+(e) the contact cost per step over a run in which the mat is still, or stretched in x
+    (an affine motion whose edge moves at the paper's frame speed, 10 µm/µs, the rest
+    proportionally, as in the tensile test before fibres break), or stretched with 2 %
+    of its fibres flying off at 150 µm/µs (the speed of broken fibre ends snapping back
+    measured in the paper's case 2) — rebuilds and the automatic skin included.
 
 Run: ``python bench/bench_contact.py [--sizes 10000 100000] [--steps 200]``.
 """
@@ -83,33 +83,57 @@ def _best(fn, reps: int) -> float:
     return best
 
 
-MOVING_SPEEDS = (10.0, 150.0)  # µm/µs: the paper's frame speed; broken ends snapping back
+def moving_cost(model: Model, v: float, steps: int, flail: float = 0.0,
+                v_flail: float = 150.0) -> dict:
+    """Contact cost per step (rebuilds included) while the mat is stretched in x with
+    its edge moving at ``v`` µm/µs (see the module docstring), and the beam kernel's,
+    timed alternately at every step so that a shared machine's noise hits both alike.
 
-
-def moving_cost(model: Model, v: float, steps: int) -> dict:
-    """Mean ``BeamContact.compute`` time per step (rebuilds included) while the mat is
-    stretched in x with its edge moving at ``v`` µm/µs (see the module docstring)."""
+    Contact per step = median over the steps without a rebuild + the mean extra time
+    of the rebuild steps × rebuilds per step (medians resist the outliers of a shared
+    VM); beam kernel = median."""
     bc = BeamContact()
     sim = Simulation(model, CentralDifference(), contact=[bc], failure=False,
                      history_every=10**9)
     s = sim.state
     bc.compute(sim)  # set up and build the first list
     x0 = s.x.copy()
-    u = (x0[:, 0] - x0[:, 0].min()) / np.ptp(x0[:, 0])
-    b0 = bc.nlist.n_builds
-    total = 0.0
+    u = np.zeros_like(x0)
+    u[:, 0] = v * (x0[:, 0] - x0[:, 0].min()) / np.ptp(x0[:, 0])
+    if flail > 0.0:
+        # a fraction of the fibres fly off at v_flail, each in its own direction
+        rng = np.random.default_rng(1)
+        for f in rng.choice(model.n_fibres, max(1, int(flail * model.n_fibres)),
+                            replace=False):
+            d = rng.normal(size=3)
+            u[model.fibre_nodes[f]:model.fibre_nodes[f + 1]] += v_flail * d / np.linalg.norm(d)
+    t_con = np.empty(steps)
+    t_beam = np.empty(steps)
+    rebuilt = np.zeros(steps, dtype=bool)
     pairs = 0
-    for k in range(1, steps + 1):
-        s.x[:, 0] = x0[:, 0] + k * v * sim.dt * u
-        s.step = k
+    for k in range(steps):
+        s.x[:] = x0 + (k + 1) * sim.dt * u
+        s.step = k + 1
         s.f_con[:] = 0.0
+        b0 = bc.nlist.n_builds
         t0 = time.perf_counter()
         bc.compute(sim)
-        total += time.perf_counter() - t0
+        t_con[k] = time.perf_counter() - t0
+        rebuilt[k] = bc.nlist.n_builds > b0
+        t0 = time.perf_counter()
+        sim.beams.compute(s.x, s.R, s.es, s.f_int)
+        t_beam[k] = time.perf_counter() - t0
         pairs += bc.nlist.n_pairs
-    builds = bc.nlist.n_builds - b0
-    return {"per_step": total / steps, "builds": builds, "skin": bc.nlist.skin,
-            "pairs": pairs / steps, "dt": sim.dt}
+    base = float(np.median(t_con[~rebuilt])) if (~rebuilt).any() else 0.0
+    extra = float(np.mean(t_con[rebuilt]) - base) if rebuilt.any() else 0.0
+    builds = int(rebuilt.sum())
+    return {"per_step": base + extra * builds / steps, "builds": builds,
+            "skin": bc.nlist.skin, "pairs": pairs / steps, "dt": sim.dt,
+            "beam": float(np.median(t_beam))}
+
+
+#: (label, edge speed µm/µs, fraction of fibres flying at 150 µm/µs)
+MOVING = (("still", 0.0, 0.0), ("tensile", 10.0, 0.0), ("after breaks", 10.0, 0.02))
 
 
 def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
@@ -150,7 +174,8 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
                             bc.tangential_ratio, bc.damping_ratio, fr.fs, fr.fd, fr.dc,
                             MODE_FRICTIONAL, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
                             bc.new_springs, bc.info, bc._hit, bc._work, gap_all,
-                            0.0, f_con)
+                            np.inf, np.full(s.x.shape[0], np.inf),
+                            numba.get_num_threads(), f_con)
 
     t_kernel = _best(kernel, max(reps, 10))
 
@@ -180,7 +205,7 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
     t0 = time.perf_counter()
     sim_off.run(n_steps=steps)
     t_off = (time.perf_counter() - t0) / steps
-    moving = {v: moving_cost(model, v, steps) for v in MOVING_SPEEDS}
+    moving = {lab: moving_cost(model, v, steps, fl) for lab, v, fl in MOVING}
     return {"E": E, "fibres": model.n_fibres, "pairs": n_pairs, "contacts": n_contacts,
             "moving": moving,
             "build": t_build, "check": t_check, "kernel": t_kernel, "compute": t_compute,
@@ -244,31 +269,34 @@ def main(argv=None) -> None:
           "max penetration seen in the runs: "
           + ", ".join(f"{r['max_pen']:.2%} of r_i + r_j" for r in rows) + ".")
     print()
-    print(f"(e) Mat stretched in x for {a.steps} steps, edge speed v; automatic skin; contact "
-          "per step = mean BeamContact.compute, rebuilds included:")
+    print(f"(e) Mat still, or stretched in x for {a.steps} steps (edge at 10 µm/µs), or "
+          "stretched with 2 % of its fibres flying off at 150 µm/µs (after breaks); automatic "
+          "skin; contact per step = median BeamContact.compute + rebuilds amortized; beam "
+          "kernel = median, timed alternately:")
     print()
-    head = ["elements", "v µm/µs", "edge motion per step µm", "steps per rebuild",
+    head = ["elements", "motion", "edge motion per step µm", "steps per rebuild",
             "final skin µm", "mean cand. pairs", "contact per step ms", "beam kernel ms",
             "contact / beam kernel"]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in rows:
-        for v, mv in r["moving"].items():
+        for lab, v, _ in MOVING:
+            mv = r["moving"][lab]
             spr = f"{a.steps / mv['builds']:.0f}" if mv["builds"] else f"> {a.steps}"
-            cells = [f"{r['E']}", f"{v:g}", f"{v * mv['dt']:.2g}", spr, f"{mv['skin']:.3g}",
+            cells = [f"{r['E']}", lab, f"{v * mv['dt']:.2g}", spr, f"{mv['skin']:.3g}",
                      f"{mv['pairs']:.0f}", f"{1e3 * mv['per_step']:.3f}",
-                     f"{1e3 * r['beam']:.3f}", f"{mv['per_step'] / r['beam']:.2f}"]
+                     f"{1e3 * mv['beam']:.3f}", f"{mv['per_step'] / mv['beam']:.2f}"]
             print("| " + " | ".join(cells) + " |")
     print()
     met_static = all(r["compute"] + r["build"] * r["builds"] / r["steps"] < r["beam"]
                      for r in rows)
-    met_moving = {v: all(r["moving"][v]["per_step"] < r["beam"] for r in rows)
-                  for v in MOVING_SPEEDS}
+    met_moving = {lab: all(r["moving"][lab]["per_step"] < r["moving"][lab]["beam"]
+                           for r in rows) for lab, _, _ in MOVING}
     print(f"Issue 3 target 'contact costs less per step than the element forces' "
           f"(threads: {numba.get_num_threads()}; elastic beam kernel): static mat "
           f"{'met' if met_static else 'NOT met'}; "
-          + "; ".join(f"stretched at {v:g} µm/µs {'met' if ok else 'NOT met'}"
-                      for v, ok in met_moving.items()) + ".")
+          + "; ".join(f"(e) {lab} {'met' if ok else 'NOT met'}"
+                      for lab, ok in met_moving.items()) + ".")
 
 
 if __name__ == "__main__":

@@ -272,7 +272,7 @@ def test_case_list_is_consistent():
 
 
 # ------------------------------------------------------------ the skin is performance only
-def _sliding_crossings(skin):
+def _sliding_crossings(skin, partial=True):
     """A fibre dragged fast (5 µm/µs) across two clamped fibres it presses on: contacts
     start, slide, change elements and end; the neighbour list is rebuilt often."""
     from fibredyn.bc import Fixed, NodalMotion, PointLoad
@@ -294,6 +294,8 @@ def _sliding_crossings(skin):
     press = PointLoad(dragged, 1, -0.002, name="press")
     sim = Simulation(m, CentralDifference(damping=0.05), contact=[bc], constraints=cons,
                      loads=[press], failure=False)
+    sim.run(n_steps=1)
+    bc.nlist.partial_updates = partial
     n_contacts = []
     for _ in range(30):
         sim.run(n_steps=100)
@@ -302,17 +304,67 @@ def _sliding_crossings(skin):
 
 
 def test_skin_never_changes_the_contact_forces():
-    """The skin (fixed small, fixed large, automatic) changes which pairs are tested,
-    not which are in contact: the trajectories are the same to round-off."""
+    """The skin (fixed small, fixed large, automatic) and partial list updates change
+    which pairs are tested, not which are in contact: the same trajectories to
+    round-off."""
     runs = {k: _sliding_crossings(k) for k in (0.05, None, 1.5)}
+    runs["full rebuilds"] = _sliding_crossings(0.05, partial=False)
     ref, bc_ref, nc = runs[0.05]
     assert max(nc) >= 2 and ref.state.energy["friction_work"] > 0
-    assert bc_ref.nlist.n_builds > 20  # fast motion: many rebuilds of the small skin
-    assert runs[None][1].nlist.n_builds < bc_ref.nlist.n_builds
-    assert runs[None][1].nlist.skin > 0.15  # the automatic skin grew
+    nl = bc_ref.nlist
+    assert nl.n_partial > 20 and nl.n_builds < nl.n_partial  # fast motion: many updates
+    full = runs["full rebuilds"][1].nlist
+    assert full.n_partial == 0 and full.n_builds > 20
     for sim, bc, nc_k in runs.values():
         assert nc_k == nc
         assert bc.nlist.n_builds >= 1
         np.testing.assert_allclose(sim.state.x, ref.state.x, rtol=0, atol=1e-12)
         np.testing.assert_allclose(sim.state.energy["friction_work"],
                                    ref.state.energy["friction_work"], rtol=1e-9)
+
+
+def _small_mat():
+    from fibredyn.materials import pan_table1
+
+    m = Model()
+    mat = pan_table1()
+    for k in range(8):
+        m.add_fibre(np.array([[0.0, 0.0, 1.0 + 1.5 * k], [14.0, 0.0, 1.3 + 1.5 * k]]), 0.6,
+                    mat, element_length=1.0)
+        m.add_fibre(np.array([[1.0 + 1.5 * k, 0.59, 0.0], [1.2 + 1.5 * k, 0.59, 14.0]]), 0.6,
+                    mat, element_length=1.0)
+    return m
+
+
+def test_contact_result_does_not_depend_on_thread_count():
+    """Chunked parallel passes with sums in chunk order and a scatter by node ranges:
+    the same bits on 1 and 2 threads."""
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 Numba threads")
+    out = []
+    for th in (1, 2):
+        numba.set_num_threads(th)
+        try:
+            bc = BeamContact()
+            from fibredyn.bc import Fixed, PointLoad
+
+            m = _small_mat()
+            fn = m.fibre_nodes
+            bottom = np.concatenate([np.arange(fn[f], fn[f + 1]) for f in range(0, 16, 2)])
+            top = np.concatenate([np.arange(fn[f], fn[f + 1]) for f in range(1, 16, 2)])
+            sim = Simulation(m, CentralDifference(damping=0.1), contact=[bc], failure=False,
+                             constraints=[Fixed(bottom)],
+                             loads=[PointLoad(top, 1, -0.0005, name="press")])
+            n_max = 0
+            for _ in range(30):
+                sim.run(n_steps=10)
+                n_max = max(n_max, bc.n_active)
+            out.append((sim.state.x.copy(), dict(sim.state.energy), n_max))
+        finally:
+            numba.set_num_threads(1)
+    (x1, e1, n1), (x2, e2, n2) = out
+    assert n1 == n2 and n1 >= 32
+    assert np.array_equal(x1, x2)
+    assert e1 == e2

@@ -529,7 +529,7 @@ def test_neighbour_list_growth_and_rebuilds():
 def test_skin_changes_take_effect_at_the_next_build():
     net = fibre_network(20, 30, box=20.0, height=4.0, seed=3)
     x = net[0]
-    nl = NeighbourList(skin=0.2)
+    nl = NeighbourList(skin=0.2, partial_updates=False)
     nl.update(*net)
     nl.skin = 2.0  # a larger skin must not stretch the validity of the current list
     x1 = x.copy()
@@ -581,3 +581,48 @@ def test_neighbour_list_shape_checks():
         nl.update(*bad)
     with pytest.raises(ValueError, match="x must"):
         nl.update(net[0][:, :2], *net[1:])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_partial_updates_keep_the_verlet_invariant(seed):
+    """Most fibres drift slowly, a few fly fast (like broken ends snapping back) and one
+    element erodes: partial updates keep every pair whose gap at the reference
+    positions is within the skin listed (with a gap no larger than the true one), so
+    every touching pair is listed at every step; full rebuilds stay rare."""
+    net = fibre_network(30, 20, box=14.0, height=2.0, seed=seed)
+    x0, conn, radius, active, fibre, arc0, arc1 = net
+    active = active.copy()
+    skin = 0.3
+    nl = NeighbourList(skin=skin)
+    nl.update(*net)
+    rng = np.random.default_rng(seed)
+    n_f = int(fibre.max()) + 1
+    vel = rng.normal(scale=0.0005, size=(n_f, 3))
+    fast = rng.choice(n_f, 3, replace=False)
+    vel[fast] = rng.normal(scale=0.08, size=(3, 3))
+    node_fibre = np.empty(x0.shape[0], np.int64)
+    node_fibre[conn[:, 0]] = fibre
+    node_fibre[conn[:, 1]] = fibre
+    x = x0.copy()
+    for step in range(120):
+        x = x + vel[node_fibre]
+        if step == 40:
+            active[int(nl.pairs[0, 0])] = False
+        pairs, _ = nl.update(x, conn, radius, active, fibre, arc0, arc1)
+        listed = _as_set(pairs)
+        touching = set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1, 1.5, 0.0))
+        assert touching <= listed, f"step {step}: contacts missing from the list"
+        if step % 10 == 0:
+            xr = nl._x_ref
+            need = set(_all_gaps_below(xr, conn, radius, active, fibre, arc0, arc1, 1.5,
+                                       skin - 1e-9))
+            assert need <= listed, f"step {step}: invariant broken"
+            keys = pairs[:, 0] * conn.shape[0] + pairs[:, 1]
+            assert np.all(np.diff(keys) > 0)
+            for (i, j), g in zip(pairs, nl.gaps, strict=True):
+                if active[i] and active[j]:
+                    _, _, d2 = segment_closest_points(xr[conn[i, 0]], xr[conn[i, 1]],
+                                                      xr[conn[j, 0]], xr[conn[j, 1]])
+                    assert g <= np.sqrt(d2) - radius[i] - radius[j] + 1e-9
+    assert nl.n_partial >= 20
+    assert nl.n_builds <= 3

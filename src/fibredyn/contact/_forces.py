@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .narrowphase import closest_of_nodes
+from .narrowphase import closest_of_nodes, edge_vectors
 
 MODE_FRICTIONAL = 0
 MODE_FRICTIONLESS = 1
@@ -73,29 +73,26 @@ def _advance(keys, n, cur, cur_key, key):
 
 
 @njit(cache=True, inline="always")
-def _parallel_weight(p0, p1, q0, q1, n):
-    """1 for crossing segments; for segments within 10° of parallel, the fraction of
-    the shorter one covered by the overlap of their projections (smoothly blended), so
-    a line contact gets the same total stiffness however the nodes of the two fibres
-    are staggered."""
-    d1x = p1[0] - p0[0]
-    d1y = p1[1] - p0[1]
-    d1z = p1[2] - p0[2]
-    d2x = q1[0] - q0[0]
-    d2y = q1[1] - q0[1]
-    d2z = q1[2] - q0[2]
+def _parallel_weight(x, a, b, c, d, n):
+    """1 for crossing segments (x[a], x[b]) and (x[c], x[d]); for segments within 10° of
+    parallel, the fraction of the shorter one covered by the overlap of their
+    projections (smoothly blended), so a line contact gets the same total stiffness
+    however the nodes of the two fibres are staggered."""
+    d1x, d1y, d1z, d2x, d2y, d2z = edge_vectors(x, a, b, c, d)
     l1 = d1x * d1x + d1y * d1y + d1z * d1z
     l2 = d2x * d2x + d2y * d2y + d2z * d2z
     if l1 <= 0.0 or l2 <= 0.0:
         return 1.0
-    c = abs(d1x * d2x + d1y * d2y + d1z * d2z) / np.sqrt(l1 * l2)
+    dot = d1x * d2x + d1y * d2y + d1z * d2z
     c0 = 0.984807753012208  # cos 10°
-    if c <= c0:
+    # |cos| <= cos 10° without a square root or division
+    if dot * dot <= c0 * c0 * l1 * l2:
         return 1.0
-    blend = (c - c0) / (1.0 - c0)
+    cs = abs(dot) / np.sqrt(l1 * l2)
+    blend = (cs - c0) / (1.0 - c0)
     # overlap of q's projection on p, as a fraction of the shorter segment
-    ta = ((q0[0] - p0[0]) * d1x + (q0[1] - p0[1]) * d1y + (q0[2] - p0[2]) * d1z) / l1
-    tb = ((q1[0] - p0[0]) * d1x + (q1[1] - p0[1]) * d1y + (q1[2] - p0[2]) * d1z) / l1
+    ta = ((x[c, 0] - x[a, 0]) * d1x + (x[c, 1] - x[a, 1]) * d1y + (x[c, 2] - x[a, 2]) * d1z) / l1
+    tb = ((x[d, 0] - x[a, 0]) * d1x + (x[d, 1] - x[a, 1]) * d1y + (x[d, 2] - x[a, 2]) * d1z) / l1
     lo = max(0.0, min(ta, tb))
     hi = min(1.0, max(ta, tb))
     ov = max(0.0, hi - lo) * np.sqrt(l1)
@@ -107,25 +104,34 @@ def _parallel_weight(p0, p1, q0, q1, n):
 
 
 @njit(cache=True, inline="always")
-def _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp):
+def _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp, lo, hi):
     """Force ``fn·n − sp`` on element (a, b) at parameter s and the opposite on (c, d)
     at t, split linearly, with the moments ``r (n × sp)`` of the tangential part acting
-    at the fibre surfaces."""
+    at the fibre surfaces — added to the nodes ``lo <= node < hi`` only (the nodes of
+    a distinct pair are distinct, so every node gets the same sums whatever the
+    range)."""
     mx = n[1] * sp[2] - n[2] * sp[1]
     my = n[2] * sp[0] - n[0] * sp[2]
     mz = n[0] * sp[1] - n[1] * sp[0]
+    ina = lo <= a < hi
+    inb = lo <= b < hi
+    inc = lo <= c < hi
+    ind = lo <= d < hi
     for q in range(3):
         fq = fn * n[q] - sp[q]
-        f_con[a, q] += (1.0 - s) * fq
-        f_con[b, q] += s * fq
-        f_con[c, q] -= (1.0 - t) * fq
-        f_con[d, q] -= t * fq
-    for q in range(3):
         mq = mx if q == 0 else (my if q == 1 else mz)
-        f_con[a, 3 + q] += (1.0 - s) * ri * mq
-        f_con[b, 3 + q] += s * ri * mq
-        f_con[c, 3 + q] += (1.0 - t) * rj * mq
-        f_con[d, 3 + q] += t * rj * mq
+        if ina:
+            f_con[a, q] += (1.0 - s) * fq
+            f_con[a, 3 + q] += (1.0 - s) * ri * mq
+        if inb:
+            f_con[b, q] += s * fq
+            f_con[b, 3 + q] += s * ri * mq
+        if inc:
+            f_con[c, q] -= (1.0 - t) * fq
+            f_con[c, 3 + q] += (1.0 - t) * rj * mq
+        if ind:
+            f_con[d, q] -= t * fq
+            f_con[d, 3 + q] += t * rj * mq
 
 
 @njit(cache=True)
@@ -191,7 +197,8 @@ def bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspr
             sp[q] += kt * dt * (vt[q] - vn * n[q])
             bspring[k, q] = sp[q]
         stored += 0.5 * (sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2) / kt
-        _distribute(f_con, a, b, c, d, s, t, radius[i], radius[j], fn, n, sp)
+        _distribute(f_con, a, b, c, d, s, t, radius[i], radius[j], fn, n, sp, 0,
+                    f_con.shape[0])
     return stored
 
 
@@ -258,16 +265,12 @@ def _pair_contact(k, x, v, w, conn, radius, active, fibre, m_el, pairs, dt, k_sc
         pi[q] = (1.0 - s) * x[a, q] + s * x[b, q]
         pj[q] = (1.0 - t) * x[c, q] + t * x[d, q]
     if dist > 1e-12 * rr:
+        inv = 1.0 / dist
         for q in range(3):
-            n[q] = (pi[q] - pj[q]) / dist
+            n[q] = (pi[q] - pj[q]) * inv
     else:
         # coincident axes: push along the direction perpendicular to both
-        e1x = x[b, 0] - x[a, 0]
-        e1y = x[b, 1] - x[a, 1]
-        e1z = x[b, 2] - x[a, 2]
-        e2x = x[d, 0] - x[c, 0]
-        e2y = x[d, 1] - x[c, 1]
-        e2z = x[d, 2] - x[c, 2]
+        e1x, e1y, e1z, e2x, e2y, e2z = edge_vectors(x, a, b, c, d)
         n[0] = e1y * e2z - e1z * e2y
         n[1] = e1z * e2x - e1x * e2z
         n[2] = e1x * e2y - e1y * e2x
@@ -288,7 +291,7 @@ def _pair_contact(k, x, v, w, conn, radius, active, fibre, m_el, pairs, dt, k_sc
     # near-parallel pairs side by side share a line contact: weight each pair by the
     # length over which the segments overlap, blended into point contact between
     # 0° and 10° (end-to-end contact along the axis keeps its full weight)
-    wpar = _parallel_weight(x[a], x[b], x[c], x[d], n)
+    wpar = _parallel_weight(x, a, b, c, d, n)
     mi = m_el[i]
     mj = m_el[j]
     kn = wpar * k_scale * mi * mj / ((mi + mj) * dt * dt)
@@ -387,7 +390,7 @@ def beam_contact_forces(
     x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
     k_scale, kt_ratio, damp_ratio, fs, fd, dc, mode,
     prev_keys, prev_spring, n_prev, new_keys, new_spring, info, hit, work, gap0, reach,
-    f_con,
+    disp2, n_threads, f_con,
 ):
     """Add contact forces of the candidate pairs into ``f_con`` (N, 6).
 
@@ -400,7 +403,12 @@ def beam_contact_forces(
     gap0 (P,) : capsule gaps of the candidates when the list was built (µm); reach :
     twice the largest node displacement since then (µm). A candidate with
     ``gap0 > reach`` cannot touch (its gap shrank by at most ``reach``) and is skipped
-    exactly; pass ``gap0 = −inf`` to test every candidate.
+    exactly; pass ``gap0 = −inf`` to test every candidate. disp2 (N,) : squared node
+    displacements since the build (µm²): a candidate is also skipped when
+    ``gap0² > 4 max(δ²)`` over its four nodes (its gap shrank by at most δ_i + δ_j ≤
+    2 max δ). n_threads : the number of
+    node ranges of the scatter (``numba.get_num_threads()``; any value gives the same
+    result).
 
     Three passes over fixed chunks of the candidates: (1) in parallel, every candidate
     is tested and, in contact, its forces and friction update computed (reading shared
@@ -417,9 +425,10 @@ def beam_contact_forces(
     n_el = conn.shape[0]
     n_chunks = min(max(1, n_pairs // 512), 256)
     c_hits = np.zeros(n_chunks + 1, dtype=np.int64)
-    c_sum = np.zeros((n_chunks, 2))
-    c_pen = np.zeros((n_chunks, 2))
+    c_sum = np.zeros((n_chunks, 4))
     c_at = np.full((n_chunks, 2), -1, dtype=np.int64)
+    slot = np.empty(n_pairs, dtype=np.int64)  # contact m is candidate slot[m]
+    # pass 1: test and compute every candidate (rows of work), count per chunk
     for ch in prange(n_chunks):
         lo = (n_pairs * ch) // n_chunks
         hi = (n_pairs * (ch + 1)) // n_chunks
@@ -432,55 +441,73 @@ def beam_contact_forces(
         cur = -1
         cur_key = -1
         nh = 0
-        st = 0.0
-        di = 0.0
         for k in range(lo, hi):
-            if gap0[k] > reach:
+            g = gap0[k]
+            if g > reach:
                 hit[k] = 0
                 continue
+            if g > 0.0:
+                i = pairs[k, 0]
+                j = pairs[k, 1]
+                dm = max(max(disp2[conn[i, 0]], disp2[conn[i, 1]]),
+                         max(disp2[conn[j, 0]], disp2[conn[j, 1]]))
+                if g * g > 4.0 * dm * (1.0 + 1e-9) + 1e-24:
+                    hit[k] = 0
+                    continue
             h, cur, cur_key = _pair_contact(
                 k, x, v, w, conn, radius, active, fibre, m_el, pairs, dt, k_scale, kt_ratio,
                 damp_ratio, fs, fd, dc, mode, prev_keys, prev_spring, n_prev, cur, cur_key,
                 work, n, pi, pj, vrel, sp, vt)
             hit[k] = h
-            if h:
-                st += work[k, _W_STORED]
-                di += work[k, _W_DISSIP]
-                pen = work[k, _W_PEN]
-                if pen > c_pen[ch, 0]:
-                    c_pen[ch, 0] = pen
-                    c_at[ch, 0] = k
-                rel = pen / (radius[pairs[k, 0]] + radius[pairs[k, 1]])
-                if rel > c_pen[ch, 1]:
-                    c_pen[ch, 1] = rel
-                    c_at[ch, 1] = nh  # within the chunk; shifted by the offset below
-                nh += 1
+            nh += h
         c_hits[ch + 1] = nh
-        c_sum[ch, 0] = st
-        c_sum[ch, 1] = di
     for ch in range(n_chunks):
         c_hits[ch + 1] += c_hits[ch]
+    # pass 2: compact the contacts of each chunk to their places; chunk sums and maxima
     for ch in prange(n_chunks):
         lo = (n_pairs * ch) // n_chunks
         hi = (n_pairs * (ch + 1)) // n_chunks
         m = c_hits[ch]
+        st = 0.0
+        di = 0.0
+        pmax = 0.0
+        rmax = 0.0
+        kmax = -1
+        mmax = -1
         for k in range(lo, hi):
             if not hit[k]:
                 continue
             i = pairs[k, 0]
             j = pairs[k, 1]
+            pen = work[k, _W_PEN]
+            st += work[k, _W_STORED]
+            di += work[k, _W_DISSIP]
+            if pen > pmax:
+                pmax = pen
+                kmax = k
+            rel = pen / (radius[i] + radius[j])
+            if rel > rmax:
+                rmax = rel
+                mmax = m
             new_keys[m] = i * n_el + j
+            slot[m] = k
             for q in range(3):
                 new_spring[m, q] = work[k, _W_SP + q]
             info[m, 0] = i
             info[m, 1] = j
             info[m, 2] = work[k, _W_S]
             info[m, 3] = work[k, _W_T]
-            info[m, 4] = -work[k, _W_PEN]
+            info[m, 4] = -pen
             info[m, 5] = work[k, _W_FN]
             info[m, 6] = work[k, _W_FT]
             info[m, 7] = work[k, _W_MU]
             m += 1
+        c_sum[ch, 0] = st
+        c_sum[ch, 1] = di
+        c_sum[ch, 2] = pmax
+        c_sum[ch, 3] = rmax
+        c_at[ch, 0] = kmax
+        c_at[ch, 1] = mmax
     stored = 0.0
     dissip = 0.0
     max_pen = 0.0
@@ -490,38 +517,49 @@ def beam_contact_forces(
     for ch in range(n_chunks):
         stored += c_sum[ch, 0]
         dissip += c_sum[ch, 1]
-        if c_pen[ch, 0] > max_pen:
-            max_pen = c_pen[ch, 0]
+        if c_sum[ch, 2] > max_pen:
+            max_pen = c_sum[ch, 2]
             worst = c_at[ch, 0]
-        if c_pen[ch, 1] > max_rel:
-            max_rel = c_pen[ch, 1]
-            worst_rel = c_hits[ch] + c_at[ch, 1]
-    keys_sorted = _scatter_contacts(conn, radius, pairs, n_pairs, hit, work, new_keys, f_con)
-    return c_hits[n_chunks], stored, dissip, max_pen, worst, max_rel, worst_rel, keys_sorted
-
-
-@njit(cache=True)
-def _scatter_contacts(conn, radius, pairs, n_pairs, hit, work, new_keys, f_con):
-    """Pass 3 of :func:`beam_contact_forces`: add the contact forces to the nodes
-    (serial: contacts share nodes). Returns whether the new keys are sorted."""
-    n = np.empty(3)
-    sp = np.empty(3)
-    m = 0
+        if c_sum[ch, 3] > max_rel:
+            max_rel = c_sum[ch, 3]
+            worst_rel = c_at[ch, 1]
+    n_act = c_hits[n_chunks]
+    _scatter_contacts(conn, radius, pairs, slot, n_act, work, max(1, n_threads), f_con)
     keys_sorted = True
-    for k in range(n_pairs):
-        if not hit[k]:
-            continue
-        i = pairs[k, 0]
-        j = pairs[k, 1]
-        for q in range(3):
-            n[q] = work[k, _W_N + q]
-            sp[q] = work[k, _W_SP + q]
-        _distribute(f_con, conn[i, 0], conn[i, 1], conn[j, 0], conn[j, 1], work[k, _W_S],
-                    work[k, _W_T], radius[i], radius[j], work[k, _W_FN], n, sp)
-        if m > 0 and new_keys[m] < new_keys[m - 1]:
+    for m in range(1, n_act):
+        if new_keys[m] < new_keys[m - 1]:
             keys_sorted = False
-        m += 1
-    return keys_sorted
+            break
+    return n_act, stored, dissip, max_pen, worst, max_rel, worst_rel, keys_sorted
+
+
+@njit(cache=True, parallel=True)
+def _scatter_contacts(conn, radius, pairs, slot, n_act, work, n_ranges, f_con):
+    """Pass 3 of :func:`beam_contact_forces`: add the contact forces to the nodes. The
+    nodes are split into ranges, one per thread; every range goes through all contacts
+    in order and adds only to its own nodes, so each node's sum is formed in the same
+    order as by one thread (bit-identical results for any thread count)."""
+    n_nodes = f_con.shape[0]
+    for r in prange(n_ranges):
+        lo = (n_nodes * r) // n_ranges
+        hi = (n_nodes * (r + 1)) // n_ranges
+        n = np.empty(3)
+        sp = np.empty(3)
+        for m in range(n_act):
+            k = slot[m]
+            i = pairs[k, 0]
+            j = pairs[k, 1]
+            a = conn[i, 0]
+            b = conn[i, 1]
+            c = conn[j, 0]
+            d = conn[j, 1]
+            if not (lo <= a < hi or lo <= b < hi or lo <= c < hi or lo <= d < hi):
+                continue
+            for q in range(3):
+                n[q] = work[k, _W_N + q]
+                sp[q] = work[k, _W_SP + q]
+            _distribute(f_con, a, b, c, d, work[k, _W_S], work[k, _W_T], radius[i],
+                        radius[j], work[k, _W_FN], n, sp, lo, hi)
 
 
 @njit(cache=True, inline="always")

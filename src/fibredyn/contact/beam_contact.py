@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ._forces import (
@@ -26,8 +27,9 @@ from .broadphase import NeighbourList, _live_nodes
 PENALTY_BASE = 0.5
 
 #: cost of a neighbour-list rebuild per active element over the per-step cost of one
-#: candidate pair that is not in contact (measured by bench/bench_contact.py: 1.1 µs
-#: against 18 ns on one core); the automatic skin balances the two
+#: candidate pair that is not in contact (measured with bench/bench_contact.py's mats:
+#: about 1 µs against 18 ns on one core, 0.55 µs against 9 ns on two); the automatic
+#: skin balances the two
 REBUILD_COST_RATIO = 60.0
 #: range of the automatic skin, in units of the smallest fibre radius
 AUTO_SKIN_RANGE = (0.5, 10.0)
@@ -174,10 +176,11 @@ class BeamContact:
             self._setup(sim)
         s = sim.state
         active = s.es["active"]
-        pairs, rebuilt = self.nlist.update(s.x, self.conn, self.radius, active, self.fibre,
-                                           self.arc0, self.arc1)
+        builds = self.nlist.n_builds
+        pairs, _ = self.nlist.update(s.x, self.conn, self.radius, active, self.fibre,
+                                     self.arc0, self.arc1)
         n_pairs = pairs.shape[0]
-        if rebuilt:
+        if self.nlist.n_builds > builds:  # a full rebuild (not a partial update)
             if self.skin is None and self._last_build_step >= 0:
                 self._adapt_skin(s.step - self._last_build_step, int(np.count_nonzero(active)),
                                  n_pairs)
@@ -190,7 +193,8 @@ class BeamContact:
             self.damping_ratio, fr.fs, fr.fd, fr.dc, MODES[self.mode],
             self.keys, self.springs, self.n_keys, self.new_keys, self.new_springs,
             self.info, self._hit, self._work, self.nlist.gaps,
-            2.0 * self.nlist.max_displacement * (1.0 + 1e-9) + 1e-12, s.f_con)
+            2.0 * self.nlist.max_displacement * (1.0 + 1e-9) + 1e-12,
+            self.nlist.node_displacement2, numba.get_num_threads(), s.f_con)
         # this step's history becomes the next step's (sorted by key for its lookups;
         # the neighbour list keeps its pairs sorted, so the keys come out sorted)
         self.keys, self.new_keys = self.new_keys, self.keys

@@ -30,30 +30,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .narrowphase import closest_of_nodes
 
 # --------------------------------------------------------------------------- kernels
-
-
-@njit(cache=True)
-def _prune_by_distance(x, conn, radius, pairs, n, extra, gaps):
-    """Compact ``pairs[:n]`` in place to those with capsule gap <= extra; return count.
-    ``gaps[:count]`` receives their capsule gaps (µm) at ``x``."""
-    m = 0
-    for k in range(n):
-        i = pairs[k, 0]
-        j = pairs[k, 1]
-        s, t, d2 = closest_of_nodes(x, conn[i, 0], conn[i, 1], conn[j, 0], conn[j, 1])
-        rr = radius[i] + radius[j]
-        lim = (rr + extra) * (1.0 + 1e-9)
-        if d2 <= lim * lim:
-            pairs[m, 0] = i
-            pairs[m, 1] = j
-            gaps[m] = np.sqrt(d2) - rr
-            m += 1
-    return m
 
 
 @njit(cache=True)
@@ -123,34 +104,14 @@ def _grid_dims(ext, h, max_cells):
 
 
 @njit(cache=True)
-def find_pairs(
-    x, conn, radius, active, fibre, arc0, arc1, cutoff_extra, exclusion_factor, cell_size, out_pairs
-):
-    """Candidate contact pairs by a cell list (see the module docstring for the criterion).
+def _bin_elements(x, conn, radius, active, cutoff_extra, cell_size):
+    """The cell list shared by :func:`find_pairs` and :func:`find_close_pairs`.
 
-    Parameters
-    ----------
-    x, conn, radius, active, fibre, arc0, arc1
-        Shapes and units as in the module docstring.
-    cutoff_extra : float, µm
-        Separation of capsule AABBs (per axis) up to which a pair is a candidate (skin).
-    exclusion_factor : float
-        Same-fibre exclusion: arc gap ``< exclusion_factor * (r_i + r_j)`` is skipped.
-    cell_size : float, µm, > 0
-        Edge of the grid cells; enlarged internally (×1.25 steps) if the grid over the
-        bounding box of the active elements would exceed ``8 * n_active`` cells.
-    out_pairs : (P, 2) int64
-        Output buffer; pairs ``(i, j)`` with ``i < j`` are written in rows
-        ``0 .. min(n, P) - 1``.
-
-    Returns
-    -------
-    int
-        ``n``, the true number of candidate pairs. If ``n > P`` only the first ``P`` were
-        written: the caller must grow the buffer to at least ``n`` and call again.
-    """
+    Returns ``(n_active, lo, hi, c0, c1, start, items, nx, ny, nz, org, h)``: inflated
+    capsule AABBs (E, 3), per-element inclusive cell ranges (E, 3), the CSR cell →
+    element lists (elements ascending within each cell) of an ``nx × ny × nz`` grid,
+    its origin (3,) and cell edge h (µm)."""
     n_el = conn.shape[0]
-    cap = out_pairs.shape[0]
     if not (cell_size > 0.0) or not math.isfinite(cell_size):
         raise ValueError("find_pairs: cell_size must be finite and > 0")
     lo, hi = _capsule_aabbs(x, conn, radius, active, 0.5 * cutoff_extra)
@@ -170,16 +131,17 @@ def find_pairs(
                 org[k] = lo[e, k]
             if hi[e, k] > top[k]:
                 top[k] = hi[e, k]
+    c0 = np.zeros((n_el, 3), dtype=np.int64)
+    c1 = np.zeros((n_el, 3), dtype=np.int64)
     if n_act < 2:
-        return 0
+        return n_act, lo, hi, c0, c1, np.zeros(2, dtype=np.int64), \
+            np.zeros(0, dtype=np.int64), 1, 1, 1, np.zeros(3), 1.0
     ext = top - org
     nx, ny, nz, h = _grid_dims(ext, cell_size, 8.0 * n_act)
     n_cells = nx * ny * nz
     inv_h = 1.0 / h
 
     # cell index ranges per element (inclusive)
-    c0 = np.zeros((n_el, 3), dtype=np.int64)
-    c1 = np.zeros((n_el, 3), dtype=np.int64)
     dims = (nx, ny, nz)
     for e in range(n_el):
         if not active[e]:
@@ -213,7 +175,58 @@ def find_pairs(
                     c = (ix * ny + iy) * nz + iz
                     items[fill[c]] = e
                     fill[c] += 1
+    return n_act, lo, hi, c0, c1, start, items, nx, ny, nz, org, h
 
+
+@njit(cache=True, inline="always")
+def _owned_candidate(i, j, ix, iy, iz, c0, lo, hi, conn, radius, fibre, arc0, arc1,
+                     exclusion_factor):
+    """The pair (i, j) of cell (ix, iy, iz) is a candidate emitted from this cell: the
+    cell holds the min corner of their AABB intersection, the AABBs overlap and the
+    pair is not excluded by topology."""
+    if max(c0[i, 0], c0[j, 0]) != ix:
+        return False
+    if max(c0[i, 1], c0[j, 1]) != iy:
+        return False
+    if max(c0[i, 2], c0[j, 2]) != iz:
+        return False
+    if not _overlap(lo, hi, i, j):
+        return False
+    return not _excluded(i, j, conn, radius, fibre, arc0, arc1, exclusion_factor)
+
+
+@njit(cache=True)
+def find_pairs(
+    x, conn, radius, active, fibre, arc0, arc1, cutoff_extra, exclusion_factor, cell_size, out_pairs
+):
+    """Candidate contact pairs by a cell list (see the module docstring for the criterion).
+
+    Parameters
+    ----------
+    x, conn, radius, active, fibre, arc0, arc1
+        Shapes and units as in the module docstring.
+    cutoff_extra : float, µm
+        Separation of capsule AABBs (per axis) up to which a pair is a candidate (skin).
+    exclusion_factor : float
+        Same-fibre exclusion: arc gap ``< exclusion_factor * (r_i + r_j)`` is skipped.
+    cell_size : float, µm, > 0
+        Edge of the grid cells; enlarged internally (×1.25 steps) if the grid over the
+        bounding box of the active elements would exceed ``8 * n_active`` cells.
+    out_pairs : (P, 2) int64
+        Output buffer; pairs ``(i, j)`` with ``i < j`` are written in rows
+        ``0 .. min(n, P) - 1``.
+
+    Returns
+    -------
+    int
+        ``n``, the true number of candidate pairs. If ``n > P`` only the first ``P`` were
+        written: the caller must grow the buffer to at least ``n`` and call again.
+    """
+    cap = out_pairs.shape[0]
+    n_act, lo, hi, c0, c1, start, items, nx, ny, nz, _, _ = _bin_elements(
+        x, conn, radius, active, cutoff_extra, cell_size)
+    if n_act < 2:
+        return 0
     # pairs per cell, each emitted only from the cell holding its intersection's min corner
     n = 0
     for ix in range(nx):
@@ -226,21 +239,271 @@ def find_pairs(
                     i = items[u]
                     for v in range(u + 1, b1):
                         j = items[v]
-                        if max(c0[i, 0], c0[j, 0]) != ix:
-                            continue
-                        if max(c0[i, 1], c0[j, 1]) != iy:
-                            continue
-                        if max(c0[i, 2], c0[j, 2]) != iz:
-                            continue
-                        if not _overlap(lo, hi, i, j):
-                            continue
-                        if _excluded(i, j, conn, radius, fibre, arc0, arc1, exclusion_factor):
+                        if not _owned_candidate(i, j, ix, iy, iz, c0, lo, hi, conn, radius,
+                                                fibre, arc0, arc1, exclusion_factor):
                             continue
                         if n < cap:
                             out_pairs[n, 0] = i
                             out_pairs[n, 1] = j
                         n += 1
     return n
+
+
+#: fixed number of cell chunks of :func:`find_close_pairs` (the output order, and so
+#: every result downstream, does not depend on the thread count)
+CLOSE_PAIR_CHUNKS = 64
+
+
+@njit(cache=True)
+def find_close_pairs(
+    x, conn, radius, active, fibre, arc0, arc1, cutoff_extra, exclusion_factor, cell_size,
+    out_pairs, out_gaps,
+):
+    """The candidates of :func:`find_pairs` whose true capsule gap (segment distance
+    minus both radii) is ``<= cutoff_extra`` — the Verlet list — with their gaps (µm)
+    in ``out_gaps``; see :func:`close_pairs_binned`. Returns ``(n, need)``."""
+    n_act, lo, hi, c0, c1, start, items, nx, ny, nz, _, _ = _bin_elements(
+        x, conn, radius, active, cutoff_extra, cell_size)
+    if n_act < 2:
+        return 0, 0
+    return close_pairs_binned(x, conn, radius, fibre, arc0, arc1, cutoff_extra,
+                              exclusion_factor, lo, hi, c0, start, items, nx, ny, nz,
+                              out_pairs, out_gaps)
+
+
+@njit(cache=True, parallel=True)
+def close_pairs_binned(x, conn, radius, fibre, arc0, arc1, cutoff_extra, exclusion_factor,
+                       lo, hi, c0, start, items, nx, ny, nz, out_pairs, out_gaps):
+    """:func:`find_close_pairs` on the cell list of :func:`_bin_elements`, in parallel
+    over chunks of cells.
+
+    Each of the :data:`CLOSE_PAIR_CHUNKS` chunks writes into its own share of
+    ``out_pairs``/``out_gaps`` (P rows each); the shares are then packed in chunk order.
+    Returns ``(n, need)``: ``n`` pairs written in rows ``0 .. n − 1`` when ``need`` is
+    0; otherwise a chunk overflowed its share and the caller must call again with at
+    least ``need`` rows.
+    """
+    n_cells = nx * ny * nz
+    n_chunks = CLOSE_PAIR_CHUNKS
+    share = out_pairs.shape[0] // n_chunks
+    counts = np.zeros(n_chunks, dtype=np.int64)
+    for ch in prange(n_chunks):
+        c_lo = (n_cells * ch) // n_chunks
+        c_hi = (n_cells * (ch + 1)) // n_chunks
+        base = ch * share
+        m = 0
+        for c in range(c_lo, c_hi):
+            b0 = start[c]
+            b1 = start[c + 1]
+            if b1 - b0 < 2:
+                continue
+            iz = c % nz
+            iy = (c // nz) % ny
+            ix = c // (ny * nz)
+            for u in range(b0, b1 - 1):
+                i = items[u]
+                for v in range(u + 1, b1):
+                    j = items[v]
+                    if not _owned_candidate(i, j, ix, iy, iz, c0, lo, hi, conn, radius,
+                                            fibre, arc0, arc1, exclusion_factor):
+                        continue
+                    s_, t_, d2 = closest_of_nodes(x, conn[i, 0], conn[i, 1], conn[j, 0],
+                                                  conn[j, 1])
+                    rr = radius[i] + radius[j]
+                    lim = (rr + cutoff_extra) * (1.0 + 1e-9)
+                    if d2 > lim * lim:
+                        continue
+                    if m < share:
+                        out_pairs[base + m, 0] = i
+                        out_pairs[base + m, 1] = j
+                        out_gaps[base + m] = np.sqrt(d2) - rr
+                    m += 1
+        counts[ch] = m
+    worst = 0
+    for ch in range(n_chunks):
+        worst = max(worst, counts[ch])
+    if worst > share:
+        return 0, worst * n_chunks
+    n = 0
+    for ch in range(n_chunks):
+        base = ch * share
+        for m in range(counts[ch]):
+            out_pairs[n, 0] = out_pairs[base + m, 0]
+            out_pairs[n, 1] = out_pairs[base + m, 1]
+            out_gaps[n] = out_gaps[base + m]
+            n += 1
+    return n, 0
+
+
+@njit(cache=True, inline="always")
+def _box_candidate(e, f, r, ix, iy, iz, ce0, elo, ehi, oc0, olo, ohi, conn, radius, fibre,
+                   arc0, arc1, exclusion_factor):
+    """Element e (box elo/ehi, first cell ce0) against element f, whose first cell and
+    box are row r of oc0/olo/ohi: a candidate emitted from cell (ix, iy, iz) — the
+    cell of the boxes' min corner, so once — whose boxes overlap and that topology does
+    not exclude."""
+    if max(ce0[0], oc0[r, 0]) != ix or max(ce0[1], oc0[r, 1]) != iy \
+            or max(ce0[2], oc0[r, 2]) != iz:
+        return False
+    if not (elo[0] <= ohi[r, 0] and olo[r, 0] <= ehi[0] and elo[1] <= ohi[r, 1]
+            and olo[r, 1] <= ehi[1] and elo[2] <= ohi[r, 2] and olo[r, 2] <= ehi[2]):
+        return False
+    return not _excluded(e, f, conn, radius, fibre, arc0, arc1, exclusion_factor)
+
+
+@njit(cache=True, inline="always")
+def _add_pair(e, j, x_ref, conn, radius, extra, pairs, gaps, m):
+    """Append (min, max) of (e, j) with its gap at the reference positions if that gap is
+    ``<= extra``; returns the new count (−1: the buffer is full)."""
+    s_, t_, d2 = closest_of_nodes(x_ref, conn[e, 0], conn[e, 1], conn[j, 0], conn[j, 1])
+    rr = radius[e] + radius[j]
+    lim = (rr + extra) * (1.0 + 1e-9)
+    if d2 > lim * lim:
+        return m
+    if m >= pairs.shape[0]:
+        return -1
+    pairs[m, 0] = min(e, j)
+    pairs[m, 1] = max(e, j)
+    gaps[m] = np.sqrt(d2) - rr
+    return m + 1
+
+
+@njit(cache=True)
+def partial_update(x, x_ref, conn, radius, active, fibre, arc0, arc1, extra,
+                   exclusion_factor, lo, hi, c0, start, items, nx, ny, nz, org, h,
+                   in_grid, side, n_side, node_start, node_elems, live, thr2,
+                   pairs, gaps, n_pairs):
+    """Update the Verlet list for the nodes that moved, without a full rebuild.
+
+    Invariant kept (the one a full build establishes at x_ref = x): the list holds
+    every pair whose capsule gap at the *reference* positions ``x_ref`` is
+    ``<= extra``, with ``gaps`` ≤ that gap. The live nodes that moved more than
+    ``sqrt(thr2)`` get ``x_ref = x``; every element touching one ("moved") drops its
+    pairs and is queried again at the new reference — against the elements still
+    binned at their build position (``in_grid``: the cell list of the last full build,
+    whose boxes hold them) and against the elements already re-referenced since
+    (``side[:n_side]``, to which the moved ones are added; binned on the same grid at
+    each update, O(S log S)). Pairs of two untouched
+    elements keep their reference geometry, hence stay valid.
+
+    Returns ``(n_pairs, n_side)``, or ``(−1, n_side)`` when ``pairs`` or ``side`` is
+    full (the caller then rebuilds from scratch). The result is unsorted.
+    """
+    n_el = conn.shape[0]
+    moved = np.zeros(n_el, dtype=np.bool_)
+    for nd in range(x.shape[0]):
+        if not live[nd]:
+            continue
+        d0 = x[nd, 0] - x_ref[nd, 0]
+        d1 = x[nd, 1] - x_ref[nd, 1]
+        d2 = x[nd, 2] - x_ref[nd, 2]
+        if d0 * d0 + d1 * d1 + d2 * d2 > thr2:
+            for q in range(3):
+                x_ref[nd, q] = x[nd, q]
+            for u in range(node_start[nd], node_start[nd + 1]):
+                moved[node_elems[u]] = True
+    for e in range(n_el):
+        if moved[e] and in_grid[e]:
+            if n_side >= side.shape[0]:
+                return -1, n_side
+            in_grid[e] = False
+            side[n_side] = e
+            n_side += 1
+    m = 0
+    for k in range(n_pairs):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        if moved[i] or moved[j]:
+            continue
+        pairs[m, 0] = i
+        pairs[m, 1] = j
+        gaps[m] = gaps[k]
+        m += 1
+    dims = (nx, ny, nz)
+    inv_h = 1.0 / h
+    # the re-referenced elements, binned on the same grid at their reference positions:
+    # (cell, element) entries sorted by cell, and each element's first cell
+    s_c0 = np.zeros((n_side, 3), dtype=np.int64)
+    s_lo = np.empty((n_side, 3))
+    s_hi = np.empty((n_side, 3))
+    n_ent = 0
+    for q in range(n_side):
+        f = side[q]
+        g = radius[f] + 0.5 * extra
+        span = 1
+        for k in range(3):
+            s_lo[q, k] = min(x_ref[conn[f, 0], k], x_ref[conn[f, 1], k]) - g
+            s_hi[q, k] = max(x_ref[conn[f, 0], k], x_ref[conn[f, 1], k]) + g
+            top = dims[k] - 1
+            a0 = min(max(int(np.floor((s_lo[q, k] - org[k]) * inv_h)), 0), top)
+            a1 = min(max(int(np.floor((s_hi[q, k] - org[k]) * inv_h)), 0), top)
+            s_c0[q, k] = a0
+            span *= a1 - a0 + 1
+        n_ent += span
+    ent_cell = np.empty(n_ent, dtype=np.int64)
+    ent_q = np.empty(n_ent, dtype=np.int64)
+    u = 0
+    for q in range(n_side):
+        a1 = np.empty(3, dtype=np.int64)
+        for k in range(3):
+            a1[k] = min(max(int(np.floor((s_hi[q, k] - org[k]) * inv_h)), 0), dims[k] - 1)
+        for ix in range(s_c0[q, 0], a1[0] + 1):
+            for iy in range(s_c0[q, 1], a1[1] + 1):
+                for iz in range(s_c0[q, 2], a1[2] + 1):
+                    ent_cell[u] = (ix * ny + iy) * nz + iz
+                    ent_q[u] = q
+                    u += 1
+    order = np.argsort(ent_cell, kind="mergesort")
+    ent_cell = ent_cell[order]
+    ent_q = ent_q[order]
+    elo = np.empty(3)
+    ehi = np.empty(3)
+    ce0 = np.empty(3, dtype=np.int64)
+    ce1 = np.empty(3, dtype=np.int64)
+    for e in range(n_el):
+        if not (moved[e] and active[e]):
+            continue
+        a = conn[e, 0]
+        b = conn[e, 1]
+        g = radius[e] + 0.5 * extra
+        for k in range(3):
+            elo[k] = min(x_ref[a, k], x_ref[b, k]) - g
+            ehi[k] = max(x_ref[a, k], x_ref[b, k]) + g
+            top = dims[k] - 1
+            ce0[k] = min(max(int(np.floor((elo[k] - org[k]) * inv_h)), 0), top)
+            ce1[k] = min(max(int(np.floor((ehi[k] - org[k]) * inv_h)), 0), top)
+        for ix in range(ce0[0], ce1[0] + 1):
+            for iy in range(ce0[1], ce1[1] + 1):
+                for iz in range(ce0[2], ce1[2] + 1):
+                    c = (ix * ny + iy) * nz + iz
+                    # against the elements still at their build position (the cell list)
+                    for u in range(start[c], start[c + 1]):
+                        j = items[u]
+                        if not (in_grid[j] and active[j]):
+                            continue
+                        if not _box_candidate(e, j, j, ix, iy, iz, ce0, elo, ehi, c0, lo, hi,
+                                              conn, radius, fibre, arc0, arc1,
+                                              exclusion_factor):
+                            continue
+                        m = _add_pair(e, j, x_ref, conn, radius, extra, pairs, gaps, m)
+                        if m < 0:
+                            return -1, n_side
+                    # against the re-referenced elements (a pair of two moved ones once)
+                    v = np.searchsorted(ent_cell, c)
+                    while v < n_ent and ent_cell[v] == c:
+                        q = ent_q[v]
+                        v += 1
+                        f = side[q]
+                        if f == e or not active[f] or (moved[f] and f < e):
+                            continue
+                        if not _box_candidate(e, f, q, ix, iy, iz, ce0, elo, ehi, s_c0, s_lo,
+                                              s_hi, conn, radius, fibre, arc0, arc1,
+                                              exclusion_factor):
+                            continue
+                        m = _add_pair(e, f, x_ref, conn, radius, extra, pairs, gaps, m)
+                        if m < 0:
+                            return -1, n_side
+    return m, n_side
 
 
 @njit(cache=True)
@@ -271,6 +534,42 @@ def brute_force_pairs(
                 out_pairs[n, 1] = j
             n += 1
     return n
+
+
+@njit(cache=True)
+def sort_pairs(pairs, gaps, n, n_el):
+    """Sort ``pairs[:n]`` (and ``gaps[:n]`` with them) by ``(i, j)`` in place: a counting
+    sort on i (O(n + E)), then insertion sort on j within each i (a few pairs each)."""
+    count = np.zeros(n_el + 1, dtype=np.int64)
+    for k in range(n):
+        count[pairs[k, 0] + 1] += 1
+    for e in range(n_el):
+        count[e + 1] += count[e]
+    fill = count[:-1].copy()
+    tp = np.empty((n, 2), dtype=np.int64)
+    tg = np.empty(n)
+    for k in range(n):
+        i = pairs[k, 0]
+        q = fill[i]
+        fill[i] += 1
+        tp[q, 0] = i
+        tp[q, 1] = pairs[k, 1]
+        tg[q] = gaps[k]
+    for e in range(n_el):
+        for q in range(count[e] + 1, count[e + 1]):
+            j = tp[q, 1]
+            g = tg[q]
+            r = q - 1
+            while r >= count[e] and tp[r, 1] > j:
+                tp[r + 1, 1] = tp[r, 1]
+                tg[r + 1] = tg[r]
+                r -= 1
+            tp[r + 1, 1] = j
+            tg[r + 1] = g
+    for k in range(n):
+        pairs[k, 0] = tp[k, 0]
+        pairs[k, 1] = tp[k, 1]
+        gaps[k] = tg[k]
 
 
 @njit(cache=True)
@@ -314,29 +613,31 @@ def _live_nodes(conn, active, live):
 
 
 @njit(cache=True)
-def _max_displacement(x, x_ref, conn, active, active_ref, live, limit2):
+def _max_displacement(x, x_ref, conn, active, active_ref, live, limit2, disp2):
     """Largest displacement since the build (µm) of a node of an active element, or −1
-    if a rebuild is needed: an element became active again, or such a node moved more
-    than ``sqrt(limit2)``. Elements that were eroded since the build need no rebuild
+    if such a node moved more than ``sqrt(limit2)`` (the list must be updated), or −2
+    if an element became active again (it must be rebuilt). Elements that were eroded since the build need no rebuild
     (the contact kernels skip them); ``active_ref`` and ``live`` are updated for them,
-    so that the nodes left only to eroded elements (debris) no longer count."""
+    so that the nodes left only to eroded elements (debris) no longer count.
+    ``disp2`` (N,) receives every node's squared displacement (µm²)."""
     changed = False
     for e in range(active.shape[0]):
         if active[e] != active_ref[e]:
             if active[e]:
-                return -1.0
+                return -2.0
             active_ref[e] = False
             changed = True
     if changed:
         _live_nodes(conn, active, live)
     dmax = 0.0
     for i in range(x.shape[0]):
-        if not live[i]:
-            continue
         d0 = x[i, 0] - x_ref[i, 0]
         d1 = x[i, 1] - x_ref[i, 1]
         d2 = x[i, 2] - x_ref[i, 2]
         dd = d0 * d0 + d1 * d1 + d2 * d2
+        disp2[i] = dd
+        if not live[i]:
+            continue
         if not (dd <= limit2):  # also catches NaN
             return -1.0
         if dd > dmax:
@@ -378,24 +679,32 @@ class NeighbourList:
         The AABB separation used is ``cutoff + skin``.
     cell_size : float or None, µm
         Grid cell edge; ``None`` uses :func:`default_cell_size` at each build.
+    partial_updates : bool
+        When nodes have moved past half the skin, re-reference only those and re-query
+        the elements they belong to (:func:`partial_update`), keeping the cell list of
+        the last full build; a full rebuild happens only when that is not possible
+        (too many re-referenced elements, a full buffer, a reactivated element). Fast
+        fibre ends then no longer force a full rebuild every few steps.
 
     Attributes
     ----------
-    n_builds, n_grows : int
-        Number of builds (kernel runs that produced a list) and buffer growths.
+    n_builds, n_grows, n_partial : int
+        Number of full builds, of buffer growths and of partial updates.
     n_pairs : int
         Number of pairs in the current list.
     gaps : (n_pairs,) float64, µm
         Capsule gap (segment distance − r_i − r_j) of each pair at the last build.
     max_displacement : float, µm
         Largest node displacement since the last build (at the last :meth:`update`).
-        No pair's gap can have shrunk by more than twice this, so a pair whose build
-        gap exceeds ``2 · max_displacement`` cannot be in contact now: the contact
-        kernel skips it without computing its closest points.
+        No pair's gap can have shrunk by more than the displacements of its nodes, so a
+        pair whose build gap exceeds ``2 · max_displacement`` — or twice the largest
+        displacement of its own four nodes (:attr:`node_displacement2`) — cannot be in
+        contact now: the contact kernel skips it without computing its closest points.
     """
 
     def __init__(
-        self, skin, exclusion_factor=1.5, initial_capacity=4096, cutoff=0.0, cell_size=None
+        self, skin, exclusion_factor=1.5, initial_capacity=4096, cutoff=0.0, cell_size=None,
+        partial_updates=True,
     ):
         self.skin = _check_number(
             "skin", skin, minimum=0.0, strict=True, allowed="a finite number > 0 (µm)"
@@ -419,6 +728,7 @@ class NeighbourList:
                 allowed="None or a finite number > 0 (µm)",
             )
         self.cell_size = cell_size
+        self.partial_updates = bool(partial_updates)
         if (
             isinstance(initial_capacity, bool)
             or not isinstance(initial_capacity, (int, np.integer))
@@ -429,12 +739,16 @@ class NeighbourList:
         self._gaps = np.empty(int(initial_capacity))
         self.max_displacement = 0.0
         self.built_skin = self.skin
+        self._disp2 = np.zeros(0)
         self.n_pairs = 0
         self.n_builds = 0
         self.n_grows = 0
         self._x_ref = None
         self._active_ref = None
         self._conn_shape = None
+        self._grid = None
+        self._node_elems = None
+        self.n_partial = 0
 
     @property
     def capacity(self) -> int:
@@ -445,6 +759,12 @@ class NeighbourList:
         """(n_pairs, 2) int64 view of the current list, sorted by ``(i, j)`` (valid until
         the next rebuild)."""
         return self._buf[: self.n_pairs]
+
+    @property
+    def node_displacement2(self) -> np.ndarray:
+        """(N,) squared displacement of every node since the last build, µm² (at the
+        last :meth:`update`)."""
+        return self._disp2
 
     @property
     def gaps(self) -> np.ndarray:
@@ -459,11 +779,14 @@ class NeighbourList:
         """Return ``(pairs, rebuilt)``; rebuild first if needed.
 
         Rebuilds on the first call, after :meth:`invalidate`, when the array shapes
-        change, when an element that was inactive at the last build is active, or when a
-        node of an active element has moved more than ``skin / 2`` since the last build.
-        Erosion alone does not rebuild: pairs of eroded elements stay listed until the
-        next rebuild, and the contact kernels skip them. ``pairs`` is a (n_pairs, 2)
-        int64 view (``i < j``) valid until the next rebuild.
+        change, or when an element that was inactive at the last build is active. When a
+        node of an active element has moved more than half the skin from its reference
+        position, the list is updated: partially (:func:`partial_update`) if
+        ``partial_updates`` and its buffers allow, else by a full rebuild. Erosion alone
+        changes nothing: pairs of eroded elements stay listed until the next rebuild,
+        and the contact kernels skip them. ``rebuilt`` is True after either kind of
+        update. ``pairs`` is a (n_pairs, 2) int64 view (``i < j``, sorted) valid until
+        the next update.
         """
         x = np.asarray(x, dtype=np.float64)
         conn = np.asarray(conn, dtype=np.int64)
@@ -492,11 +815,15 @@ class NeighbourList:
             and self._x_ref.shape == x.shape
             and self._conn_shape == conn.shape
         ):
+            if self._disp2.shape[0] != x.shape[0]:
+                self._disp2 = np.zeros(x.shape[0])
             dmax = _max_displacement(x, self._x_ref, conn, active, self._active_ref,
-                                     self._live, (0.5 * self.built_skin) ** 2)
+                                     self._live, (0.5 * self.built_skin) ** 2, self._disp2)
             if dmax >= 0.0:
                 self.max_displacement = float(dmax)
                 return self.pairs, False
+            if dmax == -1.0 and self._partial(x, conn, radius, active, fibre, arc0, arc1):
+                return self.pairs, True
 
         self.skin = _check_number(
             "skin", self.skin, minimum=0.0, strict=True, allowed="a finite number > 0 (µm)"
@@ -505,42 +832,29 @@ class NeighbourList:
         h = self.cell_size
         if h is None:
             h = default_cell_size(x, conn, radius, active, extra)
+        if self._gaps.shape[0] < self._buf.shape[0]:
+            self._gaps = np.empty(self._buf.shape[0])
+        n_act, lo, hi, c0, c1, start, items, nx, ny, nz, org, hh = _bin_elements(
+            x, conn, radius, active, extra, h)
         while True:
-            n = find_pairs(
-                x,
-                conn,
-                radius,
-                active,
-                fibre,
-                arc0,
-                arc1,
-                extra,
-                self.exclusion_factor,
-                h,
-                self._buf,
-            )
-            if n <= self._buf.shape[0]:
+            n, need = (0, 0) if n_act < 2 else close_pairs_binned(
+                x, conn, radius, fibre, arc0, arc1, extra, self.exclusion_factor, lo, hi, c0,
+                start, items, nx, ny, nz, self._buf, self._gaps)
+            if need == 0:
                 break
             cap = self._buf.shape[0]
-            while cap < n:
+            while cap < need:
                 cap *= 2
             self._buf = np.empty((cap, 2), dtype=np.int64)
             self._gaps = np.empty(cap)
             self.n_grows += 1
-        # keep only the pairs whose true capsule gap is within reach before the next
-        # rebuild (about a third of the box-overlap candidates): less work every step
-        if self._gaps.shape[0] < self._buf.shape[0]:
-            self._gaps = np.empty(self._buf.shape[0])
-        n = _prune_by_distance(x, conn, radius, self._buf, int(n), extra, self._gaps)
         # sorted by (i, j): the contact history (keyed i·E + j) then comes out sorted
         # from the force kernel, with no sort per step
         if n > 1:
-            head = self._buf[:n]
-            order = np.argsort(head[:, 0] * n_el + head[:, 1], kind="stable")
-            head[:] = head[order]
-            self._gaps[:n] = self._gaps[:n][order]
+            sort_pairs(self._buf, self._gaps, n, n_el)
         self.n_pairs = int(n)
         self.max_displacement = 0.0
+        self._disp2 = np.zeros(x.shape[0])
         self.built_skin = self.skin
         self.n_builds += 1
         self._x_ref = x.copy()
@@ -548,4 +862,38 @@ class NeighbourList:
         self._live = np.zeros(x.shape[0], dtype=np.bool_)
         _live_nodes(conn, active, self._live)
         self._conn_shape = conn.shape
+        # kept for partial updates: the cell list, and which elements it still holds
+        self._grid = (lo, hi, c0, start, items, nx, ny, nz, org, hh) if n_act >= 2 else None
+        self._in_grid = np.ones(n_el, dtype=np.bool_)
+        self._side = np.empty(max(256, n_el // 4), dtype=np.int64)
+        self._n_side = 0
+        if self._node_elems is None or self._node_elems.shape[0] != 2 * n_el:
+            order = np.argsort(conn.ravel(), kind="stable")
+            self._node_elems = (order // 2).astype(np.int64)
+            self._node_start = np.searchsorted(conn.ravel()[order],
+                                               np.arange(x.shape[0] + 1)).astype(np.int64)
         return self.pairs, True
+
+    def _partial(self, x, conn, radius, active, fibre, arc0, arc1) -> bool:
+        """A partial update (see :func:`partial_update`); False if a full rebuild is
+        needed instead (no cell list, or a buffer would overflow)."""
+        if self._grid is None or not self.partial_updates:
+            return False
+        lo, hi, c0, start, items, nx, ny, nz, org, h = self._grid
+        n, n_side = partial_update(
+            x, self._x_ref, conn, radius, active, fibre, arc0, arc1,
+            self.cutoff + self.built_skin, self.exclusion_factor, lo, hi, c0, start, items,
+            nx, ny, nz, org, h, self._in_grid, self._side, self._n_side, self._node_start,
+            self._node_elems, self._live, (0.25 * self.built_skin) ** 2, self._buf,
+            self._gaps, self.n_pairs)
+        if n < 0:
+            return False
+        self._n_side = int(n_side)
+        if n > 1:
+            sort_pairs(self._buf, self._gaps, n, conn.shape[0])
+        self.n_pairs = int(n)
+        self.n_partial += 1
+        dmax = _max_displacement(x, self._x_ref, conn, active, self._active_ref, self._live,
+                                 (0.5 * self.built_skin) ** 2, self._disp2)
+        self.max_displacement = float(max(dmax, 0.0))
+        return dmax >= 0.0

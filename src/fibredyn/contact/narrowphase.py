@@ -94,6 +94,13 @@ def _closest(d1x, d1y, d1z, d2x, d2y, d2z, rx, ry, rz):
 
 
 @njit(cache=True, inline="always")
+def edge_vectors(x, a, b, c, d):
+    """``x[b] − x[a]`` and ``x[d] − x[c]`` as six scalars (no array views)."""
+    return (x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2],
+            x[d, 0] - x[c, 0], x[d, 1] - x[c, 1], x[d, 2] - x[c, 2])
+
+
+@njit(cache=True, inline="always")
 def closest_of_nodes(x, a, b, c, d):
     """:func:`segment_closest_points` of segments (x[a], x[b]) and (x[c], x[d]), reading
     the coordinates straight from x (N, 3): no array views in the per-pair loops."""
@@ -208,15 +215,8 @@ def narrowphase(x, conn, radius, pairs, n_pairs, out_s, out_t, out_gap, out_norm
         i = pairs[k, 0]
         j = pairs[k, 1]
         a0 = conn[i, 0]
-        a1 = conn[i, 1]
         b0 = conn[j, 0]
-        b1 = conn[j, 1]
-        ex = x[a1, 0] - x[a0, 0]
-        ey = x[a1, 1] - x[a0, 1]
-        ez = x[a1, 2] - x[a0, 2]
-        fx = x[b1, 0] - x[b0, 0]
-        fy = x[b1, 1] - x[b0, 1]
-        fz = x[b1, 2] - x[b0, 2]
+        ex, ey, ez, fx, fy, fz = edge_vectors(x, a0, conn[i, 1], b0, conn[j, 1])
         s, t, dx, dy, dz = _closest(
             ex, ey, ez, fx, fy, fz, x[a0, 0] - x[b0, 0], x[a0, 1] - x[b0, 1], x[a0, 2] - x[b0, 2]
         )
