@@ -27,7 +27,6 @@ import numpy as np
 from numba import njit, prange
 
 from ..rotations import inv_left_jacobian_T_apply, matrix_to_rotvec
-from ._plasticity import return_map
 
 # Floating-point licence for the section loop only: reassociation (so that the sums
 # over the section points vectorise), contraction to FMA, reciprocals and signed
@@ -80,14 +79,64 @@ def _section_linear_hardening(E, a0, s0, H, r, L, eps0, ky, kz, qy, qz, qw, ep, 
     return Nf, My, Mz, 0.5 * u2 * inv_e, wp * L, amax, flow > 0.0
 
 
+@njit(cache=True, fastmath=_SECTION_FASTMATH)
+def _section_table_hardening(E, tab, nt, hs, ie, r, L, eps0, ky, kz, qy, qz, qw, ep, al):
+    """As :func:`_section_linear_hardening` for a piecewise-linear yield table
+    ``tab[:nt]`` of (α, σ_y) rows (``nt >= 3``), with segment slopes ``hs`` and
+    ``ie = 1/(E + hs)`` precomputed: the return mapping of
+    :func:`fibredyn.elements._plasticity.return_map` (walking the segments a step may
+    cross) without divisions. Writes the state only where a point flows."""
+    inv_e = 1.0 / E
+    r2 = r * r
+    Nf = 0.0
+    My = 0.0
+    Mz = 0.0
+    u2 = 0.0
+    wp = 0.0
+    amax = 0.0
+    flowed = False
+    last = nt - 2
+    for iq in range(qw.shape[0]):
+        yq = r * qy[iq]
+        zq = r * qz[iq]
+        wq = r2 * qw[iq]
+        sig = E * (eps0 - yq * kz + zq * ky - ep[iq])
+        a = abs(sig)
+        alq = al[iq]
+        k = 0
+        while k < last and alq >= tab[k + 1, 0]:
+            k += 1
+        if a > tab[k, 1] + hs[k] * (alq - tab[k, 0]):
+            while True:
+                dg = (a - tab[k, 1] - hs[k] * (alq - tab[k, 0])) * ie[k]
+                if k < last and alq + dg > tab[k + 1, 0]:
+                    k += 1
+                    continue
+                break
+            if dg > 0.0:
+                sgn = 1.0 if sig > 0.0 else -1.0
+                sig -= sgn * E * dg
+                ep[iq] += sgn * dg
+                alq += dg
+                al[iq] = alq
+                wp += abs(sig) * dg * wq
+                flowed = True
+        if alq > amax:
+            amax = alq
+        Nf += wq * sig
+        My += wq * zq * sig
+        Mz -= wq * yq * sig
+        u2 += wq * sig * sig
+    return Nf, My, Mz, 0.5 * u2 * inv_e, wp * L, amax, flowed
+
+
 @njit(cache=True, inline="always")
 def _beam_element(
     e, x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
     qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, w2,
 ):
-    """One element of the drivers below; w1 (≥36,) and w2 (4, 3, 3) are scratch.
+    """One element of the drivers below; w1 (≥ 40 + 2K,) and w2 (4, 3, 3) are scratch.
     Returns (U_e, W_p,e, 1 if it failed now else 0)."""
-    nq = qw.shape[0]
     if not active[e]:
         for k in range(12):
             f_el[e, k] = 0.0
@@ -195,28 +244,19 @@ def _beam_element(
             if flowed:
                 yielded[e] = True
         else:
-            Nf = 0.0
-            My = 0.0
-            Mz = 0.0
-            r2 = r * r
-            for iq in range(nq):
-                yq = r * qy[iq]
-                zq = r * qz[iq]
-                wq = r2 * qw[iq]
-                eps = eps0 - yq * kz + zq * ky
-                sig, epn, aln, dg = return_map(E_, tab, nt, eps, eps_p[e, iq], alpha[e, iq])
-                if dg > 0.0:
-                    # write the section state only where it changes
-                    yielded[e] = True
-                    wpe += abs(sig) * dg * wq * L
-                    eps_p[e, iq] = epn
-                    alpha[e, iq] = aln
-                if aln > amax:
-                    amax = aln
-                Nf += wq * sig
-                My += wq * zq * sig
-                Mz -= wq * yq * sig
-                Ue += 0.5 * wq * sig * sig / E_
+            # piecewise-linear hardening: slopes and 1/(E + h) per segment, once per
+            # element (scratch beyond the first 40 entries of w1)
+            hs = w1[40:40 + nt - 1]
+            ie = w1[40 + tab.shape[0]:40 + tab.shape[0] + nt - 1]
+            for k in range(nt - 1):
+                da = tab[k + 1, 0] - tab[k, 0]
+                h = (tab[k + 1, 1] - tab[k, 1]) / da if da > 0.0 else 0.0
+                hs[k] = h
+                ie[k] = 1.0 / (E_ + h)
+            Nf, My, Mz, Ue, wpe, amax, flowed = _section_table_hardening(
+                E_, tab, nt, hs, ie, r, L, eps0, ky, kz, qy, qz, qw, eps_p[e], alpha[e])
+            if flowed:
+                yielded[e] = True
     Tq = G_ * Jp * kx
     ksGA = shear_k[m] * G_ * A
     Vy = ksGA * gy
@@ -294,7 +334,7 @@ _DOC = """Element internal forces and section state update.
     (global axes; ``[F_a, M_a, F_b, M_b]``). el_out : (E, 4) out,
     ``[ε0, N (mN), max α, strain energy (nJ)]``.
 
-    w1 : (C, 40), w2 : (C, 4, 3, 3) scratch, one row per chunk of elements; the
+    w1 : (C, 40 + 2K), w2 : (C, 4, 3, 3) scratch (K: table rows), one row per chunk of elements; the
     C chunks are shared among the threads.
 
     Returns ``(U, dW_plastic, n_new_failures)``: total elastic strain energy (nJ),
