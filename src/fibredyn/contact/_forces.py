@@ -218,14 +218,22 @@ WORK_COLUMNS = 14
 
 
 @njit(cache=True, inline="always")
-def _pair_contact(k, x, v, w, conn, radius, active, fibre, m_el, pairs, dt, k_scale,
-                  kt_ratio, damp_ratio, fs, fd, dc, mode, prev_keys, prev_spring, n_prev,
-                  cur, cur_key, work, n, pi, pj, vrel, sp, vt):
+def _pair_contact(k, row, x, v, w, conn, radius, active, fibre, m_el, pairs, par, mode,
+                  prev_keys, prev_spring, n_prev, cur, cur_key, work, n, pi, pj, vrel, sp,
+                  vt):
     """Contact of candidate pair k: returns ``(hit, cur, cur_key)``, with hit True and
-    ``work[k]`` filled when the pair is in contact (and is the element pair that owns
+    ``work[row]`` filled when the pair is in contact (and is the element pair that owns
     the contact point). ``cur`` is the history cursor (lower bound of ``cur_key`` in
     ``prev_keys``; −1 at the start of a chunk). Reads only shared state, so candidates
-    may be processed in parallel. n, pi, pj, vrel, sp, vt: (3,) scratch."""
+    may be processed in parallel. par : ``[dt, k_scale, kt_ratio, damp_ratio, fs, fd,
+    dc]``. n, pi, pj, vrel, sp, vt : (3,) scratch."""
+    dt = par[0]
+    k_scale = par[1]
+    kt_ratio = par[2]
+    damp_ratio = par[3]
+    fs = par[4]
+    fd = par[5]
+    dc = par[6]
     n_el = conn.shape[0]
     i = pairs[k, 0]
     j = pairs[k, 1]
@@ -371,17 +379,17 @@ def _pair_contact(k, x, v, w, conn, radius, active, fibre, m_el, pairs, dt, k_sc
             trial = limit
         ft = trial
         stored += 0.5 * trial * trial / kt
-    work[k, _W_S] = s
-    work[k, _W_T] = t
-    work[k, _W_FN] = fn
+    work[row, _W_S] = s
+    work[row, _W_T] = t
+    work[row, _W_FN] = fn
     for q in range(3):
-        work[k, _W_N + q] = n[q]
-        work[k, _W_SP + q] = sp[q]
-    work[k, _W_PEN] = pen
-    work[k, _W_STORED] = stored
-    work[k, _W_DISSIP] = dissip
-    work[k, _W_FT] = ft
-    work[k, _W_MU] = mu
+        work[row, _W_N + q] = n[q]
+        work[row, _W_SP + q] = sp[q]
+    work[row, _W_PEN] = pen
+    work[row, _W_STORED] = stored
+    work[row, _W_DISSIP] = dissip
+    work[row, _W_FT] = ft
+    work[row, _W_MU] = mu
     return True, cur, cur_key
 
 
@@ -389,8 +397,8 @@ def _pair_contact(k, x, v, w, conn, radius, active, fibre, m_el, pairs, dt, k_sc
 def beam_contact_forces(
     x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
     k_scale, kt_ratio, damp_ratio, fs, fd, dc, mode,
-    prev_keys, prev_spring, n_prev, new_keys, new_spring, info, hit, work, gap0, reach,
-    disp2, n_threads, f_con,
+    prev_keys, prev_spring, n_prev, new_keys, new_spring, info, rows, slot, work, gap0,
+    reach, disp2, n_threads, f_con,
 ):
     """Add contact forces of the candidate pairs into ``f_con`` (N, 6).
 
@@ -399,36 +407,36 @@ def beam_contact_forces(
     ``i·E + j`` and tangential springs (mN) of the previous step. new_keys/new_spring
     receive this step's, in candidate order (sorted when the candidates are sorted by
     key, as :class:`NeighbourList` keeps them). info : (P, 8) out, per active contact
-    ``[i, j, s, t, gap, F_n, |F_t|, μ]``. hit (P,) uint8 and work (P, 14) are scratch.
-    gap0 (P,) : capsule gaps of the candidates when the list was built (µm); reach :
-    twice the largest node displacement since then (µm). A candidate with
-    ``gap0 > reach`` cannot touch (its gap shrank by at most ``reach``) and is skipped
-    exactly; pass ``gap0 = −inf`` to test every candidate. disp2 (N,) : squared node
-    displacements since the build (µm²): a candidate is also skipped when
-    ``gap0² > 4 max(δ²)`` over its four nodes (its gap shrank by at most δ_i + δ_j ≤
-    2 max δ). n_threads : the number of
-    node ranges of the scatter (``numba.get_num_threads()``; any value gives the same
-    result).
+    ``[i, j, s, t, gap, F_n, |F_t|, μ]``. rows, slot (P,) int64 and work (P, 14) are
+    scratch. gap0 (P,) : capsule gaps of the candidates at the list's reference
+    positions, a lower bound (µm); reach : twice the largest node displacement since
+    then (µm). A candidate with ``gap0 > reach`` cannot touch (its gap shrank by at
+    most ``reach``) and is skipped exactly; pass ``gap0 = −inf`` to test every
+    candidate. disp2 (N,) : squared node displacements from the reference (µm²): a
+    candidate is also skipped when ``gap0² > 4 max(δ²)`` over its four nodes (its gap
+    shrank by at most δ_i + δ_j ≤ 2 max δ). n_threads : the number of node ranges of
+    the scatter (``numba.get_num_threads()``; any value gives the same result).
 
     Three passes over fixed chunks of the candidates: (1) in parallel, every candidate
     is tested and, in contact, its forces and friction update computed (reading shared
-    state only, writing its own row of ``work``); (2) in parallel, each chunk writes its
-    contacts to their places in the compacted history and ``info`` (offsets from a
-    prefix sum of the chunk counts); (3) serially, the forces are added to the nodes.
-    Sums and maxima are combined in chunk order, so the result does not depend on the
-    number of threads.
+    state only) into the next row of its chunk's part of ``work`` (rows stay packed, so
+    little memory is touched); (2) in parallel, each chunk writes its contacts to their
+    places in the compacted history and ``info`` (offsets from a prefix sum of the
+    chunk counts); (3) the forces are added to the nodes by node ranges. Sums and
+    maxima are combined in chunk order, so the result does not depend on the number of
+    threads.
 
     Returns ``(n_active, stored_energy, dissipated, max_penetration, worst_candidate,
     max_relative_penetration, worst_contact, keys_sorted)``: penetrations in µm and as
     a fraction of r_i + r_j; worst_contact indexes ``info``.
     """
     n_el = conn.shape[0]
+    par = np.array([dt, k_scale, kt_ratio, damp_ratio, fs, fd, dc])
     n_chunks = min(max(1, n_pairs // 512), 256)
     c_hits = np.zeros(n_chunks + 1, dtype=np.int64)
     c_sum = np.zeros((n_chunks, 4))
     c_at = np.full((n_chunks, 2), -1, dtype=np.int64)
-    slot = np.empty(n_pairs, dtype=np.int64)  # contact m is candidate slot[m]
-    # pass 1: test and compute every candidate (rows of work), count per chunk
+    # pass 1: test and compute every candidate, contacts packed at the chunk's start
     for ch in prange(n_chunks):
         lo = (n_pairs * ch) // n_chunks
         hi = (n_pairs * (ch + 1)) // n_chunks
@@ -444,7 +452,6 @@ def beam_contact_forces(
         for k in range(lo, hi):
             g = gap0[k]
             if g > reach:
-                hit[k] = 0
                 continue
             if g > 0.0:
                 i = pairs[k, 0]
@@ -452,21 +459,19 @@ def beam_contact_forces(
                 dm = max(max(disp2[conn[i, 0]], disp2[conn[i, 1]]),
                          max(disp2[conn[j, 0]], disp2[conn[j, 1]]))
                 if g * g > 4.0 * dm * (1.0 + 1e-9) + 1e-24:
-                    hit[k] = 0
                     continue
             h, cur, cur_key = _pair_contact(
-                k, x, v, w, conn, radius, active, fibre, m_el, pairs, dt, k_scale, kt_ratio,
-                damp_ratio, fs, fd, dc, mode, prev_keys, prev_spring, n_prev, cur, cur_key,
-                work, n, pi, pj, vrel, sp, vt)
-            hit[k] = h
-            nh += h
+                k, lo + nh, x, v, w, conn, radius, active, fibre, m_el, pairs, par, mode,
+                prev_keys, prev_spring, n_prev, cur, cur_key, work, n, pi, pj, vrel, sp, vt)
+            if h:
+                rows[lo + nh] = k
+                nh += 1
         c_hits[ch + 1] = nh
     for ch in range(n_chunks):
         c_hits[ch + 1] += c_hits[ch]
     # pass 2: compact the contacts of each chunk to their places; chunk sums and maxima
     for ch in prange(n_chunks):
         lo = (n_pairs * ch) // n_chunks
-        hi = (n_pairs * (ch + 1)) // n_chunks
         m = c_hits[ch]
         st = 0.0
         di = 0.0
@@ -474,14 +479,13 @@ def beam_contact_forces(
         rmax = 0.0
         kmax = -1
         mmax = -1
-        for k in range(lo, hi):
-            if not hit[k]:
-                continue
+        for row in range(lo, lo + c_hits[ch + 1] - c_hits[ch]):
+            k = rows[row]
             i = pairs[k, 0]
             j = pairs[k, 1]
-            pen = work[k, _W_PEN]
-            st += work[k, _W_STORED]
-            di += work[k, _W_DISSIP]
+            pen = work[row, _W_PEN]
+            st += work[row, _W_STORED]
+            di += work[row, _W_DISSIP]
             if pen > pmax:
                 pmax = pen
                 kmax = k
@@ -490,17 +494,17 @@ def beam_contact_forces(
                 rmax = rel
                 mmax = m
             new_keys[m] = i * n_el + j
-            slot[m] = k
+            slot[m] = row
             for q in range(3):
-                new_spring[m, q] = work[k, _W_SP + q]
+                new_spring[m, q] = work[row, _W_SP + q]
             info[m, 0] = i
             info[m, 1] = j
-            info[m, 2] = work[k, _W_S]
-            info[m, 3] = work[k, _W_T]
+            info[m, 2] = work[row, _W_S]
+            info[m, 3] = work[row, _W_T]
             info[m, 4] = -pen
-            info[m, 5] = work[k, _W_FN]
-            info[m, 6] = work[k, _W_FT]
-            info[m, 7] = work[k, _W_MU]
+            info[m, 5] = work[row, _W_FN]
+            info[m, 6] = work[row, _W_FT]
+            info[m, 7] = work[row, _W_MU]
             m += 1
         c_sum[ch, 0] = st
         c_sum[ch, 1] = di
@@ -524,7 +528,7 @@ def beam_contact_forces(
             max_rel = c_sum[ch, 3]
             worst_rel = c_at[ch, 1]
     n_act = c_hits[n_chunks]
-    _scatter_contacts(conn, radius, pairs, slot, n_act, work, max(1, n_threads), f_con)
+    _scatter_contacts(conn, radius, pairs, rows, slot, n_act, work, max(1, n_threads), f_con)
     keys_sorted = True
     for m in range(1, n_act):
         if new_keys[m] < new_keys[m - 1]:
@@ -534,7 +538,7 @@ def beam_contact_forces(
 
 
 @njit(cache=True, parallel=True)
-def _scatter_contacts(conn, radius, pairs, slot, n_act, work, n_ranges, f_con):
+def _scatter_contacts(conn, radius, pairs, rows, slot, n_act, work, n_ranges, f_con):
     """Pass 3 of :func:`beam_contact_forces`: add the contact forces to the nodes. The
     nodes are split into ranges, one per thread; every range goes through all contacts
     in order and adds only to its own nodes, so each node's sum is formed in the same
@@ -546,7 +550,8 @@ def _scatter_contacts(conn, radius, pairs, slot, n_act, work, n_ranges, f_con):
         n = np.empty(3)
         sp = np.empty(3)
         for m in range(n_act):
-            k = slot[m]
+            row = slot[m]
+            k = rows[row]
             i = pairs[k, 0]
             j = pairs[k, 1]
             a = conn[i, 0]
@@ -556,10 +561,10 @@ def _scatter_contacts(conn, radius, pairs, slot, n_act, work, n_ranges, f_con):
             if not (lo <= a < hi or lo <= b < hi or lo <= c < hi or lo <= d < hi):
                 continue
             for q in range(3):
-                n[q] = work[k, _W_N + q]
-                sp[q] = work[k, _W_SP + q]
-            _distribute(f_con, a, b, c, d, work[k, _W_S], work[k, _W_T], radius[i],
-                        radius[j], work[k, _W_FN], n, sp, lo, hi)
+                n[q] = work[row, _W_N + q]
+                sp[q] = work[row, _W_SP + q]
+            _distribute(f_con, a, b, c, d, work[row, _W_S], work[row, _W_T], radius[i],
+                        radius[j], work[row, _W_FN], n, sp, lo, hi)
 
 
 @njit(cache=True, inline="always")
