@@ -35,17 +35,19 @@ import time
 
 import numba
 import numpy as np
+from bench_elements import kernel_rate  # sibling script in bench/
 
 from fibredyn import BeamContact, CentralDifference, ElastoPlastic, Model, Simulation
 from fibredyn.contact._forces import MODE_FRICTIONAL, beam_contact_forces
+from fibredyn.materials import pan_table1
 
 D = 0.6
 
 
-def layered_mat(n_target: int, layers: int = 5, seed: int = 0) -> Model:
+def layered_mat(n_target: int, layers: int = 5, seed: int = 0, material=None) -> Model:
     """A thin mat of about ``n_target`` 1 µm elements (see the module docstring)."""
     rng = np.random.default_rng(seed)
-    mat = ElastoPlastic.elastic(20.77, poisson=0.3, density=1.18e-6)
+    mat = material or ElastoPlastic.elastic(20.77, poisson=0.3, density=1.18e-6)
     mean_spacing = 1.55 * D
     W = float(np.sqrt(n_target * mean_spacing / layers))
     m = Model()
@@ -174,7 +176,7 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
                             bc.tangential_ratio, bc.damping_ratio, fr.fs, fr.fd, fr.dc,
                             MODE_FRICTIONAL, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
                             bc.new_springs, bc.info, bc._rows, bc._slot, bc._work, gap_all,
-                            np.inf, np.full(s.x.shape[0], np.inf),
+                            np.inf, np.full(E, np.inf),
                             numba.get_num_threads(), f_con)
 
     t_kernel = _best(kernel, max(reps, 10))
@@ -190,6 +192,11 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
         sim.beams.compute(s.x, s.R, s.es, s.f_int)
 
     t_beam = _best(beams, max(reps, 10))
+    # the same mesh in PAN (Table 1), every section point flowing plastically: the
+    # element cost of the paper's tensile test once the fibres yield
+    plastic = layered_mat(n, layers, material=pan_table1())
+    t_beam_plastic = plastic.n_elements / kernel_rate(plastic, True, numba.get_num_threads(),
+                                                      max(reps, 10))
 
     # short runs, contact on and off (same model, fresh simulations)
     sim_on = Simulation(model, CentralDifference(), contact=[BeamContact()], failure=False,
@@ -209,7 +216,7 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
     return {"E": E, "fibres": model.n_fibres, "pairs": n_pairs, "contacts": n_contacts,
             "moving": moving,
             "build": t_build, "check": t_check, "kernel": t_kernel, "compute": t_compute,
-            "beam": t_beam, "step_on": t_on, "step_off": t_off, "builds": builds,
+            "beam": t_beam, "beam_plastic": t_beam_plastic, "step_on": t_on, "step_off": t_off, "builds": builds,
             "steps": steps, "max_pen": sim_on.contact[0].max_penetration_seen}
 
 
@@ -276,7 +283,7 @@ def main(argv=None) -> None:
     print()
     head = ["elements", "motion", "edge motion per step µm", "steps per rebuild",
             "final skin µm", "mean cand. pairs", "contact per step ms", "beam kernel ms",
-            "contact / beam kernel"]
+            "contact / beam kernel", "contact / elasto-plastic beam kernel"]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in rows:
@@ -285,13 +292,16 @@ def main(argv=None) -> None:
             spr = f"{a.steps / mv['builds']:.0f}" if mv["builds"] else f"> {a.steps}"
             cells = [f"{r['E']}", lab, f"{v * mv['dt']:.2g}", spr, f"{mv['skin']:.3g}",
                      f"{mv['pairs']:.0f}", f"{1e3 * mv['per_step']:.3f}",
-                     f"{1e3 * mv['beam']:.3f}", f"{mv['per_step'] / mv['beam']:.2f}"]
+                     f"{1e3 * mv['beam']:.3f}", f"{mv['per_step'] / mv['beam']:.2f}",
+                     f"{mv['per_step'] / r['beam_plastic']:.2f}"]
             print("| " + " | ".join(cells) + " |")
     print()
     met_static = all(r["compute"] + r["build"] * r["builds"] / r["steps"] < r["beam"]
                      for r in rows)
     met_moving = {lab: all(r["moving"][lab]["per_step"] < r["moving"][lab]["beam"]
                            for r in rows) for lab, _, _ in MOVING}
+    print("Elasto-plastic beam kernel (PAN, all points flowing): "
+          + ", ".join(f"{1e3 * r['beam_plastic']:.2f} ms at {r['E']}" for r in rows) + ".")
     print(f"Issue 3 target 'contact costs less per step than the element forces' "
           f"(threads: {numba.get_num_threads()}; elastic beam kernel): static mat "
           f"{'met' if met_static else 'NOT met'}; "

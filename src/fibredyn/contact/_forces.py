@@ -398,7 +398,7 @@ def beam_contact_forces(
     x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
     k_scale, kt_ratio, damp_ratio, fs, fd, dc, mode,
     prev_keys, prev_spring, n_prev, new_keys, new_spring, info, rows, slot, work, gap0,
-    reach, disp2, n_threads, f_con,
+    reach, edisp2, n_threads, f_con,
 ):
     """Add contact forces of the candidate pairs into ``f_con`` (N, 6).
 
@@ -412,9 +412,9 @@ def beam_contact_forces(
     positions, a lower bound (µm); reach : twice the largest node displacement since
     then (µm). A candidate with ``gap0 > reach`` cannot touch (its gap shrank by at
     most ``reach``) and is skipped exactly; pass ``gap0 = −inf`` to test every
-    candidate. disp2 (N,) : squared node displacements from the reference (µm²): a
-    candidate is also skipped when ``gap0² > 4 max(δ²)`` over its four nodes (its gap
-    shrank by at most δ_i + δ_j ≤ 2 max δ). n_threads : the number of node ranges of
+    candidate. edisp2 (E,) : the larger squared displacement of each element's nodes
+    from the reference (µm²): a candidate is also skipped when ``gap0² > 4 max(δ²)``
+    over its two elements (its gap shrank by at most δ_i + δ_j ≤ 2 max δ). n_threads : the number of node ranges of
     the scatter (``numba.get_num_threads()``; any value gives the same result).
 
     Three passes over fixed chunks of the candidates: (1) in parallel, every candidate
@@ -454,10 +454,7 @@ def beam_contact_forces(
             if g > reach:
                 continue
             if g > 0.0:
-                i = pairs[k, 0]
-                j = pairs[k, 1]
-                dm = max(max(disp2[conn[i, 0]], disp2[conn[i, 1]]),
-                         max(disp2[conn[j, 0]], disp2[conn[j, 1]]))
+                dm = max(edisp2[pairs[k, 0]], edisp2[pairs[k, 1]])
                 if g * g > 4.0 * dm * (1.0 + 1e-9) + 1e-24:
                     continue
             h, cur, cur_key = _pair_contact(

@@ -613,13 +613,14 @@ def _live_nodes(conn, active, live):
 
 
 @njit(cache=True)
-def _max_displacement(x, x_ref, conn, active, active_ref, live, limit2, disp2):
+def _max_displacement(x, x_ref, conn, active, active_ref, live, limit2, disp2, edisp2):
     """Largest displacement since the build (µm) of a node of an active element, or −1
     if such a node moved more than ``sqrt(limit2)`` (the list must be updated), or −2
     if an element became active again (it must be rebuilt). Elements that were eroded since the build need no rebuild
     (the contact kernels skip them); ``active_ref`` and ``live`` are updated for them,
     so that the nodes left only to eroded elements (debris) no longer count.
-    ``disp2`` (N,) receives every node's squared displacement (µm²)."""
+    ``disp2`` (N,) receives every node's squared displacement (µm²), ``edisp2`` (E,)
+    the larger of its two nodes' for every element."""
     changed = False
     for e in range(active.shape[0]):
         if active[e] != active_ref[e]:
@@ -642,6 +643,8 @@ def _max_displacement(x, x_ref, conn, active, active_ref, live, limit2, disp2):
             return -1.0
         if dd > dmax:
             dmax = dd
+    for e in range(conn.shape[0]):
+        edisp2[e] = max(disp2[conn[e, 0]], disp2[conn[e, 1]])
     return np.sqrt(dmax)
 
 
@@ -698,7 +701,7 @@ class NeighbourList:
         Largest node displacement since the last build (at the last :meth:`update`).
         No pair's gap can have shrunk by more than the displacements of its nodes, so a
         pair whose build gap exceeds ``2 · max_displacement`` — or twice the largest
-        displacement of its own four nodes (:attr:`node_displacement2`) — cannot be in
+        displacement of its own four nodes (:attr:`element_displacement2`) — cannot be in
         contact now: the contact kernel skips it without computing its closest points.
     """
 
@@ -740,6 +743,7 @@ class NeighbourList:
         self.max_displacement = 0.0
         self.built_skin = self.skin
         self._disp2 = np.zeros(0)
+        self._edisp2 = np.zeros(0)
         self.n_pairs = 0
         self.n_builds = 0
         self.n_grows = 0
@@ -762,9 +766,14 @@ class NeighbourList:
 
     @property
     def node_displacement2(self) -> np.ndarray:
-        """(N,) squared displacement of every node since the last build, µm² (at the
-        last :meth:`update`)."""
+        """(N,) squared displacement of every node from its reference position, µm² (at
+        the last :meth:`update`)."""
         return self._disp2
+
+    @property
+    def element_displacement2(self) -> np.ndarray:
+        """(E,) the larger :attr:`node_displacement2` of each element's two nodes, µm²."""
+        return self._edisp2
 
     @property
     def gaps(self) -> np.ndarray:
@@ -815,10 +824,12 @@ class NeighbourList:
             and self._x_ref.shape == x.shape
             and self._conn_shape == conn.shape
         ):
-            if self._disp2.shape[0] != x.shape[0]:
+            if self._disp2.shape[0] != x.shape[0] or self._edisp2.shape[0] != n_el:
                 self._disp2 = np.zeros(x.shape[0])
+                self._edisp2 = np.zeros(n_el)
             dmax = _max_displacement(x, self._x_ref, conn, active, self._active_ref,
-                                     self._live, (0.5 * self.built_skin) ** 2, self._disp2)
+                                     self._live, (0.5 * self.built_skin) ** 2, self._disp2,
+                                     self._edisp2)
             if dmax >= 0.0:
                 self.max_displacement = float(dmax)
                 return self.pairs, False
@@ -855,6 +866,7 @@ class NeighbourList:
         self.n_pairs = int(n)
         self.max_displacement = 0.0
         self._disp2 = np.zeros(x.shape[0])
+        self._edisp2 = np.zeros(n_el)
         self.built_skin = self.skin
         self.n_builds += 1
         self._x_ref = x.copy()
@@ -894,6 +906,6 @@ class NeighbourList:
         self.n_pairs = int(n)
         self.n_partial += 1
         dmax = _max_displacement(x, self._x_ref, conn, active, self._active_ref, self._live,
-                                 (0.5 * self.built_skin) ** 2, self._disp2)
+                                 (0.5 * self.built_skin) ** 2, self._disp2, self._edisp2)
         self.max_displacement = float(max(dmax, 0.0))
         return dmax >= 0.0
