@@ -397,8 +397,8 @@ def _pair_contact(k, row, x, v, w, conn, radius, active, fibre, m_el, pairs, par
 def beam_contact_forces(
     x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
     k_scale, kt_ratio, damp_ratio, fs, fd, dc, mode,
-    prev_keys, prev_spring, n_prev, new_keys, new_spring, info, rows, slot, work, gap0,
-    reach, edisp2, n_threads, f_con,
+    prev_keys, prev_spring, n_prev, new_keys, new_spring, info, rows, cnod, cdat, work,
+    gap0, reach, edisp2, n_threads, f_con,
 ):
     """Add contact forces of the candidate pairs into ``f_con`` (N, 6).
 
@@ -407,8 +407,9 @@ def beam_contact_forces(
     ``i·E + j`` and tangential springs (mN) of the previous step. new_keys/new_spring
     receive this step's, in candidate order (sorted when the candidates are sorted by
     key, as :class:`NeighbourList` keeps them). info : (P, 8) out, per active contact
-    ``[i, j, s, t, gap, F_n, |F_t|, μ]``. rows, slot (P,) int64 and work (P, 14) are
-    scratch. gap0 (P,) : capsule gaps of the candidates at the list's reference
+    ``[i, j, s, t, gap, F_n, |F_t|, μ]``. rows (P,) int64, cnod (P, 4) int64, cdat
+    (P, 5) and work (P, 14) are scratch (cnod/cdat: each contact's nodes, normal and
+    radii, packed for the scatter). gap0 (P,) : capsule gaps of the candidates at the list's reference
     positions, a lower bound (µm); reach : twice the largest node displacement since
     then (µm). A candidate with ``gap0 > reach`` cannot touch (its gap shrank by at
     most ``reach``) and is skipped exactly; pass ``gap0 = −inf`` to test every
@@ -491,9 +492,15 @@ def beam_contact_forces(
                 rmax = rel
                 mmax = m
             new_keys[m] = i * n_el + j
-            slot[m] = row
+            cnod[m, 0] = conn[i, 0]
+            cnod[m, 1] = conn[i, 1]
+            cnod[m, 2] = conn[j, 0]
+            cnod[m, 3] = conn[j, 1]
             for q in range(3):
                 new_spring[m, q] = work[row, _W_SP + q]
+                cdat[m, q] = work[row, _W_N + q]
+            cdat[m, 3] = radius[i]
+            cdat[m, 4] = radius[j]
             info[m, 0] = i
             info[m, 1] = j
             info[m, 2] = work[row, _W_S]
@@ -525,7 +532,7 @@ def beam_contact_forces(
             max_rel = c_sum[ch, 3]
             worst_rel = c_at[ch, 1]
     n_act = c_hits[n_chunks]
-    _scatter_contacts(conn, radius, pairs, rows, slot, n_act, work, max(1, n_threads), f_con)
+    _scatter_contacts(cnod, cdat, info, new_spring, n_act, max(1, n_threads), f_con)
     keys_sorted = True
     for m in range(1, n_act):
         if new_keys[m] < new_keys[m - 1]:
@@ -535,11 +542,13 @@ def beam_contact_forces(
 
 
 @njit(cache=True, parallel=True)
-def _scatter_contacts(conn, radius, pairs, rows, slot, n_act, work, n_ranges, f_con):
-    """Pass 3 of :func:`beam_contact_forces`: add the contact forces to the nodes. The
-    nodes are split into ranges, one per thread; every range goes through all contacts
-    in order and adds only to its own nodes, so each node's sum is formed in the same
-    order as by one thread (bit-identical results for any thread count)."""
+def _scatter_contacts(cnod, cdat, info, spring, n_act, n_ranges, f_con):
+    """Pass 3 of :func:`beam_contact_forces`: add the contact forces to the nodes, from
+    the packed contacts (nodes ``cnod``, normal and radii ``cdat``, s/t/F_n in ``info``,
+    tangential force ``spring``). The nodes are split into ranges, one per thread;
+    every range goes through all contacts in order and adds only to its own nodes, so
+    each node's sum is formed in the same order as by one thread (bit-identical results
+    for any thread count)."""
     n_nodes = f_con.shape[0]
     for r in prange(n_ranges):
         lo = (n_nodes * r) // n_ranges
@@ -547,21 +556,17 @@ def _scatter_contacts(conn, radius, pairs, rows, slot, n_act, work, n_ranges, f_
         n = np.empty(3)
         sp = np.empty(3)
         for m in range(n_act):
-            row = slot[m]
-            k = rows[row]
-            i = pairs[k, 0]
-            j = pairs[k, 1]
-            a = conn[i, 0]
-            b = conn[i, 1]
-            c = conn[j, 0]
-            d = conn[j, 1]
+            a = cnod[m, 0]
+            b = cnod[m, 1]
+            c = cnod[m, 2]
+            d = cnod[m, 3]
             if not (lo <= a < hi or lo <= b < hi or lo <= c < hi or lo <= d < hi):
                 continue
             for q in range(3):
-                n[q] = work[row, _W_N + q]
-                sp[q] = work[row, _W_SP + q]
-            _distribute(f_con, a, b, c, d, work[row, _W_S], work[row, _W_T], radius[i],
-                        radius[j], work[row, _W_FN], n, sp, lo, hi)
+                n[q] = cdat[m, q]
+                sp[q] = spring[m, q]
+            _distribute(f_con, a, b, c, d, info[m, 2], info[m, 3], cdat[m, 3], cdat[m, 4],
+                        info[m, 5], n, sp, lo, hi)
 
 
 @njit(cache=True, inline="always")

@@ -129,7 +129,8 @@ class BeamContact:
         self.new_keys = np.zeros(0, dtype=np.int64)
         self.new_springs = np.zeros((0, 3))
         self._rows = np.zeros(0, dtype=np.int64)
-        self._slot = np.zeros(0, dtype=np.int64)
+        self._cnod = np.zeros((0, 4), dtype=np.int64)
+        self._cdat = np.zeros((0, 5))
         self._work = np.zeros((0, WORK_COLUMNS))
 
     def _setup(self, sim) -> None:
@@ -166,7 +167,8 @@ class BeamContact:
         if self.info.shape[0] < n:
             self.info = np.zeros((cap, 8))
             self._rows = np.zeros(cap, dtype=np.int64)
-            self._slot = np.zeros(cap, dtype=np.int64)
+            self._cnod = np.zeros((cap, 4), dtype=np.int64)
+            self._cdat = np.zeros((cap, 5))
             self._work = np.zeros((cap, WORK_COLUMNS))
         if self.new_keys.shape[0] < n:
             self.new_keys = np.zeros(cap, dtype=np.int64)
@@ -194,7 +196,7 @@ class BeamContact:
             pairs, n_pairs, sim.dt, PENALTY_BASE * self.penalty_scale, self.tangential_ratio,
             self.damping_ratio, fr.fs, fr.fd, fr.dc, MODES[self.mode],
             self.keys, self.springs, self.n_keys, self.new_keys, self.new_springs,
-            self.info, self._rows, self._slot, self._work, self.nlist.gaps,
+            self.info, self._rows, self._cnod, self._cdat, self._work, self.nlist.gaps,
             2.0 * self.nlist.max_displacement * (1.0 + 1e-9) + 1e-12,
             self.nlist.element_displacement2, numba.get_num_threads(), s.f_con)
         # this step's history becomes the next step's (sorted by key for its lookups;
