@@ -398,3 +398,30 @@ def test_update_rotations_is_left_exponential_update():
         np.testing.assert_allclose(R1[n], Rotation.from_rotvec(w[n] * dt).as_matrix() @ R[n],
                                    atol=1e-14)
     np.testing.assert_array_equal(R1[2], R[2])
+
+
+@pytest.mark.parametrize("material", [
+    ElastoPlastic.bilinear(E, 0.3, 2.0, poisson=NU),
+    ElastoPlastic("table", E, poisson=NU, yield_stress=0.3,
+                  hardening_table=[(0.0, 0.3), (0.002, 0.36), (0.01, 0.4), (0.05, 0.42)]),
+], ids=["bilinear", "4-point table"])
+def test_section_update_matches_return_map(material):
+    """The kernel's section loops (the vectorised linear-hardening one and the table one)
+    give, point by point, the state and stress of the reference return mapping along a
+    strain history that yields, crosses hardening segments, unloads and reloads."""
+    L = 2.0
+    bf = beam([[0, 0, 0], [L, 0, 0]], material)
+    _, table, ntab = material_arrays([material])
+    es = bf.init_state()
+    R = eye(2)
+    history = np.concatenate([np.linspace(0, 0.03, 25), np.linspace(0.03, -0.01, 15),
+                              np.linspace(-0.01, 0.06, 30)])
+    ep = al = 0.0
+    for eps in history[1:]:
+        x = np.array([[0.0, 0, 0], [L * (1 + eps), 0, 0]])
+        f, _, es = forces(bf, x, R, es)
+        sig, ep, al, _ = return_map(E, table[0], int(ntab[0]), eps, ep, al)
+        np.testing.assert_allclose(es["eps_p"][0], ep, rtol=1e-11, atol=1e-15)
+        np.testing.assert_allclose(es["alpha"][0], al, rtol=1e-11, atol=1e-15)
+        assert f[1, 0] == pytest.approx(sig * A, rel=1e-10, abs=1e-15)
+    assert al > 0.03  # the history crossed every segment of the table

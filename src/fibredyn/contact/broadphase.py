@@ -105,7 +105,8 @@ def _grid_dims(ext, h, max_cells):
 
 @njit(cache=True)
 def _bin_elements(x, conn, radius, active, cutoff_extra, cell_size):
-    """The cell list shared by :func:`find_pairs` and :func:`find_close_pairs`.
+    """The cell list shared by :func:`find_pairs`, :func:`close_pairs_binned` and
+    :func:`partial_update`.
 
     Returns ``(n_active, lo, hi, c0, c1, start, items, nx, ny, nz, org, h)``: inflated
     capsule AABBs (E, 3), per-element inclusive cell ranges (E, 3), the CSR cell →
@@ -249,33 +250,18 @@ def find_pairs(
     return n
 
 
-#: fixed number of cell chunks of :func:`find_close_pairs` (the output order, and so
+#: fixed number of cell chunks of :func:`close_pairs_binned` (the output order, and so
 #: every result downstream, does not depend on the thread count)
 CLOSE_PAIR_CHUNKS = 64
-
-
-@njit(cache=True)
-def find_close_pairs(
-    x, conn, radius, active, fibre, arc0, arc1, cutoff_extra, exclusion_factor, cell_size,
-    out_pairs, out_gaps,
-):
-    """The candidates of :func:`find_pairs` whose true capsule gap (segment distance
-    minus both radii) is ``<= cutoff_extra`` — the Verlet list — with their gaps (µm)
-    in ``out_gaps``; see :func:`close_pairs_binned`. Returns ``(n, need)``."""
-    n_act, lo, hi, c0, c1, start, items, nx, ny, nz, _, _ = _bin_elements(
-        x, conn, radius, active, cutoff_extra, cell_size)
-    if n_act < 2:
-        return 0, 0
-    return close_pairs_binned(x, conn, radius, fibre, arc0, arc1, cutoff_extra,
-                              exclusion_factor, lo, hi, c0, start, items, nx, ny, nz,
-                              out_pairs, out_gaps)
 
 
 @njit(cache=True, parallel=True)
 def close_pairs_binned(x, conn, radius, fibre, arc0, arc1, cutoff_extra, exclusion_factor,
                        lo, hi, c0, start, items, nx, ny, nz, out_pairs, out_gaps):
-    """:func:`find_close_pairs` on the cell list of :func:`_bin_elements`, in parallel
-    over chunks of cells.
+    """The candidates of :func:`find_pairs` whose true capsule gap (segment distance
+    minus both radii) is ``<= cutoff_extra`` — the Verlet list — with their gaps (µm)
+    in ``out_gaps``, from the cell list of :func:`_bin_elements`, in parallel over
+    chunks of cells.
 
     Each of the :data:`CLOSE_PAIR_CHUNKS` chunks writes into its own share of
     ``out_pairs``/``out_gaps`` (P rows each); the shares are then packed in chunk order.
