@@ -259,7 +259,8 @@ class BeamContact:
             arr["nl_active_ref"] = nl._active_ref
         sc = {"ready": True, "n_keys": self.n_keys, "n_active": self.n_active,
               "max_penetration_seen": self.max_penetration_seen, "nl_n_pairs": nl.n_pairs,
-              "nl_n_builds": nl.n_builds, "nl_n_grows": nl.n_grows, "nl_skin": nl.skin,
+              "nl_n_builds": nl.n_builds, "nl_n_grows": nl.n_grows,
+              "nl_n_partial": nl.n_partial, "nl_skin": nl.skin,
               "nl_built_skin": nl.built_skin, "last_build_step": self._last_build_step}
         return arr, sc
 
@@ -282,6 +283,7 @@ class BeamContact:
         nl.n_pairs = int(sc["nl_n_pairs"])
         nl.n_builds = int(sc["nl_n_builds"])
         nl.n_grows = int(sc["nl_n_grows"])
+        nl.n_partial = int(sc.get("nl_n_partial", 0))
         nl.skin = float(sc.get("nl_skin", nl.skin))
         nl.built_skin = float(sc.get("nl_built_skin", nl.skin))
         self._last_build_step = int(sc.get("last_build_step", -1))

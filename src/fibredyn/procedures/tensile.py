@@ -320,5 +320,9 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
                  "load": opt.load, "velocity_m_per_s": vel, "dt_us": sim.dt,
                  "added_mass_fraction": sim.added_mass / sim.physical_mass,
                  "n_steps": sim.state.step, "final_energy_error": sim.energy_error()})
+    if contact and contact[0]._ready:
+        # neighbour-list work of the run (performance only: results do not depend on it)
+        summ.update({"contact_list_builds": int(contact[0].nlist.n_builds),
+                     "contact_list_partial_updates": int(contact[0].nlist.n_partial)})
     return TensileResult(arrays, br, summ, snaps, model, bridging,
                          time.perf_counter() - t_wall, sim if keep_simulation else None)
