@@ -328,6 +328,18 @@ def _network_stats(deposited: Network, dep: Any) -> dict[str, Any]:
     return stats
 
 
+def _network_views(cfg: CaseConfig, out: Path, paths: dict[str, Path], network: Network,
+                   which: str, caption: str) -> None:
+    """``network_views_<which>.png`` (planar and vertical views) when plots are on."""
+    if not cfg.output.plots:
+        return
+    from fibredyn.network.plots import plot_network_views
+
+    p = out / f"network_views_{which}.png"
+    plot_network_views(network, p, title=f"{cfg.name}: {caption}")
+    paths[f"network_views_{which}"] = p
+
+
 def _network_outputs(cfg: CaseConfig, out: Path, deposited: Network, stats: dict,
                      paths: dict[str, Path], warn: Callable[[str], None]) -> None:
     from fibredyn.io.vtk import write_network_vtu
@@ -353,12 +365,7 @@ def _network_outputs(cfg: CaseConfig, out: Path, deposited: Network, stats: dict
     p = out / "network.json"
     write_json(p, stats)
     paths["network_json"] = p
-    if cfg.output.plots:
-        from fibredyn.network.plots import plot_network_views
-
-        p = out / "network_views_deposited.png"
-        plot_network_views(deposited, p, title=f"{cfg.name}: deposited network")
-        paths["network_views_deposited"] = p
+    _network_views(cfg, out, paths, deposited, "deposited", "deposited network")
 
 
 def _same_sections(a: CaseConfig, b: CaseConfig, names: tuple[str, ...]) -> list[str]:
@@ -479,12 +486,7 @@ def _generate_and_deposit(cfg: CaseConfig, out: Path | None, progress: bool,
             p = out / "network_initial.npz"
             save_network(p, network)
             paths["network_initial"] = p
-            if cfg.output.plots:
-                from fibredyn.network.plots import plot_network_views
-
-                p = out / "network_views_initial.png"
-                plot_network_views(network, p, title=f"{cfg.name}: before deposition")
-                paths["network_views_initial"] = p
+            _network_views(cfg, out, paths, network, "initial", "before deposition")
     manifest.stage("generate", timings["generate"], n_fibres=network.n_fibres,
                    n_nodes=network.n_points)
     log(f"deposit: {network.n_fibres} fibres, {cfg.deposition.mode} "

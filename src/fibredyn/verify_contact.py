@@ -50,7 +50,7 @@ from .contact.beam_contact import BeamContact, Friction, RigidPlane
 from .materials import ElastoPlastic
 from .model import Model
 from .solver import CentralDifference, MassOptions, Simulation
-from .verify import _CACHE, CaseResult, _cached, clear_cache  # noqa: F401 (re-exported)
+from .verify import _CACHE, CaseResult, _cached, _Probe, clear_cache  # noqa: F401 (re-exported)
 from .verify import run_all as _run_all
 from .verify import run_case as _run_case
 
@@ -92,24 +92,6 @@ def _smooth(t: float, t0: float, t1: float) -> float:
     """0 before t0, 1 after t1, C¹ smoothstep between."""
     s = min(max((t - t0) / (t1 - t0), 0.0), 1.0)
     return s * s * (3.0 - 2.0 * s)
-
-
-class _Probe:
-    """Simulation output recording ``fn(sim)`` every ``every`` steps."""
-
-    def __init__(self, fn: Callable[[Simulation], object], every: int = 1) -> None:
-        self.fn = fn
-        self.every = max(1, int(every))
-        self.t: list[float] = []
-        self.v: list = []
-
-    def maybe_record(self, sim: Simulation, force: bool = False) -> None:
-        if force or sim.state.step % self.every == 0:
-            self.t.append(sim.state.t)
-            self.v.append(self.fn(sim))
-
-    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.asarray(self.t), np.asarray(self.v)
 
 
 def _total_fn(sim: Simulation) -> float:
