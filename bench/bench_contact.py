@@ -176,7 +176,7 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
                             bc.tangential_ratio, bc.damping_ratio, fr.fs, fr.fd, fr.dc,
                             MODE_FRICTIONAL, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
                             bc.new_springs, bc.info, bc._rows, bc._cnod, bc._cdat, bc._work,
-                            gap_all,
+                            gap_all, 1.0, 0.0,
                             np.inf, np.full(E, np.inf),
                             numba.get_num_threads(), f_con)
 

@@ -323,6 +323,48 @@ def test_skin_never_changes_the_contact_forces():
                                    ref.state.energy["friction_work"], rtol=1e-9)
 
 
+def _stretched_mat(affine: bool):
+    """The crossing mat of :func:`_small_mat` pulled apart in x like a tensile test (left
+    ends of the x-fibres clamped, right ends at 3 µm/µs, the ends of the z-fibres carried
+    along at the speed of their place, 3 µm/µs · x/14 µm) while the z-fibres are pressed
+    onto the x-fibres: the whole mat stretches and the contacts slide."""
+    from fibredyn.bc import Fixed, NodalMotion, PointLoad
+
+    m = _small_mat()
+    fn = m.fibre_nodes
+    left = [int(fn[f]) for f in range(0, 16, 2)]
+    right = [int(fn[f + 1] - 1) for f in range(0, 16, 2)]
+    top = np.concatenate([np.arange(fn[f], fn[f + 1]) for f in range(1, 16, 2)])
+    carry = [NodalMotion([int(fn[f]), int(fn[f + 1] - 1)], dofs=0,
+                         velocity=3.0 * float(m.x0[fn[f], 0]) / 14.0, name=f"carry{f}")
+             for f in range(1, 16, 2)]
+    bc = BeamContact(skin=0.3)
+    sim = Simulation(m, CentralDifference(damping=0.05), contact=[bc], failure=False,
+                     constraints=[Fixed(left, name="clamp"),
+                                  NodalMotion(right, dofs=0, velocity=3.0, name="pull"),
+                                  *carry],
+                     loads=[PointLoad(top, 1, -0.0005, name="press")])
+    sim.run(n_steps=1)
+    bc.nlist.affine = affine
+    for _ in range(20):
+        sim.run(n_steps=100)
+    return sim, bc
+
+
+def test_affine_list_never_changes_the_contact_forces():
+    """Measuring displacements from the fitted affine motion (fewer list updates in a
+    stretched mat) changes which pairs are tested, not the forces: the same
+    trajectory to round-off."""
+    (s1, b1), (s0, b0) = _stretched_mat(True), _stretched_mat(False)
+    n1 = b1.nlist.n_builds + b1.nlist.n_partial
+    n0 = b0.nlist.n_builds + b0.nlist.n_partial
+    assert b0.n_active >= 8 and s0.state.energy["friction_work"] > 0
+    assert n0 >= 50 and n1 < 0.75 * n0, (n1, n0)
+    np.testing.assert_allclose(s1.state.x, s0.state.x, rtol=0, atol=1e-12)
+    assert s1.state.energy["friction_work"] == pytest.approx(
+        s0.state.energy["friction_work"], rel=1e-9)
+
+
 def _small_mat():
     from fibredyn.materials import pan_table1
 

@@ -10,6 +10,8 @@ from numba import njit
 
 from fibredyn.contact.broadphase import (
     NeighbourList,
+    _sym3_min_eigenvalue,
+    affine_fit,
     brute_force_pairs,
     default_cell_size,
     find_pairs,
@@ -470,7 +472,8 @@ def test_neighbour_list_growth_and_rebuilds():
     net = fibre_network(40, 50, box=30.0, height=5.0, seed=7)
     x, conn, radius, active, fibre, arc0, arc1 = net
     skin = 0.4
-    nl = NeighbourList(skin=skin, initial_capacity=1)
+    # plain displacements (a random field has no bulk motion to fit)
+    nl = NeighbourList(skin=skin, initial_capacity=1, affine=False)
     pairs, rebuilt = nl.update(*net)
     assert rebuilt and nl.n_builds == 1 and nl.n_grows > 0
     # the list is the box-overlap candidates pruned to true capsule gap <= skin
@@ -529,7 +532,7 @@ def test_neighbour_list_growth_and_rebuilds():
 def test_skin_changes_take_effect_at_the_next_build():
     net = fibre_network(20, 30, box=20.0, height=4.0, seed=3)
     x = net[0]
-    nl = NeighbourList(skin=0.2, partial_updates=False)
+    nl = NeighbourList(skin=0.2, partial_updates=False, affine=False)
     nl.update(*net)
     nl.skin = 2.0  # a larger skin must not stretch the validity of the current list
     x1 = x.copy()
@@ -626,3 +629,109 @@ def test_partial_updates_keep_the_verlet_invariant(seed):
                     assert g <= np.sqrt(d2) - radius[i] - radius[j] + 1e-9
     assert nl.n_partial >= 20
     assert nl.n_builds <= 3
+
+
+# --------------------------------------------------------------------------- affine motion
+def _rotation(th):
+    c, s = np.cos(th), np.sin(th)
+    return A([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_sym3_min_eigenvalue_matches_lapack(seed):
+    rng = np.random.default_rng(seed)
+    m = rng.normal(size=(3, 3))
+    for a in (m + m.T, m @ m.T, np.diag([3.0, 1.0, 2.0]), np.diag([2.0, 2.0, 2.0])):
+        assert _sym3_min_eigenvalue(a) == pytest.approx(np.linalg.eigvalsh(a)[0], abs=1e-12)
+
+
+def test_affine_fit_recovers_a_hand_made_motion():
+    """x = F X + c exactly: the fit returns F, c and σ (the least singular value of F);
+    nodes re-referenced in the last ``settle`` updates are left out; the thin direction
+    of a flat mat (spread below the ridge length) keeps its unit stretch while the
+    others are fitted exactly."""
+    rng = np.random.default_rng(0)
+    X = rng.uniform(0.0, 50.0, size=(3000, 3))
+    F_true = _rotation(0.3) @ A([[1.4, 0.1, 0.0], [0.0, 0.9, 0.05], [0.0, 0.0, 1.1]])
+    c_true = A([2.0, -1.0, 0.5])
+    x = X @ F_true.T + c_true
+    live = np.ones(len(X), bool)
+    old = np.full(len(X), -100, np.int64)
+    z2 = np.zeros(len(X))
+    F, c, Fi = np.zeros((3, 3)), np.zeros(3), np.zeros((3, 3))
+    sig = affine_fit(x, X, live, old, 0, 16, z2, 1.0, 0.0, F, c, Fi)
+    np.testing.assert_allclose(F, F_true, atol=1e-9)
+    np.testing.assert_allclose(c, c_true, atol=1e-7)
+    np.testing.assert_allclose(Fi @ F, np.eye(3), atol=1e-12)
+    assert sig == pytest.approx(np.linalg.svd(F_true, compute_uv=False).min(), rel=1e-9)
+    # nodes re-referenced recently (flying debris) do not count; settled ones do
+    x_bad = x.copy()
+    x_bad[::3] += 40.0
+    recent = old.copy()
+    recent[::3] = 95
+    affine_fit(x_bad, X, live, recent, 100, 16, z2, 1.0, 0.0, F, c, Fi)
+    np.testing.assert_allclose(F, F_true, atol=1e-9)
+    affine_fit(x_bad, X, live, recent, 111, 16, z2, 1.0, 0.0, F, c, Fi)
+    assert np.abs(F - F_true).max() > 0.01
+    # ... and neither do those that moved fast at the last update
+    fast = z2.copy()
+    fast[::3] = 4.0
+    affine_fit(x_bad, X, live, old, 0, 16, fast, 1.0, 0.0, F, c, Fi)
+    np.testing.assert_allclose(F, F_true, atol=1e-9)
+    # a flat mat (y spread 0.1 µm), stretched 20 % in x with 1 % of jitter in y, and a
+    # ridge of 1 µm: x and z are fitted, y stays unstretched
+    Xf = X.copy()
+    Xf[:, 1] = rng.uniform(3.0, 3.1, len(X))
+    xf = Xf * A([1.2, 1.0, 1.0])
+    xf[:, 1] += rng.normal(scale=0.001, size=len(X))
+    sig = affine_fit(xf, Xf, live, old, 0, 16, z2, 1.0, 1.0, F, c, Fi)
+    np.testing.assert_allclose(F, np.diag([1.2, 1.0, 1.0]), atol=1e-5)
+    assert sig == pytest.approx(1.0, abs=1e-6)
+    # too few nodes: the identity
+    few = np.zeros(len(X), bool)
+    few[:3] = True
+    assert affine_fit(x, X, few, old, 0, 16, z2, 1.0, 0.0, F, c, Fi) == 1.0
+    np.testing.assert_array_equal(F, np.eye(3))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_affine_motion_keeps_the_list(seed):
+    """A network stretched 40 % in x, contracted in z, sheared, rotated and translated
+    as a whole, with a small random jitter on top: measured from the fitted affine motion
+    the list needs no update, and every touching pair is listed at every step; with
+    plain displacements it is updated over and over. A few fibres flying off get
+    partial updates on top of the bulk motion, without tilting the fit."""
+    net = fibre_network(30, 20, box=14.0, height=2.0, seed=seed)
+    x0, conn, radius, active, fibre, arc0, arc1 = net
+    rng = np.random.default_rng(seed)
+    node_fibre = np.empty(x0.shape[0], np.int64)
+    node_fibre[conn[:, 0]] = fibre
+    node_fibre[conn[:, 1]] = fibre
+    n_f = int(fibre.max()) + 1
+    for flying in (0, 2):
+        vel = np.zeros((n_f, 3))
+        vel[rng.choice(n_f, flying, replace=False)] = rng.normal(scale=0.05, size=(flying, 3))
+        counts = {}
+        for affine in (True, False):
+            nl = NeighbourList(skin=0.3, affine=affine)
+            nl.update(*net)
+            for step in range(1, 101):
+                t = step / 100
+                F = _rotation(0.4 * t) @ A([[1.0 + 0.4 * t, 0.05 * t, 0.0], [0.0, 1.0, 0.0],
+                                            [0.0, 0.0, 1.0 - 0.1 * t]])
+                x = x0 @ F.T + A([3.0, -1.0, 2.0]) * t + step * vel[node_fibre]
+                x += rng.normal(scale=0.002, size=x.shape)
+                pairs, _ = nl.update(x, conn, radius, active, fibre, arc0, arc1)
+                touching = set(_all_gaps_below(x, conn, radius, active, fibre, arc0, arc1,
+                                               1.5, 0.0))
+                assert touching <= _as_set(pairs), f"step {step}: contacts missing"
+            counts[affine] = (nl.n_builds, nl.n_partial)
+            if affine and flying == 0:
+                # the in-plane contraction is seen (shrunk towards 1 by the ridge)
+                assert 0.85 < nl.min_stretch < 0.995
+        assert counts[True][0] == 1, counts  # never a full rebuild
+        assert counts[False][0] + counts[False][1] >= 50, counts
+        if flying == 0:
+            assert counts[True][1] == 0, counts
+        else:
+            assert counts[True][1] >= 5, counts  # the flying fibres

@@ -398,7 +398,7 @@ def beam_contact_forces(
     x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
     k_scale, kt_ratio, damp_ratio, fs, fd, dc, mode,
     prev_keys, prev_spring, n_prev, new_keys, new_spring, info, rows, cnod, cdat, work,
-    gap0, reach, edisp2, n_threads, f_con,
+    gap0, stretch, gap_shift, reach, edisp2, n_threads, f_con,
 ):
     """Add contact forces of the candidate pairs into ``f_con`` (N, 6).
 
@@ -409,13 +409,17 @@ def beam_contact_forces(
     key, as :class:`NeighbourList` keeps them). info : (P, 8) out, per active contact
     ``[i, j, s, t, gap, F_n, |F_t|, μ]``. rows (P,) int64, cnod (P, 4) int64, cdat
     (P, 5) and work (P, 14) are scratch (cnod/cdat: each contact's nodes, normal and
-    radii, packed for the scatter). gap0 (P,) : capsule gaps of the candidates at the list's reference
-    positions, a lower bound (µm); reach : twice the largest node displacement since
-    then (µm). A candidate with ``gap0 > reach`` cannot touch (its gap shrank by at
-    most ``reach``) and is skipped exactly; pass ``gap0 = −inf`` to test every
-    candidate. edisp2 (E,) : the larger squared displacement of each element's nodes
-    from the reference (µm²): a candidate is also skipped when ``gap0² > 4 max(δ²)``
-    over its two elements (its gap shrank by at most δ_i + δ_j ≤ 2 max δ). n_threads : the number of node ranges of
+    radii, packed for the scatter). gap0 (P,) : capsule gaps of the candidates at the
+    list's reference positions, a lower bound (µm); stretch σ and gap_shift (µm): the
+    least stretch of the neighbour list's affine motion and its gap correction
+    (:class:`NeighbourList`; 1 and 0 without one), so that ``g = σ·gap0 − gap_shift``
+    bounds the gap before the relative displacements; reach : twice the largest node
+    displacement relative to that motion (µm). A candidate with ``g > reach`` cannot
+    touch (its gap shrank by at most ``reach``) and is skipped exactly; pass
+    ``gap0 = −inf`` to test every candidate. edisp2 (E,) : the larger squared relative
+    displacement of each element's nodes (µm²): a candidate is also skipped when
+    ``g² > 4 max(δ²)`` over its two elements (its gap shrank by at most
+    δ_i + δ_j ≤ 2 max δ). n_threads : the number of node ranges of
     the scatter (``numba.get_num_threads()``; any value gives the same result).
 
     Three passes over fixed chunks of the candidates: (1) in parallel, every candidate
@@ -451,7 +455,7 @@ def beam_contact_forces(
         cur_key = -1
         nh = 0
         for k in range(lo, hi):
-            g = gap0[k]
+            g = stretch * gap0[k] - gap_shift
             if g > reach:
                 continue
             if g > 0.0:

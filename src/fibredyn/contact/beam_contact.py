@@ -197,6 +197,7 @@ class BeamContact:
             self.damping_ratio, fr.fs, fr.fd, fr.dc, MODES[self.mode],
             self.keys, self.springs, self.n_keys, self.new_keys, self.new_springs,
             self.info, self._rows, self._cnod, self._cdat, self._work, self.nlist.gaps,
+            self.nlist.min_stretch, self.nlist.gap_correction,
             2.0 * self.nlist.max_displacement * (1.0 + 1e-9) + 1e-12,
             self.nlist.element_displacement2, numba.get_num_threads(), s.f_con)
         # this step's history becomes the next step's (sorted by key for its lookups;
@@ -257,10 +258,11 @@ class BeamContact:
         if nl._x_ref is not None:
             arr["nl_x_ref"] = nl._x_ref
             arr["nl_active_ref"] = nl._active_ref
+            arr["nl_ref_step"] = nl._ref_step
         sc = {"ready": True, "n_keys": self.n_keys, "n_active": self.n_active,
               "max_penetration_seen": self.max_penetration_seen, "nl_n_pairs": nl.n_pairs,
               "nl_n_builds": nl.n_builds, "nl_n_grows": nl.n_grows,
-              "nl_n_partial": nl.n_partial, "nl_skin": nl.skin,
+              "nl_n_partial": nl.n_partial, "nl_n_updates": nl._n_updates, "nl_skin": nl.skin,
               "nl_built_skin": nl.built_skin, "last_build_step": self._last_build_step}
         return arr, sc
 
@@ -293,6 +295,12 @@ class BeamContact:
             nl._live = np.zeros(nl._x_ref.shape[0], dtype=np.bool_)
             _live_nodes(self.conn, nl._active_ref, nl._live)
             nl._conn_shape = self.conn.shape
+            nl._rr_max = 2.0 * float(self.radius.max())
+            if "nl_ref_step" in arr:
+                nl._ref_step = np.array(arr["nl_ref_step"])
+                nl._n_updates = int(sc["nl_n_updates"])
+            else:  # older checkpoints: every node joins the fit at once
+                nl._ref_step = np.full(nl._x_ref.shape[0], -10**9, dtype=np.int64)
         self._buffers(max(nl.n_pairs, 1))
 
     def _add_bonds(self, x, n_act: int) -> None:

@@ -250,6 +250,9 @@ def find_pairs(
     return n
 
 
+#: updates after its last re-reference before a node enters the affine fit again
+FIT_SETTLE = 16
+
 #: fixed number of cell chunks of :func:`close_pairs_binned` (the output order, and so
 #: every result downstream, does not depend on the thread count)
 CLOSE_PAIR_CHUNKS = 64
@@ -340,31 +343,33 @@ def _box_candidate(e, f, r, ix, iy, iz, ce0, elo, ehi, oc0, olo, ohi, conn, radi
 @njit(cache=True, inline="always")
 def _add_pair(e, j, x_ref, conn, radius, extra, pairs, gaps, m):
     """Append (min, max) of (e, j) with its gap at the reference positions if that gap is
-    ``<= extra``; returns the new count (−1: the buffer is full)."""
+    ``<= extra``; returns the new count (rows past the end of ``pairs`` are counted, not
+    written)."""
     s_, t_, d2 = closest_of_nodes(x_ref, conn[e, 0], conn[e, 1], conn[j, 0], conn[j, 1])
     rr = radius[e] + radius[j]
     lim = (rr + extra) * (1.0 + 1e-9)
     if d2 > lim * lim:
         return m
-    if m >= pairs.shape[0]:
-        return -1
-    pairs[m, 0] = min(e, j)
-    pairs[m, 1] = max(e, j)
-    gaps[m] = np.sqrt(d2) - rr
+    if m < pairs.shape[0]:
+        pairs[m, 0] = min(e, j)
+        pairs[m, 1] = max(e, j)
+        gaps[m] = np.sqrt(d2) - rr
     return m + 1
 
 
 @njit(cache=True)
-def partial_update(x, x_ref, conn, radius, active, fibre, arc0, arc1, extra,
+def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc1, extra,
                    exclusion_factor, lo, hi, c0, start, items, nx, ny, nz, org, h,
-                   in_grid, side, n_side, node_start, node_elems, live, thr2,
-                   pairs, gaps, n_pairs):
+                   in_grid, side, n_side, node_start, node_elems, live, ref_step, now,
+                   thr2, pairs, gaps, n_pairs):
     """Update the Verlet list for the nodes that moved, without a full rebuild.
 
     Invariant kept (the one a full build establishes at x_ref = x): the list holds
     every pair whose capsule gap at the *reference* positions ``x_ref`` is
-    ``<= extra``, with ``gaps`` ≤ that gap. The live nodes that moved more than
-    ``sqrt(thr2)`` get ``x_ref = x``; every element touching one ("moved") drops its
+    ``<= extra``, with ``gaps`` ≤ that gap. The live nodes whose displacement relative
+    to the affine motion ``x ≈ F x_ref + c`` (see :func:`affine_fit`; ``F_inv`` its
+    inverse) exceeds ``sqrt(thr2)`` get the new reference ``x_ref = F⁻¹(x − c)``,
+    where that relative displacement is zero; every element touching one ("moved") drops its
     pairs and is queried again at the new reference — against the elements still
     binned at their build position (``in_grid``: the cell list of the last full build,
     whose boxes hold them) and against the elements already re-referenced since
@@ -380,12 +385,12 @@ def partial_update(x, x_ref, conn, radius, active, fibre, arc0, arc1, extra,
     for nd in range(x.shape[0]):
         if not live[nd]:
             continue
-        d0 = x[nd, 0] - x_ref[nd, 0]
-        d1 = x[nd, 1] - x_ref[nd, 1]
-        d2 = x[nd, 2] - x_ref[nd, 2]
-        if d0 * d0 + d1 * d1 + d2 * d2 > thr2:
+        if _relative_displacement2(x, x_ref, F, c, nd) > thr2:
+            # new reference: the point the affine motion maps onto x (δ' = 0)
+            ref_step[nd] = now
             for q in range(3):
-                x_ref[nd, q] = x[nd, q]
+                x_ref[nd, q] = (F_inv[q, 0] * (x[nd, 0] - c[0]) + F_inv[q, 1] * (x[nd, 1] - c[1])
+                                + F_inv[q, 2] * (x[nd, 2] - c[2]))
             for u in range(node_start[nd], node_start[nd + 1]):
                 moved[node_elems[u]] = True
     for e in range(n_el):
@@ -458,38 +463,63 @@ def partial_update(x, x_ref, conn, radius, active, fibre, arc0, arc1, extra,
             top = dims[k] - 1
             ce0[k] = min(max(int(np.floor((elo[k] - org[k]) * inv_h)), 0), top)
             ce1[k] = min(max(int(np.floor((ehi[k] - org[k]) * inv_h)), 0), top)
-        for ix in range(ce0[0], ce1[0] + 1):
-            for iy in range(ce0[1], ce1[1] + 1):
-                for iz in range(ce0[2], ce1[2] + 1):
-                    c = (ix * ny + iy) * nz + iz
-                    # against the elements still at their build position (the cell list)
-                    for u in range(start[c], start[c + 1]):
-                        j = items[u]
-                        if not (in_grid[j] and active[j]):
-                            continue
-                        if not _box_candidate(e, j, j, ix, iy, iz, ce0, elo, ehi, c0, lo, hi,
-                                              conn, radius, fibre, arc0, arc1,
-                                              exclusion_factor):
-                            continue
-                        m = _add_pair(e, j, x_ref, conn, radius, extra, pairs, gaps, m)
-                        if m < 0:
-                            return -1, n_side
-                    # against the re-referenced elements (a pair of two moved ones once)
-                    v = np.searchsorted(ent_cell, c)
-                    while v < n_ent and ent_cell[v] == c:
-                        q = ent_q[v]
-                        v += 1
-                        f = side[q]
-                        if f == e or not active[f] or (moved[f] and f < e):
-                            continue
-                        if not _box_candidate(e, f, q, ix, iy, iz, ce0, elo, ehi, s_c0, s_lo,
-                                              s_hi, conn, radius, fibre, arc0, arc1,
-                                              exclusion_factor):
-                            continue
-                        m = _add_pair(e, f, x_ref, conn, radius, extra, pairs, gaps, m)
-                        if m < 0:
-                            return -1, n_side
+        m = _query_moved(e, elo, ehi, ce0, ce1, x_ref, conn, radius, active, fibre, arc0,
+                         arc1, extra, exclusion_factor, lo, hi, c0, start, items, ny, nz,
+                         in_grid, moved, side, s_c0, s_lo, s_hi, ent_cell, ent_q, pairs,
+                         gaps, m)
+    if m > pairs.shape[0]:
+        return -1, n_side
     return m, n_side
+
+
+@njit(cache=True)
+def _query_moved(e, elo, ehi, ce0, ce1, x_ref, conn, radius, active, fibre, arc0, arc1,
+                 extra, exclusion_factor, lo, hi, c0, start, items, ny, nz, in_grid, moved,
+                 side, s_c0, s_lo, s_hi, ent_cell, ent_q, pairs, gaps, m):
+    """The pairs of one re-referenced element e of :func:`partial_update` (box
+    ``elo``/``ehi``, cells ``ce0..ce1``): appended from row m on; returns the new count,
+    which exceeds ``pairs.shape[0]`` when the buffer is full (rows past the end are not
+    written). A kernel of its own, called once per moved element: inlined into the
+    update's loops, its helpers' array arguments were reference-counted at every
+    candidate (≈ 100 ns each)."""
+    n_ent = ent_cell.shape[0]
+    for ix in range(ce0[0], ce1[0] + 1):
+        for iy in range(ce0[1], ce1[1] + 1):
+            for iz in range(ce0[2], ce1[2] + 1):
+                c = (ix * ny + iy) * nz + iz
+                # against the elements still at their build position (the cell list)
+                for u in range(start[c], start[c + 1]):
+                    j = items[u]
+                    if not (in_grid[j] and active[j]):
+                        continue
+                    if max(ce0[0], c0[j, 0]) != ix or max(ce0[1], c0[j, 1]) != iy \
+                            or max(ce0[2], c0[j, 2]) != iz:
+                        continue
+                    if not (elo[0] <= hi[j, 0] and lo[j, 0] <= ehi[0] and elo[1] <= hi[j, 1]
+                            and lo[j, 1] <= ehi[1] and elo[2] <= hi[j, 2] and lo[j, 2] <= ehi[2]):
+                        continue
+                    if _excluded(e, j, conn, radius, fibre, arc0, arc1, exclusion_factor):
+                        continue
+                    m = _add_pair(e, j, x_ref, conn, radius, extra, pairs, gaps, m)
+                # against the re-referenced elements (a pair of two moved ones once)
+                v = np.searchsorted(ent_cell, c)
+                while v < n_ent and ent_cell[v] == c:
+                    q = ent_q[v]
+                    v += 1
+                    f = side[q]
+                    if f == e or not active[f] or (moved[f] and f < e):
+                        continue
+                    if max(ce0[0], s_c0[q, 0]) != ix or max(ce0[1], s_c0[q, 1]) != iy \
+                            or max(ce0[2], s_c0[q, 2]) != iz:
+                        continue
+                    if not (elo[0] <= s_hi[q, 0] and s_lo[q, 0] <= ehi[0]
+                            and elo[1] <= s_hi[q, 1] and s_lo[q, 1] <= ehi[1]
+                            and elo[2] <= s_hi[q, 2] and s_lo[q, 2] <= ehi[2]):
+                        continue
+                    if _excluded(e, f, conn, radius, fibre, arc0, arc1, exclusion_factor):
+                        continue
+                    m = _add_pair(e, f, x_ref, conn, radius, extra, pairs, gaps, m)
+    return m
 
 
 @njit(cache=True)
@@ -598,11 +628,192 @@ def _live_nodes(conn, active, live):
             live[conn[e, 1]] = True
 
 
+@njit(cache=True, inline="always")
+def _relative_displacement2(x, x_ref, F, c, i):
+    """|x_i − (F x_ref_i + c)|², µm²: node i's squared displacement from its reference
+    position carried by the affine motion (F, c)."""
+    d2 = 0.0
+    for q in range(3):
+        d = x[i, q] - (F[q, 0] * x_ref[i, 0] + F[q, 1] * x_ref[i, 1] + F[q, 2] * x_ref[i, 2]
+                       + c[q])
+        d2 += d * d
+    return d2
+
+
+@njit(cache=True, inline="always")
+def _inv3(a, out):
+    """out = a⁻¹ for a (3, 3) by cofactors; returns det(a)."""
+    c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    c01 = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    c02 = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    det = a[0, 0] * c00 + a[0, 1] * c01 + a[0, 2] * c02
+    if det == 0.0:
+        return 0.0
+    inv = 1.0 / det
+    out[0, 0] = c00 * inv
+    out[1, 0] = c01 * inv
+    out[2, 0] = c02 * inv
+    out[0, 1] = (a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]) * inv
+    out[1, 1] = (a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]) * inv
+    out[2, 1] = (a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]) * inv
+    out[0, 2] = (a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]) * inv
+    out[1, 2] = (a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]) * inv
+    out[2, 2] = (a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]) * inv
+    return det
+
+
+@njit(cache=True, inline="always")
+def _sym3_min_eigenvalue(a):
+    """Smallest eigenvalue of a symmetric (3, 3) matrix (closed form: Smith 1961,
+    trigonometric solution of the characteristic cubic)."""
+    p1 = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+    q = (a[0, 0] + a[1, 1] + a[2, 2]) / 3.0
+    if p1 == 0.0:
+        return min(a[0, 0], min(a[1, 1], a[2, 2]))
+    p2 = (a[0, 0] - q) ** 2 + (a[1, 1] - q) ** 2 + (a[2, 2] - q) ** 2 + 2.0 * p1
+    p = np.sqrt(p2 / 6.0)
+    b00 = (a[0, 0] - q) / p
+    b11 = (a[1, 1] - q) / p
+    b22 = (a[2, 2] - q) / p
+    b01 = a[0, 1] / p
+    b02 = a[0, 2] / p
+    b12 = a[1, 2] / p
+    r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
+               + b02 * (b01 * b12 - b11 * b02))
+    r = min(1.0, max(-1.0, r))
+    phi = np.arccos(r) / 3.0
+    return q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+
+
 @njit(cache=True)
-def _max_displacement(x, x_ref, conn, active, active_ref, live, limit2, disp2, edisp2):
-    """Largest displacement since the build (µm) of a node of an active element, or −1
-    if such a node moved more than ``sqrt(limit2)`` (the list must be updated), or −2
-    if an element became active again (it must be rebuilt). Elements that were eroded since the build need no rebuild
+def affine_fit(x, x_ref, live, ref_step, now, settle, disp2, fast2, ridge, F, c, F_inv):
+    """Least-squares affine motion of the live nodes from their reference positions,
+    ``x ≈ F x_ref + c``: fills F (3, 3), c (3,) µm and F_inv (3, 3), and returns the
+    smallest singular value σ of F (the least stretch of any direction).
+
+    Used by :class:`NeighbourList` to measure displacements relative to the bulk
+    motion: for material points p, q of two elements,
+    ``|x_p − x_q| ≥ σ |X_p − X_q| − |δ'_p| − |δ'_q|`` with ``δ' = x − (F X + c)``,
+    whatever F is, so the Verlet bounds stay exact; a good fit only makes δ' small in
+    a mat that is stretched, sheared or rotated as a whole (a tensile test), where the
+    plain displacements grow everywhere. The fit samples every ``N // 1024``-th node
+    (all of them below 2048 nodes) among those not re-referenced in the last
+    ``settle`` updates (``ref_step``: the update count at a node's last re-reference,
+    ``now``: the current one) and whose squared relative displacement at the last
+    update (``disp2``) was at most ``fast2``: partial updates re-reference the fast
+    nodes every few steps (broken fibre ends flying off), so they never tilt the fit,
+    while a node re-referenced once (a vibration) joins it again. A direction in which the nodes
+    spread (standard deviation) over no more than ``ridge`` (µm; the thickness of a
+    thin mat: a few fibre diameters) keeps its unit stretch: there the fitted stretch
+    would reflect contact penetrations and vibrations rather than a bulk motion, and
+    (through σ) would shrink the list's reach; the others are fitted exactly (a
+    pseudo-inverse of the covariance of the reference positions).
+    Fewer than four fitted nodes, or a fit with σ ≤ 10⁻³: the identity (σ = 1,
+    c = 0)."""
+    for q in range(3):
+        for r in range(3):
+            F[q, r] = 1.0 if q == r else 0.0
+            F_inv[q, r] = F[q, r]
+        c[q] = 0.0
+    # one pass of sums about a shift point (the first fitted node), scalars in registers
+    o0 = o1 = o2 = 0.0
+    found = False
+    n = 0
+    sX0 = sX1 = sX2 = sd0 = sd1 = sd2 = 0.0
+    s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+    t00 = t01 = t02 = t10 = t11 = t12 = t20 = t21 = t22 = 0.0
+    # at most ~2048 nodes (every stride-th): the bulk motion needs no more
+    stride = max(1, x.shape[0] // 1024)
+    for i in range(0, x.shape[0], stride):
+        if not (live[i] and now - ref_step[i] >= settle and disp2[i] <= fast2):
+            continue
+        if not found:
+            o0 = x_ref[i, 0]
+            o1 = x_ref[i, 1]
+            o2 = x_ref[i, 2]
+            found = True
+        X0 = x_ref[i, 0] - o0
+        X1 = x_ref[i, 1] - o1
+        X2 = x_ref[i, 2] - o2
+        d0 = x[i, 0] - x_ref[i, 0]
+        d1 = x[i, 1] - x_ref[i, 1]
+        d2 = x[i, 2] - x_ref[i, 2]
+        n += 1
+        sX0 += X0
+        sX1 += X1
+        sX2 += X2
+        sd0 += d0
+        sd1 += d1
+        sd2 += d2
+        s00 += X0 * X0
+        s01 += X0 * X1
+        s02 += X0 * X2
+        s11 += X1 * X1
+        s12 += X1 * X2
+        s22 += X2 * X2
+        t00 += d0 * X0
+        t01 += d0 * X1
+        t02 += d0 * X2
+        t10 += d1 * X0
+        t11 += d1 * X1
+        t12 += d1 * X2
+        t20 += d2 * X0
+        t21 += d2 * X1
+        t22 += d2 * X2
+    if n < 4:
+        return 1.0
+    m = np.array([sX0, sX1, sX2]) / n
+    md = np.array([sd0, sd1, sd2]) / n
+    cXX = np.array([[s00, s01, s02], [s01, s11, s12], [s02, s12, s22]])
+    cdX = np.array([[t00, t01, t02], [t10, t11, t12], [t20, t21, t22]])
+    for q in range(3):
+        for r in range(3):
+            cXX[q, r] -= n * m[q] * m[r]
+            cdX[q, r] -= n * md[q] * m[r]
+    # pseudo-inverse of cXX over the directions in which the nodes spread more than
+    # ``ridge`` (eigenvalue n·ridge²): the others keep a zero gradient
+    lam, V = np.linalg.eigh(cXX)
+    floor = max(n * ridge * ridge, 1e-9 * lam[2], 1e-300)
+    ci = np.zeros((3, 3))
+    for k in range(3):
+        if lam[k] > floor:
+            for q in range(3):
+                for r in range(3):
+                    ci[q, r] += V[q, k] * V[r, k] / lam[k]
+    # the displacement gradient A = cdX cXX⁻¹ (δ ≈ A (X − X̄) + δ̄), F = I + A, FᵀF
+    A = np.zeros((3, 3))
+    Fn = np.eye(3)
+    for q in range(3):
+        for r in range(3):
+            for k in range(3):
+                A[q, r] += cdX[q, k] * ci[k, r]
+            Fn[q, r] += A[q, r]
+    FtF = np.zeros((3, 3))
+    for q in range(3):
+        for r in range(3):
+            for k in range(3):
+                FtF[q, r] += Fn[k, q] * Fn[k, r]
+    sig = np.sqrt(max(_sym3_min_eigenvalue(FtF), 0.0))
+    Fi = np.empty((3, 3))
+    if not (sig > 1e-3) or _inv3(Fn, Fi) == 0.0 or not np.isfinite(Fi.sum()):
+        return 1.0
+    for q in range(3):
+        # c = δ̄ − A X̄ in absolute coordinates (X̄ = shift point + m)
+        c[q] = md[q] - (A[q, 0] * (m[0] + o0) + A[q, 1] * (m[1] + o1) + A[q, 2] * (m[2] + o2))
+        for r in range(3):
+            F[q, r] = Fn[q, r]
+            F_inv[q, r] = Fi[q, r]
+    return sig
+
+
+@njit(cache=True, parallel=True)
+def _max_displacement(x, x_ref, F, c, conn, active, active_ref, live, limit2, disp2,
+                      edisp2):
+    """Largest displacement (µm) of a node of an active element from its reference
+    position carried by the affine motion (F, c) (:func:`_relative_displacement2`;
+    F = I, c = 0: the plain displacement since the build), or −1 if such a node moved
+    more than ``sqrt(limit2)`` (the list must be updated), or −2 if an element became
+    active again (it must be rebuilt). Elements that were eroded since the build need no rebuild
     (the contact kernels skip them); ``active_ref`` and ``live`` are updated for them,
     so that the nodes left only to eroded elements (debris) no longer count.
     ``disp2`` (N,) receives every node's squared displacement (µm²), ``edisp2`` (E,)
@@ -617,19 +828,18 @@ def _max_displacement(x, x_ref, conn, active, active_ref, live, limit2, disp2, e
     if changed:
         _live_nodes(conn, active, live)
     dmax = 0.0
-    for i in range(x.shape[0]):
-        d0 = x[i, 0] - x_ref[i, 0]
-        d1 = x[i, 1] - x_ref[i, 1]
-        d2 = x[i, 2] - x_ref[i, 2]
-        dd = d0 * d0 + d1 * d1 + d2 * d2
+    bad = 0
+    for i in prange(x.shape[0]):
+        dd = _relative_displacement2(x, x_ref, F, c, i)
         disp2[i] = dd
-        if not live[i]:
-            continue
-        if not (dd <= limit2):  # also catches NaN
-            return -1.0
-        if dd > dmax:
-            dmax = dd
-    for e in range(conn.shape[0]):
+        if live[i]:
+            if dd <= limit2:
+                dmax = max(dmax, dd)
+            else:  # also NaN
+                bad += 1
+    if bad > 0:
+        return -1.0
+    for e in prange(conn.shape[0]):
         edisp2[e] = max(disp2[conn[e, 0]], disp2[conn[e, 1]])
     return np.sqrt(dmax)
 
@@ -674,6 +884,13 @@ class NeighbourList:
         the last full build; a full rebuild happens only when that is not possible
         (too many re-referenced elements, a full buffer, a reactivated element). Fast
         fibre ends then no longer force a full rebuild every few steps.
+    affine : bool
+        Measure node displacements relative to the affine motion of the whole set,
+        fitted by least squares at every update (:func:`affine_fit`): a mat stretched,
+        sheared or rotated as a whole (a tensile test) then keeps its list, where the
+        plain displacements would pass half the skin everywhere. The bounds stay exact
+        for any fit (they use the least stretch σ of the fitted F); False: plain
+        displacements (F = I).
 
     Attributes
     ----------
@@ -684,16 +901,22 @@ class NeighbourList:
     gaps : (n_pairs,) float64, µm
         Capsule gap (segment distance − r_i − r_j) of each pair at the last build.
     max_displacement : float, µm
-        Largest node displacement since the last build (at the last :meth:`update`).
-        No pair's gap can have shrunk by more than the displacements of its nodes, so a
-        pair whose build gap exceeds ``2 · max_displacement`` — or twice the largest
-        displacement of its own four nodes (:attr:`element_displacement2`) — cannot be in
-        contact now: the contact kernel skips it without computing its closest points.
+        Largest node displacement from the reference positions carried by the fitted
+        affine motion (the plain displacement since the build when ``affine`` is off or
+        the fit is the identity), at the last :meth:`update`. A pair whose build gap g₀
+        gives ``σ g₀ − gap_correction > 2 · max_displacement`` — or more than twice the
+        largest displacement of its own four nodes (:attr:`element_displacement2`) —
+        cannot be in contact now: the contact kernel skips it without computing its
+        closest points.
+    min_stretch : float
+        σ, the smallest singular value of the fitted F (1 without the fit).
+    gap_correction : float, µm
+        ``max(0, 1 − σ) · max(r_i + r_j)``.
     """
 
     def __init__(
         self, skin, exclusion_factor=1.5, initial_capacity=4096, cutoff=0.0, cell_size=None,
-        partial_updates=True,
+        partial_updates=True, affine=True,
     ):
         self.skin = _check_number(
             "skin", skin, minimum=0.0, strict=True, allowed="a finite number > 0 (µm)"
@@ -718,6 +941,11 @@ class NeighbourList:
             )
         self.cell_size = cell_size
         self.partial_updates = bool(partial_updates)
+        self.affine = bool(affine)
+        self._identity_motion()
+        self._rr_max = 0.0
+        self._ref_step = np.zeros(0, dtype=np.int64)
+        self._n_updates = 0
         if (
             isinstance(initial_capacity, bool)
             or not isinstance(initial_capacity, (int, np.integer))
@@ -813,13 +1041,16 @@ class NeighbourList:
             if self._disp2.shape[0] != x.shape[0] or self._edisp2.shape[0] != n_el:
                 self._disp2 = np.zeros(x.shape[0])
                 self._edisp2 = np.zeros(n_el)
-            dmax = _max_displacement(x, self._x_ref, conn, active, self._active_ref,
-                                     self._live, (0.5 * self.built_skin) ** 2, self._disp2,
-                                     self._edisp2)
+            self._n_updates += 1
+            limit = self._fit(x, self._rr_max)
+            dmax = -1.0 if limit <= 0.0 else _max_displacement(
+                x, self._x_ref, self._F, self._c, conn, active, self._active_ref, self._live,
+                limit * limit, self._disp2, self._edisp2)
             if dmax >= 0.0:
                 self.max_displacement = float(dmax)
                 return self.pairs, False
-            if dmax == -1.0 and self._partial(x, conn, radius, active, fibre, arc0, arc1):
+            if dmax == -1.0 and limit > 0.0 and self._partial(x, conn, radius, active, fibre,
+                                                              arc0, arc1, limit):
                 return self.pairs, True
 
         self.skin = _check_number(
@@ -855,7 +1086,14 @@ class NeighbourList:
         self._edisp2 = np.zeros(n_el)
         self.built_skin = self.skin
         self.n_builds += 1
+        self._identity_motion()
+        self._rr_max = 2.0 * float(radius.max()) if n_el else 0.0
         self._x_ref = x.copy()
+        # a full build keeps the memory of the nodes re-referenced recently (fast ones
+        # stay out of the affine fit)
+        if self._ref_step.shape[0] != x.shape[0]:
+            self._ref_step = np.full(x.shape[0], -FIT_SETTLE, dtype=np.int64)
+            self._n_updates = 0
         self._active_ref = active.copy()
         self._live = np.zeros(x.shape[0], dtype=np.bool_)
         _live_nodes(conn, active, self._live)
@@ -872,17 +1110,48 @@ class NeighbourList:
                                                np.arange(x.shape[0] + 1)).astype(np.int64)
         return self.pairs, True
 
-    def _partial(self, x, conn, radius, active, fibre, arc0, arc1) -> bool:
+    def _identity_motion(self) -> None:
+        self._F = np.eye(3)
+        self._F_inv = np.eye(3)
+        self._c = np.zeros(3)
+        self.min_stretch = 1.0
+        self.gap_correction = 0.0
+
+    def _fit(self, x, rr_max: float) -> float:
+        """Fit the affine motion (if ``affine``) and return the largest relative node
+        displacement the list tolerates (µm; ≤ 0: none, rebuild). A pair left out at the
+        build had a reference gap g₀ above ``cutoff + built_skin``; now its gap is at
+        least ``σ (g₀ + r_i + r_j) − (r_i + r_j) − 2 D`` with D the largest relative
+        displacement (:func:`affine_fit`), which stays above ``cutoff`` while
+        ``2 D < σ·built_skin − max(0, 1 − σ)·(cutoff + rr_max)`` (rr_max: the largest
+        r_i + r_j). For the kernels' skip test, a listed pair's gap is at least
+        ``σ g₀ − gap_correction − (δ'_i + δ'_j)`` with
+        ``gap_correction = max(0, 1 − σ)·rr_max``."""
+        if self.affine:
+            sig = float(affine_fit(x, self._x_ref, self._live, self._ref_step,
+                                   self._n_updates, FIT_SETTLE, self._disp2,
+                                   (0.25 * self.built_skin) ** 2, rr_max, self._F,
+                                   self._c, self._F_inv))
+        else:
+            sig = 1.0
+        self.min_stretch = sig
+        self.gap_correction = max(0.0, 1.0 - sig) * rr_max
+        return 0.5 * (sig * self.built_skin - max(0.0, 1.0 - sig) * (self.cutoff + rr_max))
+
+    def _partial(self, x, conn, radius, active, fibre, arc0, arc1, limit) -> bool:
         """A partial update (see :func:`partial_update`); False if a full rebuild is
-        needed instead (no cell list, or a buffer would overflow)."""
+        needed instead (no cell list, or a buffer would overflow). ``limit`` is the
+        largest relative displacement the list tolerates (:meth:`_fit`)."""
         if self._grid is None or not self.partial_updates:
             return False
         lo, hi, c0, start, items, nx, ny, nz, org, h = self._grid
         n, n_side = partial_update(
-            x, self._x_ref, conn, radius, active, fibre, arc0, arc1,
+            x, self._x_ref, self._F, self._c, self._F_inv, conn, radius, active, fibre,
+            arc0, arc1,
             self.cutoff + self.built_skin, self.exclusion_factor, lo, hi, c0, start, items,
             nx, ny, nz, org, h, self._in_grid, self._side, self._n_side, self._node_start,
-            self._node_elems, self._live, (0.25 * self.built_skin) ** 2, self._buf,
+            self._node_elems, self._live, self._ref_step, self._n_updates,
+            (0.5 * limit) ** 2, self._buf,
             self._gaps, self.n_pairs)
         if n < 0:
             return False
@@ -891,7 +1160,8 @@ class NeighbourList:
             sort_pairs(self._buf, self._gaps, n, conn.shape[0])
         self.n_pairs = int(n)
         self.n_partial += 1
-        dmax = _max_displacement(x, self._x_ref, conn, active, self._active_ref, self._live,
-                                 (0.5 * self.built_skin) ** 2, self._disp2, self._edisp2)
+        dmax = _max_displacement(x, self._x_ref, self._F, self._c, conn, active,
+                                 self._active_ref, self._live, limit * limit, self._disp2,
+                                 self._edisp2)
         self.max_displacement = float(max(dmax, 0.0))
         return dmax >= 0.0

@@ -28,17 +28,23 @@ from numba import njit, prange
 
 from ..rotations import inv_left_jacobian_T_apply, matrix_to_rotvec
 
-# Floating-point licence for the section loop only: reassociation (so that the sums
-# over the section points vectorise), contraction to FMA, reciprocals and signed
-# zeros. No "nnan"/"ninf": a NaN must still reach the solver's instability guard.
-_SECTION_FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
+# No fast-math licence anywhere in this kernel: with "reassoc" (together with
+# "contract" or "arcp") LLVM re-ordered the section sums differently when a kernel was
+# compiled in the running process and when it was loaded from Numba's cache, so the
+# same input gave results differing in the last bits, and a run was not reproducible
+# from one process to the next. The section loop is split instead (below) so that it
+# vectorises without any licence.
 
 
-@njit(cache=True, fastmath=_SECTION_FASTMATH)
-def _section_linear_hardening(E, a0, s0, H, r, L, eps0, ky, kz, qy, qz, qw, ep, al):
+@njit(cache=True)
+def _section_linear_hardening(E, a0, s0, H, r, L, eps0, ky, kz, qy, qz, qw, ep, al, sg, dgs):
     """Section integration with the 1D return mapping for linear isotropic hardening
-    ``σ_y(α) = s0 + H (α − a0)`` (Simo & Hughes 1998, Box 1.4), written without
-    branches so that LLVM vectorises it over the Q section points.
+    ``σ_y(α) = s0 + H (α − a0)`` (Simo & Hughes 1998, Box 1.4).
+
+    Two loops over the Q section points: the return mapping, branch-free and without
+    reductions, so that LLVM vectorises it (no fast-math needed), writing the stresses
+    and plastic increments to the scratch ``sg``, ``dgs`` (Q,); then the resultants,
+    summed in the fixed order of the points (bit-reproducible).
 
     ``ep``, ``al`` : (Q,) plastic strain and equivalent plastic strain, updated in place.
     Returns ``(N, My, Mz, U_e/L·L, W_p, max α, flowed)``: resultants (mN, mN·µm),
@@ -46,6 +52,15 @@ def _section_linear_hardening(E, a0, s0, H, r, L, eps0, ky, kz, qy, qz, qw, ep, 
     """
     inv_e = 1.0 / E
     inv_eh = 1.0 / (E + H)
+    for iq in range(qw.shape[0]):
+        sig = E * (eps0 - r * qy[iq] * kz + r * qz[iq] * ky - ep[iq])
+        sgn = 1.0 if sig > 0.0 else -1.0
+        ov = abs(sig) - (s0 + H * (al[iq] - a0))
+        dg = (ov if ov > 0.0 else 0.0) * inv_eh
+        sg[iq] = sig - sgn * E * dg
+        dgs[iq] = dg
+        ep[iq] += sgn * dg
+        al[iq] += dg
     r2 = r * r
     Nf = 0.0
     My = 0.0
@@ -53,33 +68,23 @@ def _section_linear_hardening(E, a0, s0, H, r, L, eps0, ky, kz, qy, qz, qw, ep, 
     u2 = 0.0
     wp = 0.0
     flow = 0.0
+    amax = 0.0
     for iq in range(qw.shape[0]):
-        yq = r * qy[iq]
-        zq = r * qz[iq]
         wq = r2 * qw[iq]
-        sig = E * (eps0 - yq * kz + zq * ky - ep[iq])
-        sgn = 1.0 if sig > 0.0 else -1.0
-        ov = abs(sig) - (s0 + H * (al[iq] - a0))
-        dg = (ov if ov > 0.0 else 0.0) * inv_eh
-        sig -= sgn * E * dg
-        ep[iq] += sgn * dg
-        al[iq] += dg
+        sig = sg[iq]
+        dg = dgs[iq]
         wp += abs(sig) * dg * wq
         flow += dg
         Nf += wq * sig
-        My += wq * zq * sig
-        Mz -= wq * yq * sig
+        My += wq * r * qz[iq] * sig
+        Mz -= wq * r * qy[iq] * sig
         u2 += wq * sig * sig
-    # the max in a loop of its own: a float max reduction would stop LLVM from
-    # vectorising the loop above (it needs "nnan" for that)
-    amax = 0.0
-    for iq in range(al.shape[0]):
         if al[iq] > amax:
             amax = al[iq]
     return Nf, My, Mz, 0.5 * u2 * inv_e, wp * L, amax, flow > 0.0
 
 
-@njit(cache=True, fastmath=_SECTION_FASTMATH)
+@njit(cache=True)
 def _section_table_hardening(E, tab, nt, hs, ie, r, L, eps0, ky, kz, qy, qz, qw, ep, al):
     """As :func:`_section_linear_hardening` for a piecewise-linear yield table
     ``tab[:nt]`` of (α, σ_y) rows (``nt >= 3``), with segment slopes ``hs`` and
@@ -135,7 +140,7 @@ def _beam_element(
     e, x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
     qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, w2,
 ):
-    """One element of the drivers below; w1 (≥ 40 + 2K,) and w2 (4, 3, 3) are scratch.
+    """One element of the drivers below; w1 (≥ 40 + 2K + 2Q,) and w2 (4, 3, 3) are scratch.
     Returns (U_e, W_p,e, 1 if it failed now else 0)."""
     if not active[e]:
         for k in range(12):
@@ -238,9 +243,12 @@ def _beam_element(
             H = 0.0
             if nt == 2 and tab[1, 0] > tab[0, 0]:
                 H = (tab[1, 1] - tab[0, 1]) / (tab[1, 0] - tab[0, 0])
+            # scratch for the section stresses and increments, past the table's
+            nq = qw.shape[0]
+            o = 40 + 2 * tab.shape[0]
             Nf, My, Mz, Ue, wpe, amax, flowed = _section_linear_hardening(
                 E_, tab[0, 0], tab[0, 1], H, r, L, eps0, ky, kz, qy, qz, qw,
-                eps_p[e], alpha[e])
+                eps_p[e], alpha[e], w1[o:o + nq], w1[o + nq:o + 2 * nq])
             if flowed:
                 yielded[e] = True
         else:
@@ -334,7 +342,7 @@ _DOC = """Element internal forces and section state update.
     (global axes; ``[F_a, M_a, F_b, M_b]``). el_out : (E, 4) out,
     ``[ε0, N (mN), max α, strain energy (nJ)]``.
 
-    w1 : (C, 40 + 2K), w2 : (C, 4, 3, 3) scratch (K: table rows), one row per chunk of elements; the
+    w1 : (C, 40 + 2K + 2Q), w2 : (C, 4, 3, 3) scratch (K: table rows, Q: section points), one row per chunk of elements; the
     C chunks are shared among the threads.
 
     Returns ``(U, dW_plastic, n_new_failures)``: total elastic strain energy (nJ),

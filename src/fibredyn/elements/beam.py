@@ -52,7 +52,7 @@ class BeamForces:
             self.shear_k = np.full(len(nus), float(self.section.shear_factor))
         self.qy, self.qz, self.qw = self.section.points()
         n_chunks = int(min(max(1, self.conn.shape[0] // 64), 4 * max(1, numba.get_num_threads())))
-        self._w1 = np.zeros((n_chunks, 40 + 2 * self.table.shape[1]))
+        self._w1 = np.zeros((n_chunks, 40 + 2 * self.table.shape[1] + 2 * self.qw.shape[0]))
         self._w2 = np.zeros((n_chunks, 4, 3, 3))
 
     # ------------------------------------------------------------------ state
