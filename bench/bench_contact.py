@@ -91,9 +91,9 @@ def moving_cost(model: Model, v: float, steps: int, flail: float = 0.0,
     its edge moving at ``v`` µm/µs (see the module docstring), and the beam kernel's,
     timed alternately at every step so that a shared machine's noise hits both alike.
 
-    Contact per step = median over the steps without a rebuild + the mean extra time
-    of the rebuild steps × rebuilds per step (medians resist the outliers of a shared
-    VM); beam kernel = median."""
+    Contact per step = median over the steps without a list update + the mean extra
+    time of the update steps (full rebuilds and partial updates) × updates per step
+    (medians resist the outliers of a shared VM); beam kernel = median."""
     bc = BeamContact()
     sim = Simulation(model, CentralDifference(), contact=[bc], failure=False,
                      history_every=10**9)
@@ -112,24 +112,28 @@ def moving_cost(model: Model, v: float, steps: int, flail: float = 0.0,
     t_con = np.empty(steps)
     t_beam = np.empty(steps)
     rebuilt = np.zeros(steps, dtype=bool)
+    partial = 0
     pairs = 0
     for k in range(steps):
         s.x[:] = x0 + (k + 1) * sim.dt * u
         s.step = k + 1
         s.f_con[:] = 0.0
         b0 = bc.nlist.n_builds
+        p0 = bc.nlist.n_partial
         t0 = time.perf_counter()
         bc.compute(sim)
         t_con[k] = time.perf_counter() - t0
-        rebuilt[k] = bc.nlist.n_builds > b0
+        rebuilt[k] = bc.nlist.n_builds > b0 or bc.nlist.n_partial > p0
+        partial += bc.nlist.n_partial > p0
         t0 = time.perf_counter()
         sim.beams.compute(s.x, s.R, s.es, s.f_int)
         t_beam[k] = time.perf_counter() - t0
         pairs += bc.nlist.n_pairs
     base = float(np.median(t_con[~rebuilt])) if (~rebuilt).any() else 0.0
     extra = float(np.mean(t_con[rebuilt]) - base) if rebuilt.any() else 0.0
-    builds = int(rebuilt.sum())
-    return {"per_step": base + extra * builds / steps, "builds": builds,
+    updates = int(rebuilt.sum())
+    return {"per_step": base + extra * updates / steps, "builds": updates - partial,
+            "partial": partial, "mean": float(np.mean(t_con)),
             "skin": bc.nlist.skin, "pairs": pairs / steps, "dt": sim.dt,
             "beam": float(np.median(t_beam))}
 
@@ -279,20 +283,23 @@ def main(argv=None) -> None:
     print()
     print(f"(e) Mat still, or stretched in x for {a.steps} steps (edge at 10 µm/µs), or "
           "stretched with 2 % of its fibres flying off at 150 µm/µs (after breaks); automatic "
-          "skin; contact per step = median BeamContact.compute + rebuilds amortized; beam "
-          "kernel = median, timed alternately:")
+          "skin; contact per step = median BeamContact.compute + list updates (full and "
+          "partial) amortized, (mean) = plain mean over the steps; beam kernel = median, "
+          "timed alternately:")
     print()
-    head = ["elements", "motion", "edge motion per step µm", "steps per rebuild",
-            "final skin µm", "mean cand. pairs", "contact per step ms", "beam kernel ms",
-            "contact / beam kernel", "contact / elasto-plastic beam kernel"]
+    head = ["elements", "motion", "edge motion per step µm", "full rebuilds",
+            "partial updates", "final skin µm", "mean cand. pairs", "contact per step ms",
+            "(mean) ms", "beam kernel ms", "contact / beam kernel",
+            "contact / elasto-plastic beam kernel"]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in rows:
         for lab, v, _ in MOVING:
             mv = r["moving"][lab]
-            spr = f"{a.steps / mv['builds']:.0f}" if mv["builds"] else f"> {a.steps}"
-            cells = [f"{r['E']}", lab, f"{v * mv['dt']:.2g}", spr, f"{mv['skin']:.3g}",
+            cells = [f"{r['E']}", lab, f"{v * mv['dt']:.2g}", f"{mv['builds']}",
+                     f"{mv['partial']}", f"{mv['skin']:.3g}",
                      f"{mv['pairs']:.0f}", f"{1e3 * mv['per_step']:.3f}",
+                     f"{1e3 * mv['mean']:.3f}",
                      f"{1e3 * mv['beam']:.3f}", f"{mv['per_step'] / mv['beam']:.2f}",
                      f"{mv['per_step'] / r['beam_plastic']:.2f}"]
             print("| " + " | ".join(cells) + " |")

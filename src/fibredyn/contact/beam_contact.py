@@ -259,6 +259,7 @@ class BeamContact:
             arr["nl_x_ref"] = nl._x_ref
             arr["nl_active_ref"] = nl._active_ref
             arr["nl_ref_step"] = nl._ref_step
+            arr["nl_eskin"] = nl._eskin
         sc = {"ready": True, "n_keys": self.n_keys, "n_active": self.n_active,
               "max_penetration_seen": self.max_penetration_seen, "nl_n_pairs": nl.n_pairs,
               "nl_n_builds": nl.n_builds, "nl_n_grows": nl.n_grows,
@@ -296,6 +297,8 @@ class BeamContact:
             _live_nodes(self.conn, nl._active_ref, nl._live)
             nl._conn_shape = self.conn.shape
             nl._rr_max = 2.0 * float(self.radius.max())
+            nl._eskin = np.array(arr["nl_eskin"]) if "nl_eskin" in arr else \
+                np.full(self.conn.shape[0], nl.built_skin)
             if "nl_ref_step" in arr:
                 nl._ref_step = np.array(arr["nl_ref_step"])
                 nl._n_updates = int(sc["nl_n_updates"])

@@ -252,6 +252,8 @@ def find_pairs(
 
 #: updates after its last re-reference before a node enters the affine fit again
 FIT_SETTLE = 16
+#: largest skin of a fast element (partial updates double it), in built skins
+SKIN_GROWTH_CAP = 4.0
 
 #: fixed number of cell chunks of :func:`close_pairs_binned` (the output order, and so
 #: every result downstream, does not depend on the thread count)
@@ -358,18 +360,24 @@ def _add_pair(e, j, x_ref, conn, radius, extra, pairs, gaps, m):
 
 
 @njit(cache=True)
-def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc1, extra,
-                   exclusion_factor, lo, hi, c0, start, items, nx, ny, nz, org, h,
-                   in_grid, side, n_side, node_start, node_elems, live, ref_step, now,
-                   thr2, pairs, gaps, n_pairs):
+def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc1, cutoff,
+                   eskin, skin_cap, sig, shrink, disp2, edisp2, exclusion_factor, lo, hi,
+                   c0, start, items, nx, ny, nz, org, h, in_grid, side, n_side,
+                   node_start, node_elems, ref_step, now, pairs, gaps, n_pairs):
     """Update the Verlet list for the nodes that moved, without a full rebuild.
 
-    Invariant kept (the one a full build establishes at x_ref = x): the list holds
-    every pair whose capsule gap at the *reference* positions ``x_ref`` is
-    ``<= extra``, with ``gaps`` ≤ that gap. The live nodes whose displacement relative
-    to the affine motion ``x ≈ F x_ref + c`` (see :func:`affine_fit`; ``F_inv`` its
-    inverse) exceeds ``sqrt(thr2)`` get the new reference ``x_ref = F⁻¹(x − c)``,
-    where that relative displacement is zero; every element touching one ("moved") drops its
+    Invariant kept (the one a full build establishes at x_ref = x, with every element
+    skin ``eskin`` equal to the built skin): the list holds every pair whose capsule
+    gap at the *reference* positions ``x_ref`` is ``<= cutoff + (eskin_i + eskin_j)/2``,
+    with ``gaps`` ≤ that gap. ``disp2``/``edisp2`` are the squared node and element
+    displacements relative to the affine motion ``x ≈ F x_ref + c`` (see
+    :func:`affine_fit`; ``F_inv`` its inverse) from :func:`_max_displacement`, and
+    ``L_e = (σ·eskin_e − shrink)/2`` the element limits. The nodes of an active
+    element e that moved more than ``L_e/2`` get the new reference
+    ``x_ref = F⁻¹(x − c)``, where that relative displacement is zero; an element that
+    passed its limit (a fast one: a broken end flying off) doubles its skin, up to
+    ``skin_cap`` (µm), so that it needs updates less often; every element touching a
+    re-referenced node ("moved") drops its
     pairs and is queried again at the new reference — against the elements still
     binned at their build position (``in_grid``: the cell list of the last full build,
     whose boxes hold them) and against the elements already re-referenced since
@@ -382,10 +390,20 @@ def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc
     """
     n_el = conn.shape[0]
     moved = np.zeros(n_el, dtype=np.bool_)
-    for nd in range(x.shape[0]):
-        if not live[nd]:
+    reref = np.zeros(x.shape[0], dtype=np.bool_)
+    for e in range(n_el):
+        if not active[e]:
             continue
-        if _relative_displacement2(x, x_ref, F, c, nd) > thr2:
+        le = 0.5 * (sig * eskin[e] - shrink)
+        half2 = 0.25 * le * le
+        if edisp2[e] > half2:
+            for k in range(2):
+                if disp2[conn[e, k]] > half2:
+                    reref[conn[e, k]] = True
+            if edisp2[e] > le * le:
+                eskin[e] = min(skin_cap, 2.0 * eskin[e])
+    for nd in range(x.shape[0]):
+        if reref[nd]:
             # new reference: the point the affine motion maps onto x (δ' = 0)
             ref_step[nd] = now
             for q in range(3):
@@ -420,7 +438,7 @@ def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc
     n_ent = 0
     for q in range(n_side):
         f = side[q]
-        g = radius[f] + 0.5 * extra
+        g = radius[f] + 0.5 * (cutoff + eskin[f])
         span = 1
         for k in range(3):
             s_lo[q, k] = min(x_ref[conn[f, 0], k], x_ref[conn[f, 1], k]) - g
@@ -451,22 +469,23 @@ def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc
     ehi = np.empty(3)
     ce0 = np.empty(3, dtype=np.int64)
     ce1 = np.empty(3, dtype=np.int64)
+    cand = np.empty(256, dtype=np.int64)
     for e in range(n_el):
         if not (moved[e] and active[e]):
             continue
         a = conn[e, 0]
         b = conn[e, 1]
-        g = radius[e] + 0.5 * extra
+        g = radius[e] + 0.5 * (cutoff + eskin[e])
         for k in range(3):
             elo[k] = min(x_ref[a, k], x_ref[b, k]) - g
             ehi[k] = max(x_ref[a, k], x_ref[b, k]) + g
             top = dims[k] - 1
             ce0[k] = min(max(int(np.floor((elo[k] - org[k]) * inv_h)), 0), top)
             ce1[k] = min(max(int(np.floor((ehi[k] - org[k]) * inv_h)), 0), top)
-        m = _query_moved(e, elo, ehi, ce0, ce1, x_ref, conn, radius, active, fibre, arc0,
-                         arc1, extra, exclusion_factor, lo, hi, c0, start, items, ny, nz,
-                         in_grid, moved, side, s_c0, s_lo, s_hi, ent_cell, ent_q, pairs,
-                         gaps, m)
+        m, cand = _query_moved(e, elo, ehi, ce0, ce1, x_ref, conn, radius, active, fibre,
+                               arc0, arc1, cutoff, eskin, exclusion_factor, lo, hi, c0, start,
+                               items, ny, nz, in_grid, moved, side, s_c0, s_lo, s_hi,
+                               ent_cell, ent_q, cand, pairs, gaps, m)
     if m > pairs.shape[0]:
         return -1, n_side
     return m, n_side
@@ -474,15 +493,20 @@ def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc
 
 @njit(cache=True)
 def _query_moved(e, elo, ehi, ce0, ce1, x_ref, conn, radius, active, fibre, arc0, arc1,
-                 extra, exclusion_factor, lo, hi, c0, start, items, ny, nz, in_grid, moved,
-                 side, s_c0, s_lo, s_hi, ent_cell, ent_q, pairs, gaps, m):
+                 cutoff, eskin, exclusion_factor, lo, hi, c0, start, items, ny, nz, in_grid,
+                 moved, side, s_c0, s_lo, s_hi, ent_cell, ent_q, cand, pairs, gaps, m):
     """The pairs of one re-referenced element e of :func:`partial_update` (box
     ``elo``/``ehi``, cells ``ce0..ce1``): appended from row m on; returns the new count,
     which exceeds ``pairs.shape[0]`` when the buffer is full (rows past the end are not
-    written). A kernel of its own, called once per moved element: inlined into the
-    update's loops, its helpers' array arguments were reference-counted at every
-    candidate (≈ 100 ns each)."""
+    written). ``cand`` is scratch for the elements whose boxes overlap e's (grown when
+    full; returned with the count as ``(m, cand)``).
+
+    A kernel of its own, called once per moved element, in two loops: the cell scan
+    with the box tests written out, collecting candidates; then the topology exclusion
+    and closest points. (Inlined into the scan, the helpers' array arguments were
+    reference-counted at every candidate, ≈ 100 ns each.)"""
     n_ent = ent_cell.shape[0]
+    nc = 0
     for ix in range(ce0[0], ce1[0] + 1):
         for iy in range(ce0[1], ce1[1] + 1):
             for iz in range(ce0[2], ce1[2] + 1):
@@ -498,9 +522,10 @@ def _query_moved(e, elo, ehi, ce0, ce1, x_ref, conn, radius, active, fibre, arc0
                     if not (elo[0] <= hi[j, 0] and lo[j, 0] <= ehi[0] and elo[1] <= hi[j, 1]
                             and lo[j, 1] <= ehi[1] and elo[2] <= hi[j, 2] and lo[j, 2] <= ehi[2]):
                         continue
-                    if _excluded(e, j, conn, radius, fibre, arc0, arc1, exclusion_factor):
-                        continue
-                    m = _add_pair(e, j, x_ref, conn, radius, extra, pairs, gaps, m)
+                    if nc == cand.shape[0]:
+                        cand = np.concatenate((cand, np.empty_like(cand)))
+                    cand[nc] = j
+                    nc += 1
                 # against the re-referenced elements (a pair of two moved ones once)
                 v = np.searchsorted(ent_cell, c)
                 while v < n_ent and ent_cell[v] == c:
@@ -516,10 +541,35 @@ def _query_moved(e, elo, ehi, ce0, ce1, x_ref, conn, radius, active, fibre, arc0
                             and elo[1] <= s_hi[q, 1] and s_lo[q, 1] <= ehi[1]
                             and elo[2] <= s_hi[q, 2] and s_lo[q, 2] <= ehi[2]):
                         continue
-                    if _excluded(e, f, conn, radius, fibre, arc0, arc1, exclusion_factor):
-                        continue
-                    m = _add_pair(e, f, x_ref, conn, radius, extra, pairs, gaps, m)
-    return m
+                    if nc == cand.shape[0]:
+                        cand = np.concatenate((cand, np.empty_like(cand)))
+                    cand[nc] = f
+                    nc += 1
+    # topology exclusion (:func:`_excluded`) and reference gap (:func:`_add_pair`),
+    # written out for the same reason
+    a0 = conn[e, 0]
+    a1 = conn[e, 1]
+    for k in range(nc):
+        j = cand[k]
+        b0 = conn[j, 0]
+        b1 = conn[j, 1]
+        if a0 == b0 or a0 == b1 or a1 == b0 or a1 == b1:
+            continue
+        rr = radius[e] + radius[j]
+        if fibre[e] >= 0 and fibre[e] == fibre[j]:
+            arc_gap = max(0.0, max(arc0[e], arc0[j]) - min(arc1[e], arc1[j]))
+            if arc_gap < exclusion_factor * rr:
+                continue
+        s_, t_, d2 = closest_of_nodes(x_ref, a0, a1, b0, b1)
+        lim = (rr + cutoff + 0.5 * (eskin[e] + eskin[j])) * (1.0 + 1e-9)
+        if d2 > lim * lim:
+            continue
+        if m < pairs.shape[0]:
+            pairs[m, 0] = min(e, j)
+            pairs[m, 1] = max(e, j)
+            gaps[m] = np.sqrt(d2) - rr
+        m += 1
+    return m, cand
 
 
 @njit(cache=True)
@@ -629,15 +679,17 @@ def _live_nodes(conn, active, live):
 
 
 @njit(cache=True, inline="always")
-def _relative_displacement2(x, x_ref, F, c, i):
+def _relative_displacement2(x, x_ref, i, f00, f01, f02, f10, f11, f12, f20, f21, f22,
+                            c0, c1, c2):
     """|x_i − (F x_ref_i + c)|², µm²: node i's squared displacement from its reference
-    position carried by the affine motion (F, c)."""
-    d2 = 0.0
-    for q in range(3):
-        d = x[i, q] - (F[q, 0] * x_ref[i, 0] + F[q, 1] * x_ref[i, 1] + F[q, 2] * x_ref[i, 2]
-                       + c[q])
-        d2 += d * d
-    return d2
+    position carried by the affine motion (F, c), given as scalars (row-major F)."""
+    X0 = x_ref[i, 0]
+    X1 = x_ref[i, 1]
+    X2 = x_ref[i, 2]
+    d0 = x[i, 0] - (f00 * X0 + f01 * X1 + f02 * X2 + c0)
+    d1 = x[i, 1] - (f10 * X0 + f11 * X1 + f12 * X2 + c1)
+    d2 = x[i, 2] - (f20 * X0 + f21 * X1 + f22 * X2 + c2)
+    return d0 * d0 + d1 * d1 + d2 * d2
 
 
 @njit(cache=True, inline="always")
@@ -807,13 +859,14 @@ def affine_fit(x, x_ref, live, ref_step, now, settle, disp2, fast2, ridge, F, c,
 
 
 @njit(cache=True, parallel=True)
-def _max_displacement(x, x_ref, F, c, conn, active, active_ref, live, limit2, disp2,
-                      edisp2):
+def _max_displacement(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig, shrink,
+                      disp2, edisp2):
     """Largest displacement (µm) of a node of an active element from its reference
     position carried by the affine motion (F, c) (:func:`_relative_displacement2`;
-    F = I, c = 0: the plain displacement since the build), or −1 if such a node moved
-    more than ``sqrt(limit2)`` (the list must be updated), or −2 if an element became
-    active again (it must be rebuilt). Elements that were eroded since the build need no rebuild
+    F = I, c = 0: the plain displacement since the build), or −1 if a node of an
+    active element e moved more than that element's limit
+    ``L_e = (σ·eskin[e] − shrink)/2`` (:meth:`NeighbourList._fit`; the list must be
+    updated), or −2 if an element became active again (it must be rebuilt). Elements that were eroded since the build need no rebuild
     (the contact kernels skip them); ``active_ref`` and ``live`` are updated for them,
     so that the nodes left only to eroded elements (debris) no longer count.
     ``disp2`` (N,) receives every node's squared displacement (µm²), ``edisp2`` (E,)
@@ -827,20 +880,28 @@ def _max_displacement(x, x_ref, F, c, conn, active, active_ref, live, limit2, di
             changed = True
     if changed:
         _live_nodes(conn, active, live)
+    # the motion in scalars, so that the loop keeps them in registers
+    f00, f01, f02 = F[0, 0], F[0, 1], F[0, 2]
+    f10, f11, f12 = F[1, 0], F[1, 1], F[1, 2]
+    f20, f21, f22 = F[2, 0], F[2, 1], F[2, 2]
+    c0_, c1_, c2_ = c[0], c[1], c[2]
     dmax = 0.0
-    bad = 0
     for i in prange(x.shape[0]):
-        dd = _relative_displacement2(x, x_ref, F, c, i)
+        dd = _relative_displacement2(x, x_ref, i, f00, f01, f02, f10, f11, f12, f20, f21,
+                                     f22, c0_, c1_, c2_)
         disp2[i] = dd
         if live[i]:
-            if dd <= limit2:
-                dmax = max(dmax, dd)
-            else:  # also NaN
+            dmax = max(dmax, dd)
+    bad = 0
+    for e in prange(conn.shape[0]):
+        de = max(disp2[conn[e, 0]], disp2[conn[e, 1]])
+        edisp2[e] = de
+        if active[e]:
+            le = 0.5 * (sig * eskin[e] - shrink)
+            if not (le > 0.0 and de <= le * le):  # also NaN
                 bad += 1
     if bad > 0:
         return -1.0
-    for e in prange(conn.shape[0]):
-        edisp2[e] = max(disp2[conn[e, 0]], disp2[conn[e, 1]])
     return np.sqrt(dmax)
 
 
@@ -944,6 +1005,7 @@ class NeighbourList:
         self.affine = bool(affine)
         self._identity_motion()
         self._rr_max = 0.0
+        self._eskin = np.zeros(0)
         self._ref_step = np.zeros(0, dtype=np.int64)
         self._n_updates = 0
         if (
@@ -1042,15 +1104,15 @@ class NeighbourList:
                 self._disp2 = np.zeros(x.shape[0])
                 self._edisp2 = np.zeros(n_el)
             self._n_updates += 1
-            limit = self._fit(x, self._rr_max)
-            dmax = -1.0 if limit <= 0.0 else _max_displacement(
+            sig, shrink = self._fit(x, self._rr_max)
+            dmax = _max_displacement(
                 x, self._x_ref, self._F, self._c, conn, active, self._active_ref, self._live,
-                limit * limit, self._disp2, self._edisp2)
+                self._eskin, sig, shrink, self._disp2, self._edisp2)
             if dmax >= 0.0:
                 self.max_displacement = float(dmax)
                 return self.pairs, False
-            if dmax == -1.0 and limit > 0.0 and self._partial(x, conn, radius, active, fibre,
-                                                              arc0, arc1, limit):
+            if dmax == -1.0 and sig * self.built_skin > shrink and self._partial(
+                    x, conn, radius, active, fibre, arc0, arc1, sig, shrink):
                 return self.pairs, True
 
         self.skin = _check_number(
@@ -1089,6 +1151,7 @@ class NeighbourList:
         self._identity_motion()
         self._rr_max = 2.0 * float(radius.max()) if n_el else 0.0
         self._x_ref = x.copy()
+        self._eskin = np.full(n_el, self.skin)
         # a full build keeps the memory of the nodes re-referenced recently (fast ones
         # stay out of the affine fit)
         if self._ref_step.shape[0] != x.shape[0]:
@@ -1117,14 +1180,15 @@ class NeighbourList:
         self.min_stretch = 1.0
         self.gap_correction = 0.0
 
-    def _fit(self, x, rr_max: float) -> float:
-        """Fit the affine motion (if ``affine``) and return the largest relative node
-        displacement the list tolerates (µm; ≤ 0: none, rebuild). A pair left out at the
-        build had a reference gap g₀ above ``cutoff + built_skin``; now its gap is at
-        least ``σ (g₀ + r_i + r_j) − (r_i + r_j) − 2 D`` with D the largest relative
-        displacement (:func:`affine_fit`), which stays above ``cutoff`` while
-        ``2 D < σ·built_skin − max(0, 1 − σ)·(cutoff + rr_max)`` (rr_max: the largest
-        r_i + r_j). For the kernels' skip test, a listed pair's gap is at least
+    def _fit(self, x, rr_max: float) -> tuple[float, float]:
+        """Fit the affine motion (if ``affine``); return ``(σ, shrink)``. A pair left
+        out of the list had a reference gap g₀ above ``cutoff + (s_i + s_j)/2`` (s: the
+        element skins); now its gap is at least
+        ``σ (g₀ + r_i + r_j) − (r_i + r_j) − δ'_i − δ'_j`` with δ' the elements' largest
+        relative node displacements (:func:`affine_fit`), which stays above ``cutoff``
+        while every element keeps ``δ'_e ≤ L_e = (σ s_e − shrink)/2``,
+        ``shrink = max(0, 1 − σ)·(cutoff + rr_max)`` (rr_max: the largest r_i + r_j).
+        For the kernels' skip test, a listed pair's gap is at least
         ``σ g₀ − gap_correction − (δ'_i + δ'_j)`` with
         ``gap_correction = max(0, 1 − σ)·rr_max``."""
         if self.affine:
@@ -1136,22 +1200,21 @@ class NeighbourList:
             sig = 1.0
         self.min_stretch = sig
         self.gap_correction = max(0.0, 1.0 - sig) * rr_max
-        return 0.5 * (sig * self.built_skin - max(0.0, 1.0 - sig) * (self.cutoff + rr_max))
+        return sig, max(0.0, 1.0 - sig) * (self.cutoff + rr_max)
 
-    def _partial(self, x, conn, radius, active, fibre, arc0, arc1, limit) -> bool:
+    def _partial(self, x, conn, radius, active, fibre, arc0, arc1, sig, shrink) -> bool:
         """A partial update (see :func:`partial_update`); False if a full rebuild is
-        needed instead (no cell list, or a buffer would overflow). ``limit`` is the
-        largest relative displacement the list tolerates (:meth:`_fit`)."""
+        needed instead (no cell list, or a buffer would overflow). ``sig``, ``shrink``:
+        see :meth:`_fit`."""
         if self._grid is None or not self.partial_updates:
             return False
         lo, hi, c0, start, items, nx, ny, nz, org, h = self._grid
         n, n_side = partial_update(
             x, self._x_ref, self._F, self._c, self._F_inv, conn, radius, active, fibre,
-            arc0, arc1,
-            self.cutoff + self.built_skin, self.exclusion_factor, lo, hi, c0, start, items,
-            nx, ny, nz, org, h, self._in_grid, self._side, self._n_side, self._node_start,
-            self._node_elems, self._live, self._ref_step, self._n_updates,
-            (0.5 * limit) ** 2, self._buf,
+            arc0, arc1, self.cutoff, self._eskin, SKIN_GROWTH_CAP * self.built_skin, sig,
+            shrink, self._disp2, self._edisp2, self.exclusion_factor, lo, hi, c0, start,
+            items, nx, ny, nz, org, h, self._in_grid, self._side, self._n_side,
+            self._node_start, self._node_elems, self._ref_step, self._n_updates, self._buf,
             self._gaps, self.n_pairs)
         if n < 0:
             return False
@@ -1161,7 +1224,7 @@ class NeighbourList:
         self.n_pairs = int(n)
         self.n_partial += 1
         dmax = _max_displacement(x, self._x_ref, self._F, self._c, conn, active,
-                                 self._active_ref, self._live, limit * limit, self._disp2,
-                                 self._edisp2)
+                                 self._active_ref, self._live, self._eskin, sig, shrink,
+                                 self._disp2, self._edisp2)
         self.max_displacement = float(max(dmax, 0.0))
         return dmax >= 0.0
