@@ -657,9 +657,8 @@ def test_affine_fit_recovers_a_hand_made_motion():
     x = X @ F_true.T + c_true
     live = np.ones(len(X), bool)
     old = np.full(len(X), -100, np.int64)
-    z2 = np.zeros(len(X))
     F, c, Fi = np.zeros((3, 3)), np.zeros(3), np.zeros((3, 3))
-    sig = affine_fit(x, X, live, old, 0, 16, z2, 1.0, 0.0, F, c, Fi)
+    sig = affine_fit(x, X, live, old, 0, 16, 0.0, F, c, Fi)
     np.testing.assert_allclose(F, F_true, atol=1e-9)
     np.testing.assert_allclose(c, c_true, atol=1e-7)
     np.testing.assert_allclose(Fi @ F, np.eye(3), atol=1e-12)
@@ -669,28 +668,23 @@ def test_affine_fit_recovers_a_hand_made_motion():
     x_bad[::3] += 40.0
     recent = old.copy()
     recent[::3] = 95
-    affine_fit(x_bad, X, live, recent, 100, 16, z2, 1.0, 0.0, F, c, Fi)
+    affine_fit(x_bad, X, live, recent, 100, 16, 0.0, F, c, Fi)
     np.testing.assert_allclose(F, F_true, atol=1e-9)
-    affine_fit(x_bad, X, live, recent, 111, 16, z2, 1.0, 0.0, F, c, Fi)
+    affine_fit(x_bad, X, live, recent, 111, 16, 0.0, F, c, Fi)
     assert np.abs(F - F_true).max() > 0.01
-    # ... and neither do those that moved fast at the last update
-    fast = z2.copy()
-    fast[::3] = 4.0
-    affine_fit(x_bad, X, live, old, 0, 16, fast, 1.0, 0.0, F, c, Fi)
-    np.testing.assert_allclose(F, F_true, atol=1e-9)
     # a flat mat (y spread 0.1 µm), stretched 20 % in x with 1 % of jitter in y, and a
     # ridge of 1 µm: x and z are fitted, y stays unstretched
     Xf = X.copy()
     Xf[:, 1] = rng.uniform(3.0, 3.1, len(X))
     xf = Xf * A([1.2, 1.0, 1.0])
     xf[:, 1] += rng.normal(scale=0.001, size=len(X))
-    sig = affine_fit(xf, Xf, live, old, 0, 16, z2, 1.0, 1.0, F, c, Fi)
+    sig = affine_fit(xf, Xf, live, old, 0, 16, 1.0, F, c, Fi)
     np.testing.assert_allclose(F, np.diag([1.2, 1.0, 1.0]), atol=1e-5)
     assert sig == pytest.approx(1.0, abs=1e-6)
     # too few nodes: the identity
     few = np.zeros(len(X), bool)
     few[:3] = True
-    assert affine_fit(x, X, few, old, 0, 16, z2, 1.0, 0.0, F, c, Fi) == 1.0
+    assert affine_fit(x, X, few, old, 0, 16, 0.0, F, c, Fi) == 1.0
     np.testing.assert_array_equal(F, np.eye(3))
 
 

@@ -260,6 +260,9 @@ class BeamContact:
             arr["nl_active_ref"] = nl._active_ref
             arr["nl_ref_step"] = nl._ref_step
             arr["nl_eskin"] = nl._eskin
+            arr["nl_motion"] = np.concatenate([nl._F.ravel(), nl._c, nl._F_inv.ravel(),
+                                               [nl.min_stretch, nl.gap_correction,
+                                                nl._shrink]])
         sc = {"ready": True, "n_keys": self.n_keys, "n_active": self.n_active,
               "max_penetration_seen": self.max_penetration_seen, "nl_n_pairs": nl.n_pairs,
               "nl_n_builds": nl.n_builds, "nl_n_grows": nl.n_grows,
@@ -299,6 +302,10 @@ class BeamContact:
             nl._rr_max = 2.0 * float(self.radius.max())
             nl._eskin = np.array(arr["nl_eskin"]) if "nl_eskin" in arr else \
                 np.full(self.conn.shape[0], nl.built_skin)
+            if "nl_motion" in arr:
+                mo = np.array(arr["nl_motion"], dtype=np.float64)
+                nl._F, nl._c, nl._F_inv = mo[:9].reshape(3, 3), mo[9:12], mo[12:21].reshape(3, 3)
+                nl.min_stretch, nl.gap_correction, nl._shrink = map(float, mo[21:24])
             if "nl_ref_step" in arr:
                 nl._ref_step = np.array(arr["nl_ref_step"])
                 nl._n_updates = int(sc["nl_n_updates"])

@@ -254,6 +254,10 @@ def find_pairs(
 FIT_SETTLE = 16
 #: largest skin of a fast element (partial updates double it), in built skins
 SKIN_GROWTH_CAP = 4.0
+#: node count from which the per-step displacement pass runs on all threads
+PARALLEL_NODES = 20000
+#: node count from which the affine motion is refitted at every update
+FIT_EVERY_NODES = 4096
 
 #: fixed number of cell chunks of :func:`close_pairs_binned` (the output order, and so
 #: every result downstream, does not depend on the thread count)
@@ -738,7 +742,7 @@ def _sym3_min_eigenvalue(a):
 
 
 @njit(cache=True)
-def affine_fit(x, x_ref, live, ref_step, now, settle, disp2, fast2, ridge, F, c, F_inv):
+def affine_fit(x, x_ref, live, ref_step, now, settle, ridge, F, c, F_inv):
     """Least-squares affine motion of the live nodes from their reference positions,
     ``x ≈ F x_ref + c``: fills F (3, 3), c (3,) µm and F_inv (3, 3), and returns the
     smallest singular value σ of F (the least stretch of any direction).
@@ -751,8 +755,7 @@ def affine_fit(x, x_ref, live, ref_step, now, settle, disp2, fast2, ridge, F, c,
     plain displacements grow everywhere. The fit samples every ``N // 1024``-th node
     (all of them below 2048 nodes) among those not re-referenced in the last
     ``settle`` updates (``ref_step``: the update count at a node's last re-reference,
-    ``now``: the current one) and whose squared relative displacement at the last
-    update (``disp2``) was at most ``fast2``: partial updates re-reference the fast
+    ``now``: the current one): partial updates re-reference the fast
     nodes every few steps (broken fibre ends flying off), so they never tilt the fit,
     while a node re-referenced once (a vibration) joins it again. A direction in which the nodes
     spread (standard deviation) over no more than ``ridge`` (µm; the thickness of a
@@ -777,7 +780,7 @@ def affine_fit(x, x_ref, live, ref_step, now, settle, disp2, fast2, ridge, F, c,
     # at most ~2048 nodes (every stride-th): the bulk motion needs no more
     stride = max(1, x.shape[0] // 1024)
     for i in range(0, x.shape[0], stride):
-        if not (live[i] and now - ref_step[i] >= settle and disp2[i] <= fast2):
+        if not (live[i] and now - ref_step[i] >= settle):
             continue
         if not found:
             o0 = x_ref[i, 0]
@@ -858,8 +861,8 @@ def affine_fit(x, x_ref, live, ref_step, now, settle, disp2, fast2, ridge, F, c,
     return sig
 
 
-@njit(cache=True, parallel=True)
-def _max_displacement(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig, shrink,
+@njit(cache=True, inline="always")
+def _max_displacement_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig, shrink,
                       disp2, edisp2):
     """Largest displacement (µm) of a node of an active element from its reference
     position carried by the affine motion (F, c) (:func:`_relative_displacement2`;
@@ -903,6 +906,23 @@ def _max_displacement(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig
     if bad > 0:
         return -1.0
     return np.sqrt(dmax)
+
+
+@njit(cache=True, parallel=True)
+def _max_displacement(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig, shrink,
+                      disp2, edisp2):
+    """:func:`_max_displacement_impl` on all threads (large lists)."""
+    return _max_displacement_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin,
+                                  sig, shrink, disp2, edisp2)
+
+
+@njit(cache=True)
+def _max_displacement_serial(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig,
+                             shrink, disp2, edisp2):
+    """:func:`_max_displacement_impl` on one thread: below ``PARALLEL_NODES`` nodes the
+    start of a parallel region costs more than the pass."""
+    return _max_displacement_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin,
+                                  sig, shrink, disp2, edisp2)
 
 
 # --------------------------------------------------------------------------- class
@@ -1104,10 +1124,26 @@ class NeighbourList:
                 self._disp2 = np.zeros(x.shape[0])
                 self._edisp2 = np.zeros(n_el)
             self._n_updates += 1
-            sig, shrink = self._fit(x, self._rr_max)
-            dmax = _max_displacement(
+            # the affine motion is refitted at every update (every FIT_SETTLE updates
+            # below FIT_EVERY_NODES nodes, where the fit's fixed cost shows), and when
+            # the relative displacements pass a limit (a fresher motion may keep the
+            # list); any F gives exact bounds, so a stale one only tests more pairs
+            every = 1 if x.shape[0] >= FIT_EVERY_NODES else FIT_SETTLE
+            refit = self.affine and self._n_updates % every == 0
+            if refit:
+                self._fit(x, self._rr_max)
+            pass_ = _max_displacement if x.shape[0] >= PARALLEL_NODES else \
+                _max_displacement_serial
+            dmax = pass_(
                 x, self._x_ref, self._F, self._c, conn, active, self._active_ref, self._live,
-                self._eskin, sig, shrink, self._disp2, self._edisp2)
+                self._eskin, self.min_stretch, self._shrink, self._disp2, self._edisp2)
+            if dmax == -1.0 and self.affine and not refit:
+                self._fit(x, self._rr_max)
+                dmax = pass_(
+                    x, self._x_ref, self._F, self._c, conn, active, self._active_ref,
+                    self._live, self._eskin, self.min_stretch, self._shrink, self._disp2,
+                    self._edisp2)
+            sig, shrink = self.min_stretch, self._shrink
             if dmax >= 0.0:
                 self.max_displacement = float(dmax)
                 return self.pairs, False
@@ -1179,9 +1215,11 @@ class NeighbourList:
         self._c = np.zeros(3)
         self.min_stretch = 1.0
         self.gap_correction = 0.0
+        self._shrink = 0.0
 
     def _fit(self, x, rr_max: float) -> tuple[float, float]:
-        """Fit the affine motion (if ``affine``); return ``(σ, shrink)``. A pair left
+        """Fit the affine motion (if ``affine``; the identity otherwise); return
+        ``(σ, shrink)``, also kept as ``min_stretch`` and ``_shrink``. A pair left
         out of the list had a reference gap g₀ above ``cutoff + (s_i + s_j)/2`` (s: the
         element skins); now its gap is at least
         ``σ (g₀ + r_i + r_j) − (r_i + r_j) − δ'_i − δ'_j`` with δ' the elements' largest
@@ -1193,14 +1231,14 @@ class NeighbourList:
         ``gap_correction = max(0, 1 − σ)·rr_max``."""
         if self.affine:
             sig = float(affine_fit(x, self._x_ref, self._live, self._ref_step,
-                                   self._n_updates, FIT_SETTLE, self._disp2,
-                                   (0.25 * self.built_skin) ** 2, rr_max, self._F,
+                                   self._n_updates, FIT_SETTLE, rr_max, self._F,
                                    self._c, self._F_inv))
         else:
             sig = 1.0
         self.min_stretch = sig
         self.gap_correction = max(0.0, 1.0 - sig) * rr_max
-        return sig, max(0.0, 1.0 - sig) * (self.cutoff + rr_max)
+        self._shrink = max(0.0, 1.0 - sig) * (self.cutoff + rr_max)
+        return sig, self._shrink
 
     def _partial(self, x, conn, radius, active, fibre, arc0, arc1, sig, shrink) -> bool:
         """A partial update (see :func:`partial_update`); False if a full rebuild is
@@ -1223,8 +1261,9 @@ class NeighbourList:
             sort_pairs(self._buf, self._gaps, n, conn.shape[0])
         self.n_pairs = int(n)
         self.n_partial += 1
-        dmax = _max_displacement(x, self._x_ref, self._F, self._c, conn, active,
-                                 self._active_ref, self._live, self._eskin, sig, shrink,
-                                 self._disp2, self._edisp2)
+        pass_ = _max_displacement if x.shape[0] >= PARALLEL_NODES else \
+            _max_displacement_serial
+        dmax = pass_(x, self._x_ref, self._F, self._c, conn, active, self._active_ref,
+                     self._live, self._eskin, sig, shrink, self._disp2, self._edisp2)
         self.max_displacement = float(max(dmax, 0.0))
         return dmax >= 0.0
