@@ -15,6 +15,7 @@ from fibredyn.contact.broadphase import (
     brute_force_pairs,
     default_cell_size,
     find_pairs,
+    merge_new_pairs,
 )
 from fibredyn.contact.narrowphase import narrowphase, segment_closest_points
 
@@ -729,3 +730,21 @@ def test_affine_motion_keeps_the_list(seed):
             assert counts[True][1] == 0, counts
         else:
             assert counts[True][1] >= 5, counts  # the flying fibres
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_merge_new_pairs_sorts_like_a_full_sort(seed):
+    """A sorted head and a few unsorted new pairs (a partial update's): merged in order of
+    (i, j), the gaps following their pairs."""
+    rng = np.random.default_rng(seed)
+    n_el = 300
+    allp = {(int(a), int(b)) for a, b in rng.integers(0, n_el, size=(900, 2)) if a < b}
+    allp = np.array(sorted(allp), dtype=np.int64)
+    new = rng.random(len(allp)) < [0.0, 0.05, 0.5, 1.0][seed]
+    head, tail = allp[~new], allp[new]
+    tail = tail[rng.permutation(len(tail))]
+    pairs = np.concatenate([head, tail])
+    gaps = (pairs[:, 0] * 1000 + pairs[:, 1]).astype(float)
+    merge_new_pairs(pairs, gaps, len(head), len(pairs), n_el)
+    np.testing.assert_array_equal(pairs, allp)
+    np.testing.assert_array_equal(gaps, allp[:, 0] * 1000.0 + allp[:, 1])

@@ -389,8 +389,10 @@ def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc
     each update, O(S log S)). Pairs of two untouched
     elements keep their reference geometry, hence stay valid.
 
-    Returns ``(n_pairs, n_side)``, or ``(−1, n_side)`` when ``pairs`` or ``side`` is
-    full (the caller then rebuilds from scratch). The result is unsorted.
+    Returns ``(n_pairs, n_side, n_kept)``, with ``n_pairs = −1`` when ``pairs`` or
+    ``side`` is full (the caller then rebuilds from scratch). The first ``n_kept`` rows
+    are the untouched pairs, in their old (sorted) order; the new pairs follow,
+    unsorted (:func:`merge_new_pairs`).
     """
     n_el = conn.shape[0]
     moved = np.zeros(n_el, dtype=np.bool_)
@@ -418,7 +420,7 @@ def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc
     for e in range(n_el):
         if moved[e] and in_grid[e]:
             if n_side >= side.shape[0]:
-                return -1, n_side
+                return -1, n_side, 0
             in_grid[e] = False
             side[n_side] = e
             n_side += 1
@@ -432,6 +434,7 @@ def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc
         pairs[m, 1] = j
         gaps[m] = gaps[k]
         m += 1
+    kept = m
     dims = (nx, ny, nz)
     inv_h = 1.0 / h
     # the re-referenced elements, binned on the same grid at their reference positions:
@@ -491,8 +494,8 @@ def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc
                                items, ny, nz, in_grid, moved, side, s_c0, s_lo, s_hi,
                                ent_cell, ent_q, cand, pairs, gaps, m)
     if m > pairs.shape[0]:
-        return -1, n_side
-    return m, n_side
+        return -1, n_side, kept
+    return m, n_side, kept
 
 
 @njit(cache=True)
@@ -640,6 +643,40 @@ def sort_pairs(pairs, gaps, n, n_el):
         pairs[k, 0] = tp[k, 0]
         pairs[k, 1] = tp[k, 1]
         gaps[k] = tg[k]
+
+
+@njit(cache=True)
+def merge_new_pairs(pairs, gaps, n_sorted, n, n_el):
+    """Sort ``pairs[:n]`` (and ``gaps``) by ``(i, j)`` when the first ``n_sorted`` rows are
+    sorted already: the others (a partial update's new pairs, a few) are sorted by key
+    and merged in, O(n + k log k) for k new rows."""
+    k = n - n_sorted
+    if k <= 0:
+        return
+    keys = np.empty(k, dtype=np.int64)
+    for q in range(k):
+        keys[q] = pairs[n_sorted + q, 0] * n_el + pairs[n_sorted + q, 1]
+    order = np.argsort(keys, kind="mergesort")
+    tp = pairs[n_sorted:n].copy()
+    tg = gaps[n_sorted:n].copy()
+    # merge from the back, in place: the sorted head stays where it is until overtaken
+    a = n_sorted - 1
+    b = k - 1
+    for w in range(n - 1, -1, -1):
+        if b < 0:
+            break
+        take_new = a < 0 or keys[order[b]] > pairs[a, 0] * n_el + pairs[a, 1]
+        if take_new:
+            r = order[b]
+            pairs[w, 0] = tp[r, 0]
+            pairs[w, 1] = tp[r, 1]
+            gaps[w] = tg[r]
+            b -= 1
+        else:
+            pairs[w, 0] = pairs[a, 0]
+            pairs[w, 1] = pairs[a, 1]
+            gaps[w] = gaps[a]
+            a -= 1
 
 
 @njit(cache=True)
@@ -1247,7 +1284,7 @@ class NeighbourList:
         if self._grid is None or not self.partial_updates:
             return False
         lo, hi, c0, start, items, nx, ny, nz, org, h = self._grid
-        n, n_side = partial_update(
+        n, n_side, kept = partial_update(
             x, self._x_ref, self._F, self._c, self._F_inv, conn, radius, active, fibre,
             arc0, arc1, self.cutoff, self._eskin, SKIN_GROWTH_CAP * self.built_skin, sig,
             shrink, self._disp2, self._edisp2, self.exclusion_factor, lo, hi, c0, start,
@@ -1258,7 +1295,7 @@ class NeighbourList:
             return False
         self._n_side = int(n_side)
         if n > 1:
-            sort_pairs(self._buf, self._gaps, n, conn.shape[0])
+            merge_new_pairs(self._buf, self._gaps, kept, n, conn.shape[0])
         self.n_pairs = int(n)
         self.n_partial += 1
         pass_ = _max_displacement if x.shape[0] >= PARALLEL_NODES else \
