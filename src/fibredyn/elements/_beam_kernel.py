@@ -28,21 +28,26 @@ from numba import njit, prange
 
 from ..rotations import inv_left_jacobian_T_apply, matrix_to_rotvec
 
-# No fast-math licence anywhere in this kernel: with "reassoc" (together with
-# "contract" or "arcp") LLVM re-ordered the section sums differently when a kernel was
-# compiled in the running process and when it was loaded from Numba's cache, so the
-# same input gave results differing in the last bits, and a run was not reproducible
-# from one process to the next. The section loop is split instead (below) so that it
-# vectorises without any licence.
+# Floating-point licence of the section loops: contraction to FMA only. Reassociation
+# is not allowed: with it (together with "contract" or "arcp") LLVM ordered the section
+# sums differently when a kernel was compiled in the running process and when it was
+# loaded from Numba's cache, so the same input gave results differing in the last bits
+# and a run was not reproducible from one process to the next. The section loop is
+# split instead (below) so that it vectorises without reassociation. The licence also
+# keeps LLVM from inlining the section loops into the element kernel (its function
+# attributes differ), which kept the elastic path 30-50 % faster; the loops are then
+# compiled on their own, the same in every process. No "nnan"/"ninf": a NaN must still
+# reach the solver's instability guard.
+_SECTION_FASTMATH = {"contract"}
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_SECTION_FASTMATH)
 def _section_linear_hardening(E, a0, s0, H, r, L, eps0, ky, kz, qy, qz, qw, ep, al, sg, dgs):
     """Section integration with the 1D return mapping for linear isotropic hardening
     ``σ_y(α) = s0 + H (α − a0)`` (Simo & Hughes 1998, Box 1.4).
 
     Two loops over the Q section points: the return mapping, branch-free and without
-    reductions, so that LLVM vectorises it (no fast-math needed), writing the stresses
+    reductions, so that LLVM vectorises it (no reassociation needed), writing the stresses
     and plastic increments to the scratch ``sg``, ``dgs`` (Q,); then the resultants,
     summed in the fixed order of the points (bit-reproducible).
 
@@ -84,7 +89,7 @@ def _section_linear_hardening(E, a0, s0, H, r, L, eps0, ky, kz, qy, qz, qw, ep, 
     return Nf, My, Mz, 0.5 * u2 * inv_e, wp * L, amax, flow > 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_SECTION_FASTMATH)
 def _section_table_hardening(E, tab, nt, hs, ie, r, L, eps0, ky, kz, qy, qz, qw, ep, al):
     """As :func:`_section_linear_hardening` for a piecewise-linear yield table
     ``tab[:nt]`` of (α, σ_y) rows (``nt >= 3``), with segment slopes ``hs`` and
