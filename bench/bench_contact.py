@@ -308,13 +308,19 @@ def main(argv=None) -> None:
                      for r in rows)
     met_moving = {lab: all(r["moving"][lab]["per_step"] < r["moving"][lab]["beam"]
                            for r in rows) for lab, _, _ in MOVING}
+    met_plastic = {lab: all(r["moving"][lab]["per_step"] < r["beam_plastic"] for r in rows)
+                   for lab, _, _ in MOVING}
     print("Elasto-plastic beam kernel (PAN, all points flowing): "
           + ", ".join(f"{1e3 * r['beam_plastic']:.2f} ms at {r['E']}" for r in rows) + ".")
     print(f"Issue 3 target 'contact costs less per step than the element forces' "
           f"(threads: {numba.get_num_threads()}; elastic beam kernel): static mat "
           f"{'met' if met_static else 'NOT met'}; "
           + "; ".join(f"(e) {lab} {'met' if ok else 'NOT met'}"
-                      for lab, ok in met_moving.items()) + ".")
+                      for lab, ok in met_moving.items()) + "; against the elasto-plastic "
+          "beam kernel (fibres break only through plastic strain, so the 'after breaks' "
+          "mat has yielded elements): "
+          + "; ".join(f"(e) {lab} {'met' if ok else 'NOT met'}"
+                      for lab, ok in met_plastic.items()) + ".")
 
 
 if __name__ == "__main__":
