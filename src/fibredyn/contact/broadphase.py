@@ -330,39 +330,6 @@ def close_pairs_binned(x, conn, radius, fibre, arc0, arc1, cutoff_extra, exclusi
     return n, 0
 
 
-@njit(cache=True, inline="always")
-def _box_candidate(e, f, r, ix, iy, iz, ce0, elo, ehi, oc0, olo, ohi, conn, radius, fibre,
-                   arc0, arc1, exclusion_factor):
-    """Element e (box elo/ehi, first cell ce0) against element f, whose first cell and
-    box are row r of oc0/olo/ohi: a candidate emitted from cell (ix, iy, iz) — the
-    cell of the boxes' min corner, so once — whose boxes overlap and that topology does
-    not exclude."""
-    if max(ce0[0], oc0[r, 0]) != ix or max(ce0[1], oc0[r, 1]) != iy \
-            or max(ce0[2], oc0[r, 2]) != iz:
-        return False
-    if not (elo[0] <= ohi[r, 0] and olo[r, 0] <= ehi[0] and elo[1] <= ohi[r, 1]
-            and olo[r, 1] <= ehi[1] and elo[2] <= ohi[r, 2] and olo[r, 2] <= ehi[2]):
-        return False
-    return not _excluded(e, f, conn, radius, fibre, arc0, arc1, exclusion_factor)
-
-
-@njit(cache=True, inline="always")
-def _add_pair(e, j, x_ref, conn, radius, extra, pairs, gaps, m):
-    """Append (min, max) of (e, j) with its gap at the reference positions if that gap is
-    ``<= extra``; returns the new count (rows past the end of ``pairs`` are counted, not
-    written)."""
-    s_, t_, d2 = closest_of_nodes(x_ref, conn[e, 0], conn[e, 1], conn[j, 0], conn[j, 1])
-    rr = radius[e] + radius[j]
-    lim = (rr + extra) * (1.0 + 1e-9)
-    if d2 > lim * lim:
-        return m
-    if m < pairs.shape[0]:
-        pairs[m, 0] = min(e, j)
-        pairs[m, 1] = max(e, j)
-        gaps[m] = np.sqrt(d2) - rr
-    return m + 1
-
-
 @njit(cache=True)
 def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc1, cutoff,
                    eskin, skin_cap, sig, shrink, disp2, edisp2, exclusion_factor, lo, hi,
@@ -552,8 +519,8 @@ def _query_moved(e, elo, ehi, ce0, ce1, x_ref, conn, radius, active, fibre, arc0
                         cand = np.concatenate((cand, np.empty_like(cand)))
                     cand[nc] = f
                     nc += 1
-    # topology exclusion (:func:`_excluded`) and reference gap (:func:`_add_pair`),
-    # written out for the same reason
+    # topology exclusion (as :func:`_excluded`) and the reference gap, written out for
+    # the same reason
     a0 = conn[e, 0]
     a1 = conn[e, 1]
     for k in range(nc):
