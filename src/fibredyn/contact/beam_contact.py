@@ -21,7 +21,7 @@ from ._forces import (
     plane_contact_forces,
     sphere_contact_forces,
 )
-from .broadphase import NeighbourList, _live_nodes
+from .broadphase import NeighbourList
 
 #: penalty stiffness k = PENALTY_BASE · penalty_scale · m_eff / dt²
 PENALTY_BASE = 0.5
@@ -252,22 +252,12 @@ class BeamContact:
         if not self._ready:
             return {}, {"ready": False}
         arr = {k: getattr(self, k) for k in self._STATE}
-        nl = self.nlist
-        arr["nl_buf"] = nl._buf
-        arr["nl_gaps"] = nl._gaps
-        if nl._x_ref is not None:
-            arr["nl_x_ref"] = nl._x_ref
-            arr["nl_active_ref"] = nl._active_ref
-            arr["nl_ref_step"] = nl._ref_step
-            arr["nl_eskin"] = nl._eskin
-            arr["nl_motion"] = np.concatenate([nl._F.ravel(), nl._c, nl._F_inv.ravel(),
-                                               [nl.min_stretch, nl.gap_correction,
-                                                nl._shrink]])
+        nl_arr, nl_sc = self.nlist.get_state()
+        arr.update({f"nl_{k}": v for k, v in nl_arr.items()})
         sc = {"ready": True, "n_keys": self.n_keys, "n_active": self.n_active,
-              "max_penetration_seen": self.max_penetration_seen, "nl_n_pairs": nl.n_pairs,
-              "nl_n_builds": nl.n_builds, "nl_n_grows": nl.n_grows,
-              "nl_n_partial": nl.n_partial, "nl_n_updates": nl._n_updates, "nl_skin": nl.skin,
-              "nl_built_skin": nl.built_skin, "last_build_step": self._last_build_step}
+              "max_penetration_seen": self.max_penetration_seen,
+              "last_build_step": self._last_build_step}
+        sc.update({f"nl_{k}": v for k, v in nl_sc.items()})
         return arr, sc
 
     def set_state(self, sim, arr: dict, sc: dict) -> None:
@@ -282,35 +272,10 @@ class BeamContact:
         self.n_active = int(sc["n_active"])
         self.max_penetration_seen = float(sc["max_penetration_seen"])
         nl = self.nlist
-        nl._buf = np.array(arr["nl_buf"])
-        # gaps at the build (older checkpoints have none: then every pair is tested)
-        nl._gaps = np.array(arr["nl_gaps"]) if "nl_gaps" in arr else \
-            np.full(nl._buf.shape[0], -np.inf)
-        nl.n_pairs = int(sc["nl_n_pairs"])
-        nl.n_builds = int(sc["nl_n_builds"])
-        nl.n_grows = int(sc["nl_n_grows"])
-        nl.n_partial = int(sc.get("nl_n_partial", 0))
-        nl.skin = float(sc.get("nl_skin", nl.skin))
-        nl.built_skin = float(sc.get("nl_built_skin", nl.skin))
+        nl.set_state({k[3:]: v for k, v in arr.items() if k.startswith("nl_")},
+                     {k[3:]: v for k, v in sc.items() if k.startswith("nl_")},
+                     self.conn, self.radius)
         self._last_build_step = int(sc.get("last_build_step", -1))
-        if "nl_x_ref" in arr:
-            nl._x_ref = np.array(arr["nl_x_ref"])
-            nl._active_ref = np.array(arr["nl_active_ref"])
-            nl._live = np.zeros(nl._x_ref.shape[0], dtype=np.bool_)
-            _live_nodes(self.conn, nl._active_ref, nl._live)
-            nl._conn_shape = self.conn.shape
-            nl._rr_max = 2.0 * float(self.radius.max())
-            nl._eskin = np.array(arr["nl_eskin"]) if "nl_eskin" in arr else \
-                np.full(self.conn.shape[0], nl.built_skin)
-            if "nl_motion" in arr:
-                mo = np.array(arr["nl_motion"], dtype=np.float64)
-                nl._F, nl._c, nl._F_inv = mo[:9].reshape(3, 3), mo[9:12], mo[12:21].reshape(3, 3)
-                nl.min_stretch, nl.gap_correction, nl._shrink = map(float, mo[21:24])
-            if "nl_ref_step" in arr:
-                nl._ref_step = np.array(arr["nl_ref_step"])
-                nl._n_updates = int(sc["nl_n_updates"])
-            else:  # older checkpoints: every node joins the fit at once
-                nl._ref_step = np.full(nl._x_ref.shape[0], -10**9, dtype=np.int64)
         self._buffers(max(nl.n_pairs, 1))
 
     def _add_bonds(self, x, n_act: int) -> None:

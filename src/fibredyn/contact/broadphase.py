@@ -1080,6 +1080,61 @@ class NeighbourList:
         """(n_pairs,) capsule gaps of the listed pairs at the last build, µm."""
         return self._gaps[: self.n_pairs]
 
+    def get_state(self) -> tuple[dict, dict]:
+        """(arrays, scalars) that restore this list exactly for the contact kernels: the
+        pairs and their reference gaps, the reference positions, element skins and
+        affine motion. The cell list of the last full build is not kept, so the first
+        update past a limit after a restore is a full rebuild."""
+        arr = {"buf": self._buf, "gaps": self._gaps}
+        if self._x_ref is not None:
+            arr.update({"x_ref": self._x_ref, "active_ref": self._active_ref,
+                        "ref_step": self._ref_step, "eskin": self._eskin,
+                        "motion": np.concatenate([self._F.ravel(), self._c,
+                                                  self._F_inv.ravel(),
+                                                  [self.min_stretch, self.gap_correction,
+                                                   self._shrink]])})
+        sc = {"n_pairs": self.n_pairs, "n_builds": self.n_builds, "n_grows": self.n_grows,
+              "n_partial": self.n_partial, "n_updates": self._n_updates, "skin": self.skin,
+              "built_skin": self.built_skin}
+        return arr, sc
+
+    def set_state(self, arr: dict, sc: dict, conn, radius) -> None:
+        """Restore :meth:`get_state` for the model of ``conn``/``radius``; older
+        checkpoints without reference gaps, skins or motion get conservative values
+        (every pair tested, the built skin, the identity motion)."""
+        self._buf = np.array(arr["buf"])
+        self._gaps = np.array(arr["gaps"]) if "gaps" in arr else \
+            np.full(self._buf.shape[0], -np.inf)
+        self.n_pairs = int(sc["n_pairs"])
+        self.n_builds = int(sc["n_builds"])
+        self.n_grows = int(sc["n_grows"])
+        self.n_partial = int(sc.get("n_partial", 0))
+        self.skin = float(sc.get("skin", self.skin))
+        self.built_skin = float(sc.get("built_skin", self.skin))
+        if "x_ref" not in arr:
+            return
+        conn = np.asarray(conn, dtype=np.int64)
+        self._x_ref = np.array(arr["x_ref"])
+        self._active_ref = np.array(arr["active_ref"])
+        self._live = np.zeros(self._x_ref.shape[0], dtype=np.bool_)
+        _live_nodes(conn, self._active_ref, self._live)
+        self._conn_shape = conn.shape
+        self._rr_max = 2.0 * float(np.max(radius))
+        self._eskin = np.array(arr["eskin"]) if "eskin" in arr else \
+            np.full(conn.shape[0], self.built_skin)
+        self._identity_motion()
+        if "motion" in arr:
+            mo = np.array(arr["motion"], dtype=np.float64)
+            self._F, self._c = mo[:9].reshape(3, 3), mo[9:12]
+            self._F_inv = mo[12:21].reshape(3, 3)
+            self.min_stretch, self.gap_correction, self._shrink = map(float, mo[21:24])
+        if "ref_step" in arr:
+            self._ref_step = np.array(arr["ref_step"])
+            self._n_updates = int(sc["n_updates"])
+        else:  # every node joins the fit at once
+            self._ref_step = np.full(self._x_ref.shape[0], -FIT_SETTLE, dtype=np.int64)
+            self._n_updates = 0
+
     def invalidate(self) -> None:
         """Force a rebuild at the next :meth:`update` (e.g. after radii or topology change)."""
         self._x_ref = None
@@ -1136,23 +1191,15 @@ class NeighbourList:
             refit = self.affine and self._n_updates % every == 0
             if refit:
                 self._fit(x, self._rr_max)
-            pass_ = _max_displacement if x.shape[0] >= PARALLEL_NODES else \
-                _max_displacement_serial
-            dmax = pass_(
-                x, self._x_ref, self._F, self._c, conn, active, self._active_ref, self._live,
-                self._eskin, self.min_stretch, self._shrink, self._disp2, self._edisp2)
+            dmax = self._displacements(x, conn, active)
             if dmax == -1.0 and self.affine and not refit:
                 self._fit(x, self._rr_max)
-                dmax = pass_(
-                    x, self._x_ref, self._F, self._c, conn, active, self._active_ref,
-                    self._live, self._eskin, self.min_stretch, self._shrink, self._disp2,
-                    self._edisp2)
-            sig, shrink = self.min_stretch, self._shrink
+                dmax = self._displacements(x, conn, active)
             if dmax >= 0.0:
                 self.max_displacement = float(dmax)
                 return self.pairs, False
-            if dmax == -1.0 and sig * self.built_skin > shrink and self._partial(
-                    x, conn, radius, active, fibre, arc0, arc1, sig, shrink):
+            if dmax == -1.0 and self.min_stretch * self.built_skin > self._shrink and \
+                    self._partial(x, conn, radius, active, fibre, arc0, arc1):
                 return self.pairs, True
 
         self.skin = _check_number(
@@ -1244,17 +1291,26 @@ class NeighbourList:
         self._shrink = max(0.0, 1.0 - sig) * (self.cutoff + rr_max)
         return sig, self._shrink
 
-    def _partial(self, x, conn, radius, active, fibre, arc0, arc1, sig, shrink) -> bool:
-        """A partial update (see :func:`partial_update`); False if a full rebuild is
-        needed instead (no cell list, or a buffer would overflow). ``sig``, ``shrink``:
-        see :meth:`_fit`."""
+    def _displacements(self, x, conn, active) -> float:
+        """:func:`_max_displacement` with the current motion and element skins (on all
+        threads from ``PARALLEL_NODES`` nodes): fills the node and element relative
+        displacements; returns the largest, or −1 / −2 (update / rebuild needed)."""
+        pass_ = _max_displacement if x.shape[0] >= PARALLEL_NODES else \
+            _max_displacement_serial
+        return float(pass_(x, self._x_ref, self._F, self._c, conn, active, self._active_ref,
+                           self._live, self._eskin, self.min_stretch, self._shrink,
+                           self._disp2, self._edisp2))
+
+    def _partial(self, x, conn, radius, active, fibre, arc0, arc1) -> bool:
+        """A partial update (see :func:`partial_update`) with the current motion; False
+        if a full rebuild is needed instead (no cell list, or a buffer would overflow)."""
         if self._grid is None or not self.partial_updates:
             return False
         lo, hi, c0, start, items, nx, ny, nz, org, h = self._grid
         n, n_side, kept = partial_update(
             x, self._x_ref, self._F, self._c, self._F_inv, conn, radius, active, fibre,
-            arc0, arc1, self.cutoff, self._eskin, SKIN_GROWTH_CAP * self.built_skin, sig,
-            shrink, self._disp2, self._edisp2, self.exclusion_factor, lo, hi, c0, start,
+            arc0, arc1, self.cutoff, self._eskin, SKIN_GROWTH_CAP * self.built_skin,
+            self.min_stretch, self._shrink, self._disp2, self._edisp2, self.exclusion_factor, lo, hi, c0, start,
             items, nx, ny, nz, org, h, self._in_grid, self._side, self._n_side,
             self._node_start, self._node_elems, self._ref_step, self._n_updates, self._buf,
             self._gaps, self.n_pairs)
@@ -1265,9 +1321,6 @@ class NeighbourList:
             merge_new_pairs(self._buf, self._gaps, kept, n, conn.shape[0])
         self.n_pairs = int(n)
         self.n_partial += 1
-        pass_ = _max_displacement if x.shape[0] >= PARALLEL_NODES else \
-            _max_displacement_serial
-        dmax = pass_(x, self._x_ref, self._F, self._c, conn, active, self._active_ref,
-                     self._live, self._eskin, sig, shrink, self._disp2, self._edisp2)
-        self.max_displacement = float(max(dmax, 0.0))
+        dmax = self._displacements(x, conn, active)
+        self.max_displacement = max(dmax, 0.0)
         return dmax >= 0.0
