@@ -15,7 +15,6 @@ Numba compilation (the warm-up line).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import datetime
 import os
 import platform
@@ -31,7 +30,7 @@ from fibredyn.procedures.deposit import deposit
 def one(n_fibres: int, active: bool, seed: int = 0) -> dict:
     cfg = CaseConfig.model_validate({"network": {"n_fibres": n_fibres, "seed": seed}})
     net = cfg.generate_network()
-    opt = dataclasses.replace(cfg.to_deposition_options(), active_set=active)
+    opt = cfg.to_deposition_options().model_copy(update={"active_set": active})
     load0 = os.getloadavg()[0]
     t = time.perf_counter()
     res = deposit(net, cfg.to_materials(), opt)

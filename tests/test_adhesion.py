@@ -192,11 +192,11 @@ def test_adhesion_comes_from_the_case_configuration_for_deposition_and_test():
 
     c = CaseConfig()
     assert c.contact.work_of_adhesion_J_per_m2 == 0.0
-    assert c.to_tensile_options().contact_settings.beam()["work_of_adhesion"] == 0.0
+    assert c.to_tensile_options().contact.beam()["work_of_adhesion"] == 0.0
     c2 = apply_overrides(c, {"contact.work_of_adhesion_J_per_m2": 0.1,
                              "contact.adhesion_range": 0.02})
     for opt in (c2.to_tensile_options(), c2.to_deposition_options()):
-        kw = opt.contact_settings.beam()
+        kw = opt.contact.beam()
         assert kw["work_of_adhesion"] == pytest.approx(1e-4) and kw["adhesion_range"] == 0.02
         bc = BeamContact(**kw)
         assert bc.work_of_adhesion == pytest.approx(1e-4)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import string
 
@@ -43,28 +42,31 @@ def test_defaults_are_the_papers_case_2():
     assert c.deposition.mode == "sequential"
 
 
-def test_defaults_follow_the_procedures_dataclasses():
+def test_defaults_follow_the_procedures_records():
     c = CaseConfig()
     dep = c.to_deposition_options()
     assert dep == DepositionOptions()
     ten = c.to_tensile_options()
     ref = TensileOptions()
-    for f in dataclasses.fields(TensileOptions):
-        if f.name == "snapshot_strains":
+    for name in TensileOptions.model_fields:
+        if name == "snapshot_strains":
             assert set(ref.snapshot_strains) <= set(ten.snapshot_strains)
         else:
-            assert getattr(ten, f.name) == getattr(ref, f.name), f.name
+            assert getattr(ten, name) == getattr(ref, name), name
 
 
-def test_every_procedure_option_is_configurable():
-    """Guards against drift: a new scalar option in the procedures must get a config key."""
-    handled = {"friction", "contact", "penalty_scale", "section",  # from [contact]/[section]
-               "contact_settings", "bonds"}  # bonds: from [junctions]
-    dep_keys = set(cf.DepositionConfig.model_fields)
-    test_keys = set(cf.TestConfig.model_fields)
-    missing_dep = {f.name for f in dataclasses.fields(DepositionOptions)} - dep_keys - handled
-    missing_test = {f.name for f in dataclasses.fields(TensileOptions)} - test_keys - handled
-    assert not missing_dep and not missing_test, (missing_dep, missing_test)
+def test_the_option_records_are_the_configuration_sections():
+    """One definition per value: the procedures' records extend the configuration's
+    sections and add only the other sections they need (no field of their own)."""
+    assert issubclass(DepositionOptions, cf.DepositionConfig)
+    assert issubclass(TensileOptions, cf.TestConfig)
+    assert set(DepositionOptions.model_fields) - set(cf.DepositionConfig.model_fields) \
+        == {"contact"}
+    assert set(TensileOptions.model_fields) - set(cf.TestConfig.model_fields) \
+        == {"contact", "bonds", "section"}
+    for rec, sec in ((DepositionOptions, cf.DepositionConfig), (TensileOptions, cf.TestConfig)):
+        for name, info in sec.model_fields.items():
+            assert rec.model_fields[name].default == info.default, name
 
 
 def test_config_is_frozen():
@@ -328,8 +330,8 @@ def test_conversions():
     t = c.to_tensile_options()
     assert set(c.test.snapshot_strains) <= set(t.snapshot_strains)
     assert len(t.snapshot_strains) >= c.output.vtk_frames
-    assert t.friction.fs == c.contact.fs and t.section.n_rings == c.section.n_rings
-    assert c.to_deposition_options().friction.dc == c.contact.dc
+    assert t.contact.fs == c.contact.fs and t.section.n_rings == c.section.n_rings
+    assert c.to_deposition_options().contact.dc == c.contact.dc
     frames = c.frame_strains()
     assert len(frames) == c.output.vtk_frames and frames[0] == 0.0
     assert frames[-1] < c.test.max_strain

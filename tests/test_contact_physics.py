@@ -510,8 +510,8 @@ def test_contact_settings_come_from_the_case_configuration():
     c2 = apply_overrides(c, {"contact.damping_ratio": 0.5, "contact.tangential_ratio": 0.2,
                              "contact.plane_damping_ratio": 0.4,
                              "contact.plane_tangential_ratio": 0.3})
-    ten = c2.to_tensile_options().contact_settings
-    dep = c2.to_deposition_options().contact_settings
+    ten = c2.to_tensile_options().contact
+    dep = c2.to_deposition_options().contact
     assert ten == dep
     assert ten.beam() == {"damping_ratio": 0.5, "tangential_ratio": 0.2,
                           "work_of_adhesion": 0.0,

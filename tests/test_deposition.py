@@ -108,10 +108,9 @@ def _equivalence(net, mats, opt):
     1e-9 µm): the procedure is chaotic (frictional stick–slip, end blocking), so the
     third run measures how far two full integrations that differ only by round-off
     drift apart."""
-    import dataclasses
 
     act = deposit(net, mats, opt)
-    fopt = dataclasses.replace(opt, active_set=False)
+    fopt = opt.model_copy(update={"active_set": False})
     full = deposit(net, mats, fopt)
     rng = np.random.default_rng(1)
     moved = net.with_points(net.points + 1e-9 * rng.standard_normal(net.points.shape))
@@ -212,11 +211,10 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
     seen.clear()
     with pytest.raises(Stop):
         deposit(net, mats, opt, checkpoint_path=ck, checkpoint_every_s=0.0, on_stage=kill)
-    import dataclasses
 
     from fibredyn.io.checkpoint import CheckpointError
     with pytest.raises(CheckpointError, match="dep.npz"):
-        deposit(net, mats, dataclasses.replace(opt, reach=6.0), checkpoint_path=ck, resume=True)
+        deposit(net, mats, opt.model_copy(update={"reach": 6.0}), checkpoint_path=ck, resume=True)
 
 
 def test_active_set_options_named():

@@ -11,7 +11,6 @@ frame parts and motion are also compared with those the package's own
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import re
 
@@ -20,6 +19,7 @@ import pytest
 
 from fibredyn import case as case_mod
 from fibredyn.config import CaseConfig, apply_overrides
+from fibredyn.contact.settings import ContactConfig
 from fibredyn.io.lsdyna import read_keyword, write_keyword, write_tensile_deck
 
 # ============================================================================ the reader
@@ -404,7 +404,7 @@ def test_options_mapped_or_refused(tmp_path, net):
     assert deck["*MAT_PIECEWISE_LINEAR_PLASTICITY"][0][0][6] == 1e21
     # no contact at all (set on the options: an override "none" reads as None)
     cfg = _case()
-    opts = dataclasses.replace(cfg.to_tensile_options(), contact="none")
+    opts = cfg.to_tensile_options().model_copy(update={"contact": ContactConfig(mode="none")})
     write_tensile_deck(tmp_path / "n.k", net, cfg.to_materials(), opts)
     deck = read_deck(tmp_path / "n.k")
     assert "*CONTACT_AUTOMATIC_GENERAL" not in deck

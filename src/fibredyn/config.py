@@ -50,7 +50,6 @@ import numpy as np
 import tomli_w
 from pydantic import (
     BaseModel,
-    ConfigDict,
     Discriminator,
     Field,
     Tag,
@@ -59,14 +58,20 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from fibredyn.contact.beam_contact import MAX_ADHESION_RANGE, ContactSettings, Friction
 from fibredyn.contact.bonds import BONDING_RULES, BondLaw, BondLawError
+from fibredyn.contact.settings import ContactConfig
 from fibredyn.elements.section import CircularSection
 from fibredyn.errors import ConfigError
 from fibredyn.materials import ElastoPlastic
-from fibredyn.procedures.deposit import DepositionOptions
-from fibredyn.procedures.tensile import TensileOptions
-from fibredyn.units import J_PER_M2
+from fibredyn.network.generate import (
+    AMOUNT_KEYS,
+    DEFAULT_ELEMENT_LENGTH,
+    MAX_FIBRES,
+    amount_given,
+)
+from fibredyn.procedures.deposit import DepositionConfig, DepositionOptions
+from fibredyn.procedures.tensile import TensileOptions, TestConfig
+from fibredyn.schema import NONE_STRINGS, NonNegFloat, PosFloat, Section, field_error, show
 
 __all__ = [
     "CaseConfig",
@@ -108,14 +113,12 @@ __all__ = [
 #: time. 20 straight fibres in the 100 µm cell is our choice (length density ≈ 0.2 µm⁻¹).
 PAPER_N_FIBRES = 10
 #: Element length of the default case, µm (≈ 1.7 diameters; the paper gives none).
-PAPER_ELEMENT_LENGTH = 2.0
+PAPER_ELEMENT_LENGTH = DEFAULT_ELEMENT_LENGTH
 #: Number of ParaView frames of the default case.
 DEFAULT_VTK_FRAMES = 25
 #: Checkpoint interval of the test, µs of simulated time (the paper's case runs ~16 µs).
 DEFAULT_CHECKPOINT_US = 2.0
 
-_NONE_STRINGS = ("none",)
-_MAX_FIBRES = 1_000_000
 
 
 # ============================================================================ defaults
@@ -130,11 +133,6 @@ def _dc_defaults(cls: type) -> dict[str, Any]:
     return out
 
 
-_DEP = _dc_defaults(DepositionOptions)
-_TEN = _dc_defaults(TensileOptions)
-_SEC = _dc_defaults(CircularSection)
-_FRI = _dc_defaults(Friction)
-_CSET = _dc_defaults(ContactSettings)
 _BOND = _dc_defaults(BondLaw)
 _PAN = ElastoPlastic.pan_table1()
 
@@ -150,46 +148,9 @@ def _d(table: dict[str, Any], key: str, fallback: Any) -> Any:
 
 
 # ============================================================================ base model
-def _custom(field: str, value: Any, allowed: str) -> PydanticCustomError:
-    """A physical-consistency error; the formatter prefixes the section path."""
-    return PydanticCustomError(
-        "fibredyn", "{field} = {value}: {allowed}",
-        {"field": field, "value": _show(value), "allowed": allowed},
-    )
-
-
-def _nullable(annotation: Any) -> bool:
-    """True if ``None`` is an allowed value of the annotation."""
-    origin = typing.get_origin(annotation)
-    if origin is Annotated:
-        return _nullable(typing.get_args(annotation)[0])
-    if origin is Union or origin is types.UnionType:
-        return any(a is type(None) or _nullable(a) for a in typing.get_args(annotation))
-    return annotation is type(None)
-
-
-class _Section(BaseModel):
-    """Common settings: unknown keys rejected, strict types, finite numbers, frozen."""
-
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True,
-                              validate_default=False)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _none_strings(cls, data: Any) -> Any:
-        # "none" (TOML has no null) switches an optional value off
-        if isinstance(data, Mapping):
-            data = dict(data)
-            for name, info in cls.model_fields.items():
-                v = data.get(name)
-                if isinstance(v, str) and v.strip().lower() in _NONE_STRINGS \
-                        and _nullable(info.annotation):
-                    data[name] = None
-        return data
-
-
-PosFloat = Annotated[float, Field(gt=0)]
-NonNegFloat = Annotated[float, Field(ge=0)]
+_Section = Section
+_custom = field_error
+_show = show
 
 
 # ============================================================================ network
@@ -197,6 +158,8 @@ class DiameterDistribution(_Section):
     """Fibre diameter drawn per fibre (µm): ``{dist = "lognormal", mean, std}``
     (mean and std of the diameter itself) or ``{dist = "normal", mean, std}``
     (truncated to positive values)."""
+
+    table = "network.diameter"
 
     dist: Literal["lognormal", "normal"]
     mean: PosFloat = Field(description="mean diameter, µm")
@@ -206,12 +169,16 @@ class DiameterDistribution(_Section):
 class IsotropicOrientation(_Section):
     """Uniform in-plane angle (the table form of ``"isotropic"``)."""
 
+    table = "network.orientation"
+
     dist: Literal["isotropic"]
 
 
 class VonMisesOrientation(_Section):
     """Aligned fibres: axial von Mises distribution around ``angle_deg`` (from +x towards
     +z) with concentration ``kappa`` (0 = isotropic; angular spread ≈ 1/(2√κ) rad)."""
+
+    table = "network.orientation"
 
     dist: Literal["von_mises"]
     angle_deg: float = Field(default=0.0, description="preferred angle, degrees from +x towards +z")
@@ -222,6 +189,8 @@ class VonMisesOrientation(_Section):
 class TableOrientationConfig(_Section):
     """User table of angles (degrees) with weights; ``mode = "discrete"`` gives each
     fibre one of the angles, ``"histogram"`` treats them as bin centres."""
+
+    table = "network.orientation"
 
     dist: Literal["table"]
     angles_deg: list[float] = Field(min_length=1, max_length=100_000,
@@ -287,10 +256,12 @@ OrientationSpec = Annotated[
 class NetworkConfig(_Section):
     """The random fibre network (seed paper §2; :func:`fibredyn.network.generate.generate_network`)."""
 
+    table = "network"
+
     cell: list[PosFloat] = Field(
         default_factory=lambda: [100.0, 100.0], min_length=2, max_length=2,
         description="[Lx, Lz], µm: the cell in the x–z plane (paper: 100 × 100)")
-    n_fibres: Annotated[int, Field(ge=1, le=_MAX_FIBRES)] | None = Field(
+    n_fibres: Annotated[int, Field(ge=1, le=MAX_FIBRES)] | None = Field(
         default=PAPER_N_FIBRES,
         description="number of fibres (exactly one of n_fibres / length_density / "
                     "basis_weight; the paper does not state it)")
@@ -342,12 +313,12 @@ class NetworkConfig(_Section):
 
     @model_validator(mode="after")
     def _check(self) -> NetworkConfig:
-        given = [k for k in ("n_fibres", "length_density", "basis_weight")
-                 if getattr(self, k) is not None]
-        if len(given) != 1:
-            raise _custom("n_fibres / length_density / basis_weight",
-                          {k: getattr(self, k) for k in given} or "none",
-                          "exactly one of them (the others \"none\" or left out)")
+        try:
+            amount_given(**{k: getattr(self, k) for k in AMOUNT_KEYS})
+        except ValueError:
+            given = {k: getattr(self, k) for k in AMOUNT_KEYS if getattr(self, k) is not None}
+            raise _custom("n_fibres / length_density / basis_weight", given or "none",
+                          "exactly one of them (the others \"none\" or left out)") from None
         lmin = min(self.cell)
         if not self.element_length < 0.5 * lmin:
             raise _custom("element_length", self.element_length,
@@ -397,13 +368,15 @@ class NetworkConfig(_Section):
 
 
 def _is_none_str(v: Any) -> bool:
-    return isinstance(v, str) and v.strip().lower() in _NONE_STRINGS
+    return isinstance(v, str) and v.strip().lower() in NONE_STRINGS
 
 
 # ============================================================================ material
 class MaterialConfig(_Section):
     """Elasto-plastic fibre material (nominal stress vs engineering strain; see
     :mod:`fibredyn.materials`). Defaults: the seed paper's Table 1 (PAN, D = 600 nm)."""
+
+    table = "material"
 
     name: Annotated[str, Field(min_length=1, max_length=200)] = Field(
         default=_PAN.name, description="label")
@@ -481,79 +454,8 @@ class MaterialConfig(_Section):
 
 
 # ============================================================================ section, contact
-class SectionConfig(_Section):
-    """Cross-section integration of the circular beam section."""
-
-    n_rings: Annotated[int, Field(ge=1, le=10)] = Field(
-        default=_d(_SEC, "n_rings", 3), description="radial Gauss points")
-    n_angles: Annotated[int, Field(ge=4, le=64)] = Field(
-        default=_d(_SEC, "n_angles", 12), description="angular points per ring")
-    shear_factor: Annotated[float, Field(gt=0, le=1)] | None = Field(
-        default=_d(_SEC, "shear_factor", None),
-        description="Timoshenko shear factor (\"none\" = Cowper's 6(1+ν)/(7+6ν))",
-        json_schema_extra={"example": 0.9})
-
-    def to_section(self) -> CircularSection:
-        return CircularSection(n_rings=self.n_rings, n_angles=self.n_angles,
-                               shear_factor=self.shear_factor)
-
-
-UnitFloat = Annotated[float, Field(ge=0, le=1)]
-
-
-def _cset_field(name: str, description: str) -> Any:
-    """A ``[contact]`` field defaulting to :class:`ContactSettings`'s ``name``."""
-    return Field(default=_CSET[name], description=description)
-
-
-class ContactConfig(_Section):
-    """Interfibre contact of the mechanical test, friction of seed-paper eq. (1):
-    μ = FD + (FS − FD)·exp(−DC·|v_rel|). The friction also applies during deposition."""
-
-    mode: Literal["frictional", "frictionless", "bonded", "none"] = Field(
-        default=_d(_TEN, "contact", "frictional"),
-        description="\"frictional\", \"frictionless\", \"bonded\" (welded crossings) or "
-                    "\"none\"")
-    fs: NonNegFloat = Field(default=_d(_FRI, "fs", 1.0), description="static friction coefficient FS")
-    fd: NonNegFloat = Field(default=_d(_FRI, "fd", 0.7), description="dynamic friction coefficient FD")
-    dc: NonNegFloat = Field(default=_d(_FRI, "dc", 100.0),
-                            description="exponential decay DC, µs/µm (= s/m)")
-    penalty_scale: PosFloat = Field(
-        default=_d(_TEN, "penalty_scale", 1.0), description="factor on the default penalty stiffness")
-    damping_ratio: UnitFloat = _cset_field(
-        "damping_ratio", "normal contact damping, fraction of critical (0-1; closing and opening)")
-    tangential_ratio: PosFloat = _cset_field(
-        "tangential_ratio", "stick spring stiffness k_t / penalty stiffness k_n (> 0)")
-    plane_damping_ratio: UnitFloat = _cset_field(
-        "plane_damping_ratio",
-        "normal damping of the rigid substrate (deposition), fraction of critical (0-1)")
-    plane_tangential_ratio: PosFloat = _cset_field(
-        "plane_tangential_ratio", "k_t / k_n of the rigid substrate (> 0)")
-    work_of_adhesion_J_per_m2: NonNegFloat = Field(
-        default=_CSET["work_of_adhesion"] / J_PER_M2,
-        description="work of adhesion W between fibres, J/m² (0 = off; deposition and test)")
-    adhesion_range: Annotated[float, Field(gt=0, le=MAX_ADHESION_RANGE)] = _cset_field(
-        "adhesion_range",
-        f"gap over which the adhesion falls from the pull-off force to 0, µm (0-{MAX_ADHESION_RANGE:g}]")
-
-    @model_validator(mode="after")
-    def _check(self) -> ContactConfig:
-        if self.fd > self.fs:
-            raise _custom("fd", self.fd, f"must be <= fs = {self.fs:g} (the dynamic "
-                          "coefficient must not exceed the static one)")
-        return self
-
-    def to_friction(self) -> Friction:
-        return Friction(fs=self.fs, fd=self.fd, dc=self.dc)
-
-    def to_settings(self) -> ContactSettings:
-        """Normal damping and tangential stiffness of the beam and rigid-body contacts."""
-        return ContactSettings(damping_ratio=self.damping_ratio,
-                               tangential_ratio=self.tangential_ratio,
-                               plane_damping_ratio=self.plane_damping_ratio,
-                               plane_tangential_ratio=self.plane_tangential_ratio,
-                               work_of_adhesion=self.work_of_adhesion_J_per_m2 * J_PER_M2,
-                               adhesion_range=self.adhesion_range)
+#: the ``[section]`` table is the quadrature record itself
+SectionConfig = CircularSection
 
 
 #: a strength (mN): > 0, ``inf`` allowed (bonds that never break)
@@ -565,6 +467,8 @@ class JunctionsConfig(_Section):
     a bilinear (linear-softening) cohesive law per mode with the quadratic initiation
     and Benzeggagh–Kenane propagation criteria (Camanho & Dávila 2002; docs/theory.md
     §5.2). Broken bonds fall back to frictional contact. Used by the test only."""
+
+    table = "junctions"
 
     normal_strength: Strength = Field(
         default=_BOND["normal_strength"],
@@ -605,147 +509,11 @@ class JunctionsConfig(_Section):
         return BondLaw(**self.model_dump())
 
 
-# ============================================================================ procedures
-class DepositionConfig(_Section):
-    """The deposition stage (:class:`~fibredyn.procedures.deposit.DepositionOptions`)."""
-
-    mode: Literal["sequential", "simultaneous"] = Field(
-        default=_d(_DEP, "mode", "sequential"),
-        description="\"sequential\" (the paper's: one fibre after the other) or "
-                    "\"simultaneous\" (faster variant)")
-    velocity: PosFloat = Field(default=_d(_DEP, "velocity", 5.0),
-                               description="speed of the fibre ends pulled down, m/s")
-    damping: NonNegFloat = Field(default=_d(_DEP, "damping", 0.5),
-                                 description="mass-proportional damping, 1/µs")
-    settle_time: PosFloat = Field(default=_d(_DEP, "settle_time", 1.0),
-                                  description="settling after each fibre, µs")
-    final_settle_time: NonNegFloat = Field(default=_d(_DEP, "final_settle_time", 5.0),
-                                           description="settling after the last fibre, µs")
-    rest_tolerance: PosFloat = Field(
-        default=_d(_DEP, "rest_tolerance", 1e-3),
-        description="at rest when kinetic energy < this × strain energy")
-    gap: NonNegFloat = Field(default=_d(_DEP, "gap", 0.05),
-                             description="clearance of the rigid pre-lowering, µm")
-    target_dt: PosFloat | None = Field(
-        default=_d(_DEP, "target_dt", None), description="mass scaling time step, µs (\"none\" = off)",
-        json_schema_extra={"example": 1e-3})
-    contact_mode: Literal["frictional", "frictionless", "bonded"] = Field(
-        default=_d(_DEP, "contact_mode", "frictional"), description="contact during deposition")
-    penalty_scale: PosFloat = Field(default=_d(_DEP, "penalty_scale", 1.0),
-                                    description="contact penalty factor during deposition")
-    safety: Annotated[float, Field(gt=0, le=1)] = Field(
-        default=_d(_DEP, "safety", 0.8), description="fraction of the critical time step")
-    attraction: NonNegFloat = Field(
-        default=_d(_DEP, "attraction", 2e-5),
-        description="collector pull per unit length on released fibres, mN/µm "
-                    "(0 = the paper's ends-only pull)")
-    end_block_force: NonNegFloat = Field(
-        default=_d(_DEP, "end_block_force", 0.02),
-        description="an end needing more than this pull (mN) rests on the fibre under it")
-    active_set: bool = Field(
-        default=_d(_DEP, "active_set", True),
-        description="sequential mode: integrate only what can move (linear cost); "
-                    "false steps the whole network at every stage")
-    reach: PosFloat = Field(default=_d(_DEP, "reach", 5.0),
-                            description="x–z reach of a falling fibre into the mat, µm")
-    sleep_speed: PosFloat = Field(default=_d(_DEP, "sleep_speed", 1e-2),
-                                  description="nodes slower than this after a stage sleep, m/s")
-    wake_force: PosFloat = Field(default=_d(_DEP, "wake_force", 1e-5),
-                                 description="a sleeping node wakes when its holding force "
-                                             "changes by more than this, mN")
-    batch: bool = Field(default=_d(_DEP, "batch", True),
-                        description="fibres whose footprints cannot meet fall in one stage")
-
-
-class TestConfig(_Section):
-    """The mechanical test (:class:`~fibredyn.procedures.tensile.TensileOptions`).
-
-    Engineering strain = frame displacement / initial cell length in the loading
-    direction; force = reaction on the moving frame part, mN."""
-
-    __test__ = False  # not a pytest test class
-
-    load: Literal["tension", "shear", "biaxial"] = Field(
-        default=_d(_TEN, "load", "tension"),
-        description="\"tension\" (the paper's), \"shear\" or \"biaxial\"")
-    direction: Literal["x", "z"] | float = Field(
-        default=_d(_TEN, "direction", "x"),
-        description="pull direction in the x–z plane: \"x\" (the paper's), \"z\" or an "
-                    "angle in degrees from +x toward +z (biaxial: a multiple of 90)")
-    origin: list[float] | None = Field(
-        default=_d(_TEN, "origin", None), min_length=2, max_length=2,
-        description="(x, z) of the cell's corner, µm (\"none\" = the network's own: "
-                    "(0, 0) for generated networks)",
-        json_schema_extra={"example": [0.0, 0.0]})
-    tie: Literal["clamped", "pinned"] = Field(
-        default=_d(_TEN, "tie", "clamped"),
-        description="how fibre ends hold to the frame: \"clamped\" (all DOFs; the paper's "
-                    "\"ends ... fixed to the frame\") or \"pinned\" (rotations free)")
-    fragments: Literal["free", "damp", "delete"] = Field(
-        default=_d(_TEN, "fragments", "free"),
-        description="pieces of fibre detached from the frame by breaks: \"free\" (keep "
-                    "flying, the paper's explicit model without air), \"damp\" (drag "
-                    "−α m v on their nodes, brought to rest) or \"delete\" (eroded once "
-                    "free, their energy booked)")
-    fragment_drag: PosFloat = Field(
-        default=_d(_TEN, "fragment_drag", 1.0),
-        description="drag rate α of free fragments, 1/µs (test.fragments = \"damp\")")
-    max_strain: PosFloat = Field(default=_d(_TEN, "max_strain", 1.6),
-                                 description="stop at this engineering strain")
-    stop_at_failure: bool = Field(default=_d(_TEN, "stop_at_failure", True),
-                                  description="also stop once the network has failed")
-    strain_rate: PosFloat = Field(
-        default=_d(_TEN, "strain_rate", 0.1),
-        description="engineering strain rate, 1/µs (0.1 = 10 m/s on a 100 µm cell; 0.2 "
-        "passes the quasi-static study, docs/performance.md)")
-    velocity: PosFloat | None = Field(
-        default=_d(_TEN, "velocity", None),
-        description="frame speed, m/s (= µm/µs); overrides strain_rate (\"none\" = from "
-                    "strain_rate)",
-        json_schema_extra={"example": 10.0})
-    ramp_strain: NonNegFloat = Field(default=_d(_TEN, "ramp_strain", 0.005),
-                                     description="strain over which the speed ramps up")
-    damping: NonNegFloat = Field(default=_d(_TEN, "damping", 0.0),
-                                 description="mass-proportional damping, 1/µs")
-    target_dt: PosFloat | None = Field(
-        default=_d(_TEN, "target_dt", None), description="mass scaling time step, µs (\"none\" = off)",
-        json_schema_extra={"example": 1e-3})
-    safety: Annotated[float, Field(gt=0, le=1)] = Field(
-        default=_d(_TEN, "safety", 0.8), description="fraction of the critical time step")
-    failure: bool = Field(default=_d(_TEN, "failure", True),
-                          description="fibre breaks at material.failure_strain (case 2) "
-                                      "or none (case 1)")
-    snapshot_strains: list[NonNegFloat] = Field(
-        default_factory=lambda: list(_d(_TEN, "snapshot_strains", [0.0, 0.6, 1.2])),
-        max_length=1000,
-        description="strains of the structure snapshots (those beyond max_strain are "
-                    "skipped)")
-    output_points: Annotated[int, Field(ge=10, le=1_000_000)] = Field(
-        default=_d(_TEN, "output_points", 600), description="points of the force–strain curve")
-
-    @model_validator(mode="before")
-    @classmethod
-    def _direction(cls, data: Any) -> Any:
-        # one clear message instead of one per member of the union
-        if isinstance(data, Mapping) and "direction" in data:
-            v = data["direction"]
-            ok = v in ("x", "z") if isinstance(v, str) else \
-                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            if not ok:
-                raise _custom("direction", v, "allowed \"x\", \"z\" or an angle in degrees "
-                                              "from +x toward +z (a finite number)")
-        return data
-
-    @model_validator(mode="after")
-    def _check(self) -> TestConfig:
-        if not self.ramp_strain < self.max_strain:
-            raise _custom("ramp_strain", self.ramp_strain,
-                          f"must be < max_strain = {self.max_strain:g}")
-        return self
-
-
+# ============================================================================ output
 class OutputConfig(_Section):
     """What :func:`fibredyn.case.run_case` writes besides the curve and summary."""
+
+    table = "output"
 
     vtk_frames: Annotated[int, Field(ge=0, le=10_000)] = Field(
         default=DEFAULT_VTK_FRAMES,
@@ -813,33 +581,19 @@ class CaseConfig(_Section):
         return [self.material.to_material()]
 
     def to_deposition_options(self) -> DepositionOptions:
-        """:class:`DepositionOptions` with this case's deposition and friction settings."""
-        names = {f.name for f in dataclasses.fields(DepositionOptions)}
-        kw = {k: v for k, v in self.deposition.model_dump().items() if k in names}
-        if "friction" in names:
-            kw["friction"] = self.contact.to_friction()
-        if "contact_settings" in names:
-            kw["contact_settings"] = self.contact.to_settings()
-        return _construct(DepositionOptions, kw, "deposition")
+        """:class:`DepositionOptions`: this case's ``[deposition]`` and ``[contact]``."""
+        return DepositionOptions(**dict(self.deposition), contact=self.contact)
 
     def to_tensile_options(self, extra_snapshot_strains: Any = ()) -> TensileOptions:
         """:class:`TensileOptions` of the test. The snapshot strains are the configured
         ones, plus ``output.vtk_frames`` evenly spaced strains for the ParaView series,
         plus ``extra_snapshot_strains``."""
-        names = {f.name for f in dataclasses.fields(TensileOptions)}
-        t = self.test
-        kw = {k: v for k, v in t.model_dump().items() if k in names}
-        snaps = set(round(float(s), 12) for s in t.snapshot_strains)
+        snaps = set(round(float(s), 12) for s in self.test.snapshot_strains)
         snaps.update(round(float(s), 12) for s in self.frame_strains())
         snaps.update(round(float(s), 12) for s in extra_snapshot_strains)
-        kw["snapshot_strains"] = tuple(sorted(snaps))
-        extra = {"contact": self.contact.mode, "friction": self.contact.to_friction(),
-                 "penalty_scale": self.contact.penalty_scale,
-                 "contact_settings": self.contact.to_settings(),
-                 "bonds": self.junctions.to_bond_law(),
-                 "section": self.section.to_section()}
-        kw.update({k: v for k, v in extra.items() if k in names})
-        return _construct(TensileOptions, kw, "test")
+        return TensileOptions(**(dict(self.test) | {"snapshot_strains": sorted(snaps)}),
+                              contact=self.contact, bonds=self.junctions.to_bond_law(),
+                              section=self.section.to_section())
 
     def frame_strains(self) -> list[float]:
         """Strains of the ``output.vtk_frames`` ParaView frames: evenly spaced from 0;
@@ -867,35 +621,7 @@ class CaseConfig(_Section):
         return dumps_config(self)
 
 
-def _construct(cls: type, kw: dict[str, Any], section: str) -> Any:
-    try:
-        return cls(**kw)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{section}: {exc}") from None
-
-
 # ============================================================================ errors
-def _show(v: Any) -> str:
-    """A value as the user wrote it (TOML-ish)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return repr(v) if len(v) <= 60 else repr(v[:57] + "...")
-    if isinstance(v, Mapping):
-        inner = ", ".join(f"{k} = {_show(x)}" for k, x in list(v.items())[:8])
-        return "{" + inner + (", ..." if len(v) > 8 else "") + "}"
-    if isinstance(v, (list, tuple)):
-        inner = ", ".join(_show(x) for x in list(v)[:8])
-        return "[" + inner + (", ..." if len(v) > 8 else "") + "]"
-    if isinstance(v, BaseModel):
-        return _show(v.model_dump())
-    if v is None:
-        return "none"
-    if isinstance(v, float):
-        return f"{v:.12g}"
-    return str(v)
-
-
 def _models_in(annotation: Any) -> list[type[BaseModel]]:
     """Model classes an annotation can hold (through Optional/Union/Annotated)."""
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
@@ -1009,16 +735,24 @@ def _format_one(err: Mapping[str, Any], *, section_prefix: tuple = (),
     return f"{path} = {_show(err.get('input'))}: {what}"
 
 
-def validation_problems(exc: ValidationError, root: type[BaseModel] | None = None) -> list[str]:
+def validation_problems(exc: ValidationError, root: type[BaseModel] | None = None,
+                        table: str = "") -> list[str]:
     """One ``dotted.path = value: what is allowed`` per problem of ``exc`` (an unknown
     key gets a "did you mean" and the allowed keys of its table in ``root``, the
-    validated model; default :class:`CaseConfig`). Used for case and study files."""
+    validated model; default :class:`CaseConfig`). Used for case and study files, and
+    for one record built directly (``table`` its dotted name, e.g. ``"test"``)."""
+    prefix = tuple(table.split(".")) if table else ()
     lines: list[str] = []
     for err in exc.errors(include_url=False):
-        line = _format_one(err, root=root)
+        line = _format_one(err, section_prefix=prefix, root=root)
         if line not in lines:
             lines.append(line)
     return lines
+
+
+def section_problems(exc: ValidationError, table: str = "") -> list[str]:
+    """:func:`validation_problems` of one record built directly as table ``table``."""
+    return validation_problems(exc, table=table)
 
 
 def format_validation_error(exc: ValidationError, source: str | None = None) -> str:

@@ -16,6 +16,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from . import interrupt as _interrupt
+from . import schema as _schema
 from . import threads as _threads
 from ._integrator_kernels import (
     BLOCK_CONTACT,
@@ -40,6 +41,7 @@ from .elements.beam import BeamForces
 from .elements.section import CircularSection
 from .errors import InstabilityError
 from .model import Model
+from .schema import Fraction
 
 #: axial-wave transit times of a fibre that group its erosions into one break event
 BREAK_WINDOW = 10.0
@@ -163,6 +165,10 @@ class State:
                      dict(self.energy))
 
 
+#: fraction of the critical time step used by every procedure and by default here
+DEFAULT_SAFETY = 0.8
+
+
 @dataclass
 class CentralDifference:
     """Explicit central-difference (leapfrog) time integration.
@@ -182,13 +188,12 @@ class CentralDifference:
     """
 
     dt: float | None = None
-    safety: float = 0.9
+    safety: float = DEFAULT_SAFETY
     damping: float = 0.0
     kinetic_damping: bool = False
 
     def __post_init__(self) -> None:
-        if not (0.0 < self.safety <= 1.0):
-            raise ValueError(f"integrator.safety = {self.safety!r}: must be in (0, 1]")
+        self.safety = float(_schema.check(Fraction, self.safety, "integrator.safety"))
         if self.dt is not None and not (np.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"integrator.dt = {self.dt!r} µs: must be positive and finite")
         if not (np.isfinite(self.damping) and self.damping >= 0):

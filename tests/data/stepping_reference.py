@@ -94,7 +94,7 @@ def deposition() -> dict[str, np.ndarray]:
         def hist(t: float, f: int = f) -> float:
             return 1.0 if t >= 0.2 * f else 0.0
         loads.append(PointLoad(interior, "y", -2e-4, history=hist, name=f"pull_{f}"))
-    sim = Simulation(model, CentralDifference(damping=0.5),
+    sim = Simulation(model, CentralDifference(damping=0.5, safety=0.9),
                      contact=[BeamContact(),
                               RigidPlane(point=(0.0, y_sub, 0.0), friction=Friction())],
                      constraints=cons, loads=loads, failure=False, history_every=20)
@@ -117,7 +117,7 @@ def relaxation() -> dict[str, np.ndarray]:
     cons = [Fixed(ends[:, 0], name="root"),
             RigidBody(ends[:, 1], prescribed={"y": 0.05}, name="block")]
     mid = np.array([(m.fibre_nodes[f] + m.fibre_nodes[f + 1]) // 2 for f in range(m.n_fibres)])
-    sim = Simulation(m, CentralDifference(kinetic_damping=True), constraints=cons,
+    sim = Simulation(m, CentralDifference(kinetic_damping=True, safety=0.9), constraints=cons,
                      loads=[PointLoad(mid, "z", 1e-3, name="push")], failure=False,
                      history_every=10)
     sim.run(n_steps=1500)

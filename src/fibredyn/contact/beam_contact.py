@@ -6,12 +6,13 @@ history, and call the kernels of :mod:`._forces`. Units: µm, µs, mN.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numba
 import numpy as np
 
+from ..schema import check_field
+from ..units import J_PER_M2
 from ._bonds import bond_forces, pairs_within_gap, unbonded_friction
 from ._forces import (
     MODE_BONDED,
@@ -24,6 +25,13 @@ from ._forces import (
 )
 from .bonds import BondLaw
 from .broadphase import NeighbourList
+from .settings import (
+    DEFAULT_ADHESION_RANGE,
+    DEFAULT_DAMPING_RATIO,
+    DEFAULT_TANGENTIAL_RATIO,
+    ContactConfig,
+    Friction,
+)
 
 #: penalty stiffness k = PENALTY_BASE · penalty_scale · m_eff / dt²
 PENALTY_BASE = 0.5
@@ -35,21 +43,6 @@ PENALTY_BASE = 0.5
 REBUILD_COST_RATIO = 60.0
 #: range of the automatic skin, in units of the smallest fibre radius
 AUTO_SKIN_RANGE = (0.5, 10.0)
-
-#: default fraction of critical damping of the normal contact dashpot (beam–beam and
-#: rigid bodies): it acts while a contact closes and while it opens (never pulling).
-#: Chosen so that sustained sliding of flexible fibres delivers Coulomb friction (the
-#: capstan cases of :mod:`fibredyn.verify_contact`, issue 12)
-DEFAULT_DAMPING_RATIO = 0.3
-#: default ratio k_t/k_n of the tangential (stick) spring to the normal penalty
-DEFAULT_TANGENTIAL_RATIO = 1.0
-#: default range δ_a (µm) over which the adhesive attraction decays to 0 (10 nm: a
-#: van der Waals range that stays resolved by the time steps of the pipeline);
-#: used only with a work of adhesion > 0
-DEFAULT_ADHESION_RANGE = 0.01
-#: largest allowed adhesion range, µm (the deposition's collar covers 1 µm beyond
-#: contact, the fibres are 0.6 µm thick)
-MAX_ADHESION_RANGE = 0.1
 
 MODES = {"frictional": MODE_FRICTIONAL, "frictionless": MODE_FRICTIONLESS,
          "bonded": MODE_BONDED}
@@ -73,63 +66,9 @@ def _check(name: str, value: float, lo: float, hi: float = np.inf, lo_open=False
     return v
 
 
-@dataclass
-class Friction:
-    """Velocity-dependent Coulomb friction, seed paper eq. (1):
-    μ = FD + (FS − FD)·exp(−DC·|v_rel|). FS, FD dimensionless; DC in µs/µm (= s/m,
-    so LS-DYNA's value in s/m is the same number). Defaults are the paper's."""
-
-    fs: float = 1.0
-    fd: float = 0.7
-    dc: float = 100.0
-
-    def __post_init__(self) -> None:
-        self.fs = _check("fs", self.fs, 0.0)
-        self.fd = _check("fd", self.fd, 0.0)
-        self.dc = _check("dc", self.dc, 0.0)
-        if self.fd > self.fs:
-            raise ValueError(f"contact.fd = {self.fd} is above contact.fs = {self.fs}: "
-                             "the dynamic coefficient must not exceed the static one")
-
-
-@dataclass
-class ContactSettings:
-    """Normal damping and tangential stiffness of the contacts of a procedure (the
-    case configuration's ``contact`` section): ``damping_ratio`` ξ ∈ [0, 1] and
-    ``tangential_ratio`` k_t/k_n > 0 of the beam–beam contact (:class:`BeamContact`),
-    ``plane_damping_ratio`` and ``plane_tangential_ratio`` of the rigid bodies (the
-    deposition's substrate :class:`RigidPlane`); ``work_of_adhesion`` (mN/µm =
-    nJ/µm², 0 = off) and ``adhesion_range`` (µm) of the fibre–fibre adhesion."""
-
-    damping_ratio: float = DEFAULT_DAMPING_RATIO
-    tangential_ratio: float = DEFAULT_TANGENTIAL_RATIO
-    plane_damping_ratio: float = DEFAULT_DAMPING_RATIO
-    plane_tangential_ratio: float = DEFAULT_TANGENTIAL_RATIO
-    work_of_adhesion: float = 0.0
-    adhesion_range: float = DEFAULT_ADHESION_RANGE
-
-    def __post_init__(self) -> None:
-        self.damping_ratio = _check("damping_ratio", self.damping_ratio, 0.0, 1.0)
-        self.tangential_ratio = _check("tangential_ratio", self.tangential_ratio, 0.0,
-                                       lo_open=True)
-        self.plane_damping_ratio = _check("plane_damping_ratio", self.plane_damping_ratio,
-                                          0.0, 1.0)
-        self.plane_tangential_ratio = _check("plane_tangential_ratio",
-                                             self.plane_tangential_ratio, 0.0, lo_open=True)
-        self.work_of_adhesion = _check("work_of_adhesion", self.work_of_adhesion, 0.0)
-        self.adhesion_range = _check("adhesion_range", self.adhesion_range, 0.0,
-                                     MAX_ADHESION_RANGE, lo_open=True)
-
-    def beam(self) -> dict[str, Any]:
-        """Keyword arguments of :class:`BeamContact`."""
-        return {"damping_ratio": self.damping_ratio, "tangential_ratio": self.tangential_ratio,
-                "work_of_adhesion": self.work_of_adhesion,
-                "adhesion_range": self.adhesion_range}
-
-    def rigid(self) -> dict[str, float]:
-        """Keyword arguments of :class:`RigidPlane` / :class:`RigidSphere`."""
-        return {"damping_ratio": self.plane_damping_ratio,
-                "tangential_ratio": self.plane_tangential_ratio}
+def _field(name: str, value: Any, label: str | None = None) -> float:
+    """``value`` checked by the rule of :class:`ContactConfig`'s field ``name``."""
+    return float(check_field(ContactConfig, name, value, label or f"contact.{name}"))
 
 
 class BeamContact:
@@ -189,16 +128,16 @@ class BeamContact:
             raise ValueError(f"contact.mode = {mode!r}: allowed {sorted(MODES)}")
         self.mode = mode
         self.friction = friction or Friction()
-        self.penalty_scale = _check("penalty_scale", penalty_scale, 0.0, lo_open=True)
-        self.tangential_ratio = _check("tangential_ratio", tangential_ratio, 0.0, lo_open=True)
-        self.damping_ratio = _check("damping_ratio", damping_ratio, 0.0, 1.0)
+        self.penalty_scale = _field("penalty_scale", penalty_scale)
+        self.tangential_ratio = _field("tangential_ratio", tangential_ratio)
+        self.damping_ratio = _field("damping_ratio", damping_ratio)
         self.skin = None if skin is None else _check("skin", skin, 0.0, lo_open=True)
         self.exclusion_factor = _check("exclusion_factor", exclusion_factor, 0.0)
         self.max_penetration = _check("max_penetration", max_penetration, 0.0, 1.0,
                                       lo_open=True)
-        self.work_of_adhesion = _check("work_of_adhesion", work_of_adhesion, 0.0)
-        self.adhesion_range = _check("adhesion_range", adhesion_range, 0.0,
-                                     MAX_ADHESION_RANGE, lo_open=True)
+        _field("work_of_adhesion_J_per_m2", float(work_of_adhesion) / J_PER_M2)
+        self.work_of_adhesion = float(work_of_adhesion)
+        self.adhesion_range = _field("adhesion_range", adhesion_range)
         #: adhesive potential of the last step, nJ (≤ 0; included in the stored energy)
         self.adhesion_energy = 0.0
         self.bond_law = bonds or BondLaw()
@@ -216,6 +155,17 @@ class BeamContact:
         self._cnod = np.zeros((0, 4), dtype=np.int64)
         self._cdat = np.zeros((0, 5))
         self._work = np.zeros((0, WORK_COLUMNS))
+
+    @classmethod
+    def from_config(cls, cfg: ContactConfig, *, mode: str | None = None,
+                    penalty_scale: float | None = None, bonds: BondLaw | None = None,
+                    **kwargs: Any) -> BeamContact:
+        """The contact of a ``[contact]`` record (:class:`ContactConfig`); ``mode`` and
+        ``penalty_scale`` replace the record's (the deposition's own), ``kwargs`` are
+        further constructor arguments (skin, exclusion_factor, max_penetration)."""
+        return cls(mode=cfg.mode if mode is None else mode, friction=cfg.friction,
+                   penalty_scale=cfg.penalty_scale if penalty_scale is None else penalty_scale,
+                   bonds=bonds, **cfg.beam(), **kwargs)
 
     def _setup(self, sim) -> None:
         model = sim.model
@@ -621,10 +571,10 @@ class RigidPlane:
             raise ValueError(f"plane: point {point!r} and non-zero normal {normal!r} must be 3-vectors")
         self.normal = n / nn
         self.friction = friction
-        self.penalty_scale = _check("plane.penalty_scale", penalty_scale, 0.0, lo_open=True)
-        self.tangential_ratio = _check("plane.tangential_ratio", tangential_ratio, 0.0,
-                                       lo_open=True)
-        self.damping_ratio = _check("plane.damping_ratio", damping_ratio, 0.0, 1.0)
+        self.penalty_scale = _field("penalty_scale", penalty_scale, "plane.penalty_scale")
+        self.tangential_ratio = _field("plane_tangential_ratio", tangential_ratio,
+                                       "plane.tangential_ratio")
+        self.damping_ratio = _field("plane_damping_ratio", damping_ratio, "plane.damping_ratio")
         self._ready = False
         self.n_active = 0
 
@@ -685,10 +635,11 @@ class RigidSphere:
                              "finite 3-vectors")
         self.radius = _check("sphere.radius", radius, 0.0, lo_open=True)
         self.friction = friction
-        self.penalty_scale = _check("sphere.penalty_scale", penalty_scale, 0.0, lo_open=True)
-        self.tangential_ratio = _check("sphere.tangential_ratio", tangential_ratio, 0.0,
-                                       lo_open=True)
-        self.damping_ratio = _check("sphere.damping_ratio", damping_ratio, 0.0, 1.0)
+        self.penalty_scale = _field("penalty_scale", penalty_scale, "sphere.penalty_scale")
+        self.tangential_ratio = _field("plane_tangential_ratio", tangential_ratio,
+                                       "sphere.tangential_ratio")
+        self.damping_ratio = _field("plane_damping_ratio", damping_ratio,
+                                    "sphere.damping_ratio")
         self._ready = False
         self.n_active = 0
         self.force = np.zeros(3)

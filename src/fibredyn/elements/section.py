@@ -11,37 +11,42 @@ point ``(r·y, r·z)`` of the section, and its weight ``w`` (sum π) for the are
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
+
+from ..schema import Section
 
 
-@dataclass(frozen=True)
-class CircularSection:
-    """Section quadrature for solid circular fibres.
+class CircularSection(Section):
+    """Section quadrature for solid circular fibres (the ``[section]`` table).
 
     Parameters
     ----------
     n_rings : int
-        Radial Gauss points (≥ 1). More rings resolve the elastic–plastic front.
+        Radial Gauss points (1..10). More rings resolve the elastic–plastic front.
     n_angles : int
-        Angular points per ring (≥ 4).
+        Angular points per ring (4..64).
     shear_factor : float
-        Timoshenko shear correction factor; ``None`` gives the circular-section value
-        ``6(1+ν)/(7+6ν)`` (Cowper 1966) per material.
+        Timoshenko shear correction factor in (0, 1]; ``None`` gives the
+        circular-section value ``6(1+ν)/(7+6ν)`` (Cowper 1966) per material.
     """
 
-    n_rings: int = 3
-    n_angles: int = 12
-    shear_factor: float | None = None
+    table = "section"
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.n_rings, int) or self.n_rings < 1 or self.n_rings > 10:
-            raise ValueError(f"section.n_rings = {self.n_rings!r}: must be an integer 1..10")
-        if not isinstance(self.n_angles, int) or self.n_angles < 4 or self.n_angles > 64:
-            raise ValueError(f"section.n_angles = {self.n_angles!r}: must be an integer 4..64")
-        if self.shear_factor is not None and not (0.0 < self.shear_factor <= 1.0):
-            raise ValueError(f"section.shear_factor = {self.shear_factor!r}: must be in (0, 1]")
+    n_rings: Annotated[int, Field(ge=1, le=10)] = Field(default=3,
+                                                         description="radial Gauss points")
+    n_angles: Annotated[int, Field(ge=4, le=64)] = Field(
+        default=12, description="angular points per ring")
+    shear_factor: Annotated[float, Field(gt=0, le=1)] | None = Field(
+        default=None,
+        description="Timoshenko shear factor (\"none\" = Cowper's 6(1+ν)/(7+6ν))",
+        json_schema_extra={"example": 0.9})
+
+    def to_section(self) -> CircularSection:
+        """The record itself (the configuration's ``section`` is this class)."""
+        return self
 
     @property
     def n_points(self) -> int:

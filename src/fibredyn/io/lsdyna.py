@@ -585,7 +585,7 @@ def write_tensile_deck(path: str | os.PathLike, network: Network, materials: Seq
       *DEFINE_CURVE of the package's displacement u(t) (the C¹ ramp sampled at
       ``ramp_points`` times, then linear: ``max_strain`` × length at the end time,
       continued to 1.1 × the end time);
-    * *CONTACT_AUTOMATIC_GENERAL (FS, FD, DC of ``options.friction``, zero for
+    * *CONTACT_AUTOMATIC_GENERAL (FS, FD, DC of ``options.contact``, zero for
       "frictionless", SFSA = SFSB = ``options.penalty_scale``; none for "none";
       "bonded" is refused);
     * *CONTROL_TERMINATION (ENDTIM = end time), *CONTROL_TIMESTEP (TSSFAC =
@@ -601,7 +601,7 @@ def write_tensile_deck(path: str | os.PathLike, network: Network, materials: Seq
     for what cannot be written.
     """
     opt = options
-    if opt.contact == "bonded":
+    if opt.contact.mode == "bonded":
         raise ValueError("test.contact = 'bonded' cannot be written to the LS-DYNA deck "
                          "(welded crossings have no *CONTACT_AUTOMATIC_GENERAL form); "
                          "allowed: 'frictional', 'frictionless', 'none'")
@@ -632,10 +632,10 @@ def write_tensile_deck(path: str | os.PathLike, network: Network, materials: Seq
     L = _header(title, network, n, what)
     L += [
         f"$ Load: {opt.load}; end time {t_end:.9g} us; ramp {t_ramp:.9g} us;",
-        f"$ contact: {opt.contact}.",
+        f"$ contact: {opt.contact.mode}.",
     ]
-    if opt.contact_settings.work_of_adhesion > 0.0:
-        L += [f"$ Adhesion (W = {opt.contact_settings.work_of_adhesion:.6g} mN/um) is not "
+    if opt.contact.work_of_adhesion > 0.0:
+        L += [f"$ Adhesion (W = {opt.contact.work_of_adhesion:.6g} mN/um) is not "
               "written:", "$ this deck's contact does not adhere."]
     L += [
         "$ Frame parts (nodal rigid bodies of the tied fibre ends):",
@@ -688,11 +688,11 @@ def write_tensile_deck(path: str | os.PathLike, network: Network, materials: Seq
             L += [kw, f"$#    {'nid' if single else 'pid'}       dof       vad      lcid"
                   "        sf       vid     death     birth"] + rows
     # contact
-    if opt.contact != "none":
-        fr = opt.friction
+    if opt.contact.mode != "none":
+        fr = opt.contact
         c = _check_contact({"fs": fr.fs, "fd": fr.fd, "dc": fr.dc}
-                           if opt.contact == "frictional" else {"fs": 0.0, "fd": 0.0, "dc": 0.0})
-        L += _contact_cards(c, float(opt.penalty_scale))
+                           if opt.contact.mode == "frictional" else {"fs": 0.0, "fd": 0.0, "dc": 0.0})
+        L += _contact_cards(c, float(opt.contact.penalty_scale))
     # control
     dt2ms = -float(opt.target_dt) / float(opt.safety) if opt.target_dt is not None else 0.0
     L += ["*CONTROL_TERMINATION", "$#  endtim    endcyc     dtmin    endeng    endmas",

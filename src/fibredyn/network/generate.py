@@ -91,7 +91,22 @@ __all__ = [
 ]
 
 GENERATOR_VERSION = 1
-_MAX_FIBRES = 1_000_000
+MAX_FIBRES = 1_000_000
+#: element length of generated networks, µm (≈ 3.3 diameters of the paper's 600 nm
+#: fibres; the paper gives none): the default of the API and of ``network.element_length``
+DEFAULT_ELEMENT_LENGTH = 2.0
+#: the three ways of giving the amount of fibre, exactly one of which is used
+AMOUNT_KEYS = ("n_fibres", "length_density", "basis_weight")
+
+
+def amount_given(**amounts: object) -> list[str]:
+    """The names among :data:`AMOUNT_KEYS` given (not None); raises ``ValueError`` unless
+    exactly one is: the rule of :func:`generate_network` and of ``[network]``."""
+    given = [k for k in AMOUNT_KEYS if amounts.get(k) is not None]
+    if len(given) != 1:
+        raise ValueError(f"exactly one of n_fibres / length_density / basis_weight must be "
+                         f"given; got {given or 'none'}")
+    return given
 _MAX_POINTS = 20_000_000
 _MAX_CONSECUTIVE_REJECTIONS = 10_000
 _MAX_TRUNCATION_TRIES = 10_000
@@ -639,7 +654,7 @@ def generate_network(
     orientation: Any = "isotropic",
     waviness_amplitude: float = 0.0,
     waviness_wavelength: float = 20.0,
-    element_length: float = 1.0,
+    element_length: float = DEFAULT_ELEMENT_LENGTH,
     plane_spacing: float | None = None,
     y0: float = 0.0,
     material: Any = 0,
@@ -705,17 +720,11 @@ def generate_network(
         raise _bad("cell", cell, "a pair (Lx, Lz) of positive lengths in µm")
     lx = _positive("cell[0] (Lx)", cell_t[0], "µm")
     lz = _positive("cell[1] (Lz)", cell_t[1], "µm")
-    given = [k for k, v in (("n_fibres", n_fibres), ("length_density", length_density),
-                            ("basis_weight", basis_weight)) if v is not None]
-    if len(given) != 1:
-        raise ValueError(
-            f"exactly one of n_fibres / length_density / basis_weight must be given; got "
-            f"{given or 'none'}"
-        )
+    amount_given(n_fibres=n_fibres, length_density=length_density, basis_weight=basis_weight)
     if n_fibres is not None:
         if isinstance(n_fibres, bool) or not isinstance(n_fibres, (int, np.integer)) \
-                or not 1 <= n_fibres <= _MAX_FIBRES:
-            raise _bad("n_fibres", n_fibres, f"an integer in [1, {_MAX_FIBRES}]")
+                or not 1 <= n_fibres <= MAX_FIBRES:
+            raise _bad("n_fibres", n_fibres, f"an integer in [1, {MAX_FIBRES}]")
         n_fibres = int(n_fibres)
     rho = _positive("fibre_density", fibre_density, "µg/µm³; 1180 kg/m³ = 1.18e-6")
     target_length = target_mass = None
@@ -822,9 +831,9 @@ def generate_network(
             n_points += xz.shape[0]
         if stop:
             break
-        if (n_fibres is None and len(fibres_xz) >= _MAX_FIBRES) or n_points > _MAX_POINTS:
+        if (n_fibres is None and len(fibres_xz) >= MAX_FIBRES) or n_points > _MAX_POINTS:
             raise ValueError(
-                f"the requested amount of fibre needs more than {_MAX_FIBRES} fibres or "
+                f"the requested amount of fibre needs more than {MAX_FIBRES} fibres or "
                 f"{_MAX_POINTS} points; allowed: a smaller target or a larger element_length"
             )
 

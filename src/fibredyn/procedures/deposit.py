@@ -33,20 +33,23 @@ import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
+from pydantic import Field
 
 from ..bc import NodalMotion, PointLoad
-from ..contact.beam_contact import BeamContact, ContactSettings, Friction, RigidPlane
+from ..contact.beam_contact import BeamContact, RigidPlane
+from ..contact.settings import ContactConfig
 from ..materials import ElastoPlastic
 from ..model import Model
 from ..network.types import Network
-from ..solver import CentralDifference, MassOptions, Simulation
+from ..schema import Fraction, NonNegFloat, PosFloat, Section
+from ..solver import DEFAULT_SAFETY, CentralDifference, MassOptions, Simulation
 
 
-@dataclass
-class DepositionOptions:
-    """Parameters of the deposition stage (units µm, µs).
+class DepositionConfig(Section):
+    """The deposition stage, the ``[deposition]`` table (units µm, µs).
 
     velocity : speed at which fibre ends are pulled down, µm/µs (= m/s).
     damping : mass-proportional damping α during deposition, 1/µs.
@@ -92,48 +95,59 @@ class DepositionOptions:
     batch : fibres whose footprints lie more than 2·reach apart fall in one stage.
     """
 
-    velocity: float = 5.0
-    damping: float = 0.5
-    settle_time: float = 1.0
-    final_settle_time: float = 5.0
-    rest_tolerance: float = 1e-3
-    gap: float = 0.05
-    mode: str = "sequential"
-    target_dt: float | None = None
-    friction: Friction = field(default_factory=Friction)
-    contact_mode: str = "frictional"
-    contact_settings: ContactSettings = field(default_factory=ContactSettings)
-    penalty_scale: float = 1.0
-    safety: float = 0.8
-    attraction: float = 2e-5
-    end_block_force: float = 0.02
-    active_set: bool = True
-    reach: float = 5.0
-    sleep_speed: float = 1e-2
-    wake_force: float = 1e-5
-    batch: bool = True
+    table = "deposition"
 
-    def __post_init__(self) -> None:
-        for name in ("velocity", "settle_time", "reach", "sleep_speed", "wake_force"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"deposition.{name} = {v!r}: must be > 0")
-        if not (np.isfinite(self.damping) and self.damping >= 0):
-            raise ValueError(f"deposition.damping = {self.damping!r} 1/µs: must be >= 0")
-        for name in ("final_settle_time", "gap", "rest_tolerance", "attraction",
-                     "end_block_force"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"deposition.{name} = {v!r}: must be >= 0")
-        if self.target_dt is not None and not (np.isfinite(self.target_dt) and self.target_dt > 0):
-            raise ValueError(f"deposition.target_dt = {self.target_dt!r} µs: must be > 0 or None")
-        if not (0 < self.safety <= 1):
-            raise ValueError(f"deposition.safety = {self.safety!r}: must be in (0, 1]")
-        if not (self.penalty_scale > 0):
-            raise ValueError(f"deposition.penalty_scale = {self.penalty_scale!r}: must be > 0")
-        if self.mode not in ("sequential", "simultaneous"):
-            raise ValueError(f"deposition.mode = {self.mode!r}: allowed 'sequential', "
-                             "'simultaneous'")
+    mode: Literal["sequential", "simultaneous"] = Field(
+        default="sequential",
+        description="\"sequential\" (the paper's: one fibre after the other) or "
+                    "\"simultaneous\" (faster variant)")
+    velocity: PosFloat = Field(default=5.0,
+                               description="speed of the fibre ends pulled down, m/s")
+    damping: NonNegFloat = Field(default=0.5, description="mass-proportional damping, 1/µs")
+    settle_time: PosFloat = Field(default=1.0, description="settling after each fibre, µs")
+    final_settle_time: NonNegFloat = Field(default=5.0,
+                                           description="settling after the last fibre, µs")
+    rest_tolerance: PosFloat = Field(
+        default=1e-3, description="at rest when kinetic energy < this × strain energy")
+    gap: NonNegFloat = Field(default=0.05, description="clearance of the rigid pre-lowering, µm")
+    target_dt: PosFloat | None = Field(
+        default=None, description="mass scaling time step, µs (\"none\" = off)",
+        json_schema_extra={"example": 1e-3})
+    contact_mode: Literal["frictional", "frictionless", "bonded"] = Field(
+        default="frictional", description="contact during deposition")
+    penalty_scale: PosFloat = Field(default=1.0,
+                                    description="contact penalty factor during deposition")
+    safety: Fraction = Field(default=DEFAULT_SAFETY,
+                             description="fraction of the critical time step")
+    attraction: NonNegFloat = Field(
+        default=2e-5,
+        description="collector pull per unit length on released fibres, mN/µm "
+                    "(0 = the paper's ends-only pull)")
+    end_block_force: NonNegFloat = Field(
+        default=0.02,
+        description="an end needing more than this pull (mN) rests on the fibre under it")
+    active_set: bool = Field(
+        default=True,
+        description="sequential mode: integrate only what can move (linear cost); "
+                    "false steps the whole network at every stage")
+    reach: PosFloat = Field(default=5.0, description="x–z reach of a falling fibre into the mat, µm")
+    sleep_speed: PosFloat = Field(default=1e-2,
+                                  description="nodes slower than this after a stage sleep, m/s")
+    wake_force: PosFloat = Field(default=1e-5,
+                                 description="a sleeping node wakes when its holding force "
+                                             "changes by more than this, mN")
+    batch: bool = Field(default=True,
+                        description="fibres whose footprints cannot meet fall in one stage")
+
+
+class DepositionOptions(DepositionConfig):
+    """Everything the deposition needs: the ``[deposition]`` table
+    (:class:`DepositionConfig`) and the run's ``contact`` record
+    (:class:`~fibredyn.contact.settings.ContactConfig`: friction, normal damping,
+    tangential stiffness and adhesion; its ``mode`` and ``penalty_scale`` are replaced by
+    ``contact_mode`` and ``penalty_scale`` of the deposition)."""
+
+    contact: ContactConfig = Field(default_factory=ContactConfig)
 
 
 @dataclass
@@ -223,10 +237,10 @@ def contact_providers(opt: DepositionOptions, y_sub: float) -> tuple[BeamContact
     """The deposition's fibre–fibre contact and its substrate (the plane y = ``y_sub``,
     µm), with the options' friction, penalty and contact settings (damping, tangential
     spring) — one place for the full integration and the active-set sub-models."""
-    contact = BeamContact(mode=opt.contact_mode, friction=opt.friction,
-                          penalty_scale=opt.penalty_scale, **opt.contact_settings.beam())
-    plane = RigidPlane(point=(0.0, y_sub, 0.0), normal=(0.0, 1.0, 0.0), friction=opt.friction,
-                       **opt.contact_settings.rigid())
+    c = opt.contact
+    contact = BeamContact.from_config(c, mode=opt.contact_mode, penalty_scale=opt.penalty_scale)
+    plane = RigidPlane(point=(0.0, y_sub, 0.0), normal=(0.0, 1.0, 0.0), friction=c.friction,
+                       **c.rigid())
     return contact, plane
 
 

@@ -29,23 +29,29 @@ erodes), eroded elements (``eroded_elements``) and distinct break locations
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field, InstanceOf, model_validator
 
 from ..analysis import curve_summary, hermans_from_positions
 from ..bc import NodalMotion, RigidBody
-from ..contact.beam_contact import BeamContact, ContactSettings, Friction
+from ..contact.beam_contact import BeamContact
 from ..contact.bonds import BondLaw
+from ..contact.settings import ContactConfig
 from ..elements.section import CircularSection
 from ..io.checkpoint import load_checkpoint, save_checkpoint
 from ..materials import ElastoPlastic
 from ..model import Model
 from ..network.stats import count_fibre_contacts
 from ..network.types import Network
-from ..solver import CentralDifference, MassOptions, Simulation
+from ..schema import Fraction, NonNegFloat, PosFloat, Section, field_error
+from ..solver import DEFAULT_SAFETY, CentralDifference, MassOptions, Simulation
 from .fragments import FragmentDelete, FragmentDrag
 from .frame import (
     TIES,
@@ -66,9 +72,11 @@ FRAGMENTS = ("free", "damp", "delete")
 FIG6_BREAKS = {0.5: 2, 1.15: 15}
 
 
-@dataclass
-class TensileOptions:
-    """Parameters of the mechanical test (units µm, µs, m/s = µm/µs).
+class TestConfig(Section):
+    """The mechanical test, the ``[test]`` table (units µm, µs, m/s = µm/µs).
+
+    Engineering strain = frame displacement / initial cell length in the loading
+    direction; force = reaction on the moving frame part, mN.
 
     load : "tension" (the paper's), "shear" or "biaxial".
     direction : pull direction in the x–z plane: "x" (the paper's), "z" or an angle in
@@ -96,78 +104,110 @@ class TensileOptions:
     damping : mass-proportional damping α, 1/µs (0 = none).
     target_dt : mass scaling to this time step, µs (None = none).
     failure : erode elements at the failure strain (case 2) or not (case 1).
-    contact : "frictional", "frictionless", "bonded" or "none".
-    bonds : the bond law of the "bonded" contact (:class:`BondLaw`; default welds that
-        never break).
     snapshot_strains : strains at which structure snapshots are kept.
     output_points : number of points of the force–strain curve.
     """
 
-    load: str = "tension"
-    direction: str | float = "x"
-    origin: tuple | None = None
-    tie: str = "clamped"
-    fragments: str = "free"
-    fragment_drag: float = 1.0
-    max_strain: float = 1.6
-    stop_at_failure: bool = True
-    strain_rate: float = 0.1
-    velocity: float | None = None
-    ramp_strain: float = 0.005
-    damping: float = 0.0
-    target_dt: float | None = None
-    failure: bool = True
-    contact: str = "frictional"
-    friction: Friction = field(default_factory=Friction)
-    penalty_scale: float = 1.0
-    contact_settings: ContactSettings = field(default_factory=ContactSettings)
-    bonds: BondLaw = field(default_factory=BondLaw)
-    safety: float = 0.8
-    section: CircularSection = field(default_factory=CircularSection)
-    snapshot_strains: tuple = (0.0, 0.6, 1.2)
-    output_points: int = 600
+    table = "test"
 
-    def __post_init__(self) -> None:
-        if self.load not in LOADS:
-            raise ValueError(f"test.load = {self.load!r}: allowed {list(LOADS)}")
-        direction_angle(self.direction)
-        if self.tie not in TIES:
-            raise ValueError(f"test.tie = {self.tie!r}: allowed {list(TIES)}")
-        if self.fragments not in FRAGMENTS:
-            raise ValueError(f"test.fragments = {self.fragments!r}: allowed {list(FRAGMENTS)}")
-        if not (np.isfinite(self.fragment_drag) and self.fragment_drag > 0):
-            raise ValueError(f"test.fragment_drag = {self.fragment_drag!r} 1/µs: must be > 0")
-        if self.origin is not None:
-            o = np.asarray(self.origin, dtype=float).ravel()
-            if o.shape != (2,) or not np.all(np.isfinite(o)):
-                raise ValueError(f"test.origin = {self.origin!r}: give (x, z) of the cell's "
-                                 "corner in µm, or None for the network's own")
-            self.origin = (float(o[0]), float(o[1]))
+    __test__ = False  # not a pytest test class
+
+    load: Literal[LOADS] = Field(  # type: ignore[valid-type]
+        default="tension", description="\"tension\" (the paper's), \"shear\" or \"biaxial\"")
+    direction: Literal["x", "z"] | float = Field(
+        default="x",
+        description="pull direction in the x–z plane: \"x\" (the paper's), \"z\" or an "
+                    "angle in degrees from +x toward +z (biaxial: a multiple of 90)")
+    origin: list[float] | None = Field(
+        default=None, min_length=2, max_length=2,
+        description="(x, z) of the cell's corner, µm (\"none\" = the network's own: "
+                    "(0, 0) for generated networks)",
+        json_schema_extra={"example": [0.0, 0.0]})
+    tie: Literal[TIES] = Field(  # type: ignore[valid-type]
+        default="clamped",
+        description="how fibre ends hold to the frame: \"clamped\" (all DOFs; the paper's "
+                    "\"ends ... fixed to the frame\") or \"pinned\" (rotations free)")
+    fragments: Literal[FRAGMENTS] = Field(  # type: ignore[valid-type]
+        default="free",
+        description="pieces of fibre detached from the frame by breaks: \"free\" (keep "
+                    "flying, the paper's explicit model without air), \"damp\" (drag "
+                    "−α m v on their nodes, brought to rest) or \"delete\" (eroded once "
+                    "free, their energy booked)")
+    fragment_drag: PosFloat = Field(
+        default=1.0, description="drag rate α of free fragments, 1/µs (test.fragments = \"damp\")")
+    max_strain: PosFloat = Field(default=1.6, description="stop at this engineering strain")
+    stop_at_failure: bool = Field(default=True,
+                                  description="also stop once the network has failed")
+    strain_rate: PosFloat = Field(
+        default=0.1,
+        description="engineering strain rate, 1/µs (0.1 = 10 m/s on a 100 µm cell; 0.2 "
+        "passes the quasi-static study, docs/performance.md)")
+    velocity: PosFloat | None = Field(
+        default=None,
+        description="frame speed, m/s (= µm/µs); overrides strain_rate (\"none\" = from "
+                    "strain_rate)",
+        json_schema_extra={"example": 10.0})
+    ramp_strain: NonNegFloat = Field(default=0.005,
+                                     description="strain over which the speed ramps up")
+    damping: NonNegFloat = Field(default=0.0, description="mass-proportional damping, 1/µs")
+    target_dt: PosFloat | None = Field(
+        default=None, description="mass scaling time step, µs (\"none\" = off)",
+        json_schema_extra={"example": 1e-3})
+    safety: Fraction = Field(default=DEFAULT_SAFETY,
+                             description="fraction of the critical time step")
+    failure: bool = Field(default=True,
+                          description="fibre breaks at material.failure_strain (case 2) "
+                                      "or none (case 1)")
+    snapshot_strains: list[NonNegFloat] = Field(
+        default_factory=lambda: [0.0, 0.6, 1.2], max_length=1000,
+        description="strains of the structure snapshots (those beyond max_strain are "
+                    "skipped)")
+    output_points: Annotated[int, Field(ge=10, le=1_000_000)] = Field(
+        default=600, description="points of the force–strain curve")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _direction(cls, data: Any) -> Any:
+        # one clear message instead of one per member of the union
+        if isinstance(data, Mapping) and "direction" in data:
+            v = data["direction"]
+            ok = v in ("x", "z") if isinstance(v, str) else \
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            if not ok:
+                raise field_error("direction", v, "allowed \"x\", \"z\" or an angle in "
+                                  "degrees from +x toward +z (a finite number)")
+        return data
+
+    @model_validator(mode="after")
+    def _check(self) -> TestConfig:
+        if not self.ramp_strain < self.max_strain:
+            raise field_error("ramp_strain", self.ramp_strain,
+                              f"must be < max_strain = {self.max_strain:g}")
         if self.load == "biaxial" and direction_angle(self.direction) % 90.0 != 0.0:
-            raise ValueError(f"test.direction = {self.direction!r}: the biaxial test needs "
-                             "'x', 'z' or a multiple of 90°")
-        if self.contact not in ("frictional", "frictionless", "bonded", "none"):
-            raise ValueError(f"test.contact = {self.contact!r}: allowed 'frictional', "
-                             "'frictionless', 'bonded', 'none'")
-        for name in ("max_strain", "velocity", "strain_rate"):
-            v = getattr(self, name)
-            if v is None and name == "velocity":
-                continue
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"test.{name} = {v!r}: must be > 0")
-        if not (np.isfinite(self.damping) and self.damping >= 0):
-            raise ValueError(f"test.damping = {self.damping!r} 1/µs: must be >= 0")
-        if self.target_dt is not None and not (np.isfinite(self.target_dt) and self.target_dt > 0):
-            raise ValueError(f"test.target_dt = {self.target_dt!r} µs: must be > 0 or None")
-        if not (0 < self.safety <= 1):
-            raise ValueError(f"test.safety = {self.safety!r}: must be in (0, 1]")
-        if int(self.output_points) < 10:
-            raise ValueError(f"test.output_points = {self.output_points!r}: must be >= 10")
-        if not (self.penalty_scale > 0):
-            raise ValueError(f"test.penalty_scale = {self.penalty_scale!r}: must be > 0")
-        if not (0 <= self.ramp_strain < self.max_strain):
-            raise ValueError(f"test.ramp_strain = {self.ramp_strain!r}: must be in "
-                             f"[0, max_strain = {self.max_strain})")
+            raise field_error("direction", self.direction, "the biaxial test needs \"x\", "
+                              "\"z\" or a multiple of 90 degrees")
+        return self
+
+
+class TensileOptions(TestConfig):
+    """Everything the test needs: the ``[test]`` table (:class:`TestConfig`), the run's
+    ``contact`` record (:class:`~fibredyn.contact.settings.ContactConfig`: mode, friction,
+    penalty, damping, adhesion; a string such as ``contact="none"`` stands for
+    ``ContactConfig(mode="none")``), the bond law of the bonded contact (``bonds``,
+    :class:`BondLaw`; default welds that never break) and the beam cross-section
+    integration (``section``)."""
+
+    contact: ContactConfig = Field(default_factory=ContactConfig)
+    bonds: InstanceOf[BondLaw] = Field(default_factory=BondLaw)
+    section: InstanceOf[CircularSection] = Field(default_factory=CircularSection)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _contact_mode(cls, data: Any) -> Any:
+        if isinstance(data, Mapping) and isinstance(data.get("contact"), str):
+            data = dict(data)
+            data["contact"] = {"mode": data["contact"]}
+        return data
 
 
 @dataclass
@@ -336,10 +376,8 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
                                  _smooth_displacement(v_side, t_ramp))
         constraints += parts[name].constraints
     contact = []
-    if opt.contact != "none":
-        contact.append(BeamContact(mode=opt.contact, friction=opt.friction,
-                                   penalty_scale=opt.penalty_scale, bonds=opt.bonds,
-                                   **opt.contact_settings.beam()))
+    if opt.contact.mode != "none":
+        contact.append(BeamContact.from_config(opt.contact, bonds=opt.bonds))
     tied_all = np.concatenate(list(sides.values()))
     drag: FragmentDrag | FragmentDelete | None = None
     if opt.fragments == "damp":
@@ -370,7 +408,7 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     elif drag is not None:
         curve["fragment_deleted_work_nJ"] = []
         curve["deleted_elements"] = []
-    bonded = opt.contact == "bonded"
+    bonded = opt.contact.mode == "bonded"
     if bonded:
         curve["bonds_broken"] = []
         curve["bond_damage_work_nJ"] = []
