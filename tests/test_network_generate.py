@@ -12,7 +12,6 @@ from scipy import stats as sps
 
 from fibredyn.network.generate import (
     Fixed,
-    FixedAngle,
     Isotropic,
     Lognormal,
     MaterialMixture,
@@ -44,7 +43,7 @@ def test_isotropic_sampler_ks():
 @pytest.mark.parametrize("mean_angle,kappa", [(0.0, 2.0), (0.7, 5.0), (2.9, 0.5)])
 def test_von_mises_sampler_ks(mean_angle, kappa):
     rng = _rng(7)
-    vm = VonMises(mean_angle, kappa)
+    vm = VonMises(angle_deg=math.degrees(mean_angle), kappa=kappa)
     th = np.array([vm.sample(rng) for _ in range(40_000)])
     assert th.min() >= 0.0 and th.max() < math.pi
     # φ = 2θ is von Mises(2μ, κ) on the full circle; map into [2μ - π, 2μ + π)
@@ -74,7 +73,7 @@ def test_generated_network_angles_von_mises_ks():
 
 
 def test_table_orientation_discrete_chi_square():
-    tab = TableOrientation((0.0, math.pi / 2, math.pi / 4), (2.0, 1.0, 1.0))
+    tab = TableOrientation(angles_deg=(0.0, 90.0, 45.0), weights=(2.0, 1.0, 1.0))
     rng = _rng(3)
     th = np.array([tab.sample(rng) for _ in range(20_000)])
     vals, counts = np.unique(th, return_counts=True)
@@ -84,7 +83,7 @@ def test_table_orientation_discrete_chi_square():
 
 
 def test_table_orientation_histogram_bins():
-    tab = TableOrientation((0.5, 1.5, 2.5), (1.0, 0.0, 1.0), mode="histogram")
+    tab = parse_orientation(("table", (0.5, 1.5, 2.5), (1.0, 0.0, 1.0), "histogram"))
     rng = _rng(4)
     th = np.array([tab.sample(rng) for _ in range(20_000)])
     # bin of 1.5 is [1.0, 2.0): weight 0, never hit
@@ -147,7 +146,7 @@ def test_lognormal_diameter_moments():
     assert abs(d.mean() - 0.6) < 4 * 0.2 / math.sqrt(n)
     assert d.std(ddof=1) == pytest.approx(0.2, rel=0.08)
     # it really is lognormal: log(d) is normal with the implied parameters
-    mu, sigma = Lognormal(0.6, 0.2).log_params
+    mu, sigma = Lognormal(mean=0.6, std=0.2).log_params
     assert sps.kstest(np.log(d), sps.norm(mu, sigma).cdf).pvalue > 1e-3
 
 
@@ -163,15 +162,21 @@ def test_normal_diameter_moments_and_truncation():
 
 
 def test_fixed_diameter_and_parse_forms():
-    assert parse_diameter(0.6) == Fixed(0.6)
-    assert parse_diameter(("lognormal", 0.6, 0.1)) == Lognormal(0.6, 0.1)
-    assert parse_diameter({"kind": "lognormal", "mean": 0.6, "std": 0.1}) == Lognormal(0.6, 0.1)
-    assert parse_diameter(["normal", 0.6, 0.1]) == Normal(0.6, 0.1)
+    lognormal = Lognormal(mean=0.6, std=0.1)
+    assert parse_diameter(0.6) == Fixed(value=0.6)
+    assert parse_diameter(("lognormal", 0.6, 0.1)) == lognormal
+    assert parse_diameter({"kind": "lognormal", "mean": 0.6, "std": 0.1}) == lognormal
+    assert parse_diameter({"dist": "lognormal", "mean": 0.6, "std": 0.1}) == lognormal
+    assert parse_diameter(["normal", 0.6, 0.1]) == Normal(mean=0.6, std=0.1)
     assert parse_orientation("isotropic") == Isotropic()
-    assert parse_orientation(("von_mises", 0.2, 3)) == VonMises(0.2, 3.0)
-    assert parse_orientation({"kind": "von_mises", "mean_angle": 0.2, "kappa": 3}) == VonMises(0.2, 3)
-    assert parse_orientation(("table", [0, 1], [1, 1])) == TableOrientation((0.0, 1.0), (1.0, 1.0))
-    assert parse_orientation({"kind": "fixed", "angle": math.pi}) == FixedAngle(0.0)
+    vm = parse_orientation(("von_mises", 0.2, 3))
+    assert vm == parse_orientation({"kind": "von_mises", "mean_angle": 0.2, "kappa": 3})
+    assert vm.mean_angle == pytest.approx(0.2, abs=1e-15) and vm.kappa == 3.0
+    assert vm == VonMises(angle_deg=math.degrees(0.2), kappa=3.0)
+    tab = parse_orientation(("table", [0, 1], [1, 1]))
+    assert tab.angles == pytest.approx((0.0, 1.0), abs=1e-15) and tab.mode == "discrete"
+    assert parse_orientation({"kind": "fixed", "angle": math.pi}).angle == 0.0
+    assert parse_orientation({"dist": "fixed", "angle_deg": 180.0}).angle == 0.0
     net = generate_network(n_fibres=10, seed=0)
     assert (net.diameter == 0.6).all()
 

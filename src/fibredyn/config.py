@@ -63,6 +63,13 @@ from fibredyn.contact.settings import ContactConfig
 from fibredyn.elements.section import CircularSection
 from fibredyn.errors import ConfigError
 from fibredyn.materials import ElastoPlastic
+from fibredyn.network.distributions import (
+    Isotropic,
+    Lognormal,
+    Normal,
+    TableOrientation,
+    VonMises,
+)
 from fibredyn.network.generate import (
     AMOUNT_KEYS,
     DEFAULT_ELEMENT_LENGTH,
@@ -154,66 +161,21 @@ _show = show
 
 
 # ============================================================================ network
-class DiameterDistribution(_Section):
-    """Fibre diameter drawn per fibre (µm): ``{dist = "lognormal", mean, std}``
-    (mean and std of the diameter itself) or ``{dist = "normal", mean, std}``
-    (truncated to positive values)."""
-
-    table = "network.diameter"
-
-    dist: Literal["lognormal", "normal"]
-    mean: PosFloat = Field(description="mean diameter, µm")
-    std: NonNegFloat = Field(description="standard deviation of the diameter, µm")
+#: a diameter distribution of ``network.diameter`` (:mod:`fibredyn.network.distributions`)
+DiameterDistribution = Lognormal | Normal
+IsotropicOrientation = Isotropic
+VonMisesOrientation = VonMises
+TableOrientationConfig = TableOrientation
 
 
-class IsotropicOrientation(_Section):
-    """Uniform in-plane angle (the table form of ``"isotropic"``)."""
-
-    table = "network.orientation"
-
-    dist: Literal["isotropic"]
-
-
-class VonMisesOrientation(_Section):
-    """Aligned fibres: axial von Mises distribution around ``angle_deg`` (from +x towards
-    +z) with concentration ``kappa`` (0 = isotropic; angular spread ≈ 1/(2√κ) rad)."""
-
-    table = "network.orientation"
-
-    dist: Literal["von_mises"]
-    angle_deg: float = Field(default=0.0, description="preferred angle, degrees from +x towards +z")
-    kappa: Annotated[float, Field(ge=0, le=1e8)] = Field(
-        description="concentration (0 = isotropic)")
-
-
-class TableOrientationConfig(_Section):
-    """User table of angles (degrees) with weights; ``mode = "discrete"`` gives each
-    fibre one of the angles, ``"histogram"`` treats them as bin centres."""
-
-    table = "network.orientation"
-
-    dist: Literal["table"]
-    angles_deg: list[float] = Field(min_length=1, max_length=100_000,
-                                    description="angles, degrees from +x towards +z")
-    weights: list[NonNegFloat] = Field(min_length=1, max_length=100_000,
-                                       description="relative weights (any scale)")
-    mode: Literal["discrete", "histogram"] = "discrete"
-
-    @model_validator(mode="after")
-    def _check(self) -> TableOrientationConfig:
-        if len(self.weights) != len(self.angles_deg):
-            raise _custom("weights", self.weights,
-                          f"as many weights as angles_deg ({len(self.angles_deg)})")
-        if not math.fsum(self.weights) > 0:
-            raise _custom("weights", self.weights, "non-negative with a positive sum")
-        red = [round(math.fmod(a, 180.0) % 180.0, 9) % 180.0 for a in self.angles_deg]
-        if len(set(red)) != len(red):
-            raise _custom("angles_deg", self.angles_deg, "distinct angles modulo 180°")
-        return self
-
-
-def _diameter_tag(v: Any) -> str:
-    return "<distribution>" if isinstance(v, (Mapping, BaseModel)) else "<number>"
+def _diameter_tag(v: Any) -> str | None:
+    if isinstance(v, BaseModel):
+        v = {"dist": getattr(v, "dist", None)}
+    if isinstance(v, Mapping):
+        dist = v.get("dist")
+        return {"lognormal": "<lognormal>", "normal": "<normal>"}.get(dist) \
+            if isinstance(dist, str) else None
+    return "<number>"
 
 
 def _orientation_tag(v: Any) -> str | None:
@@ -230,12 +192,13 @@ def _orientation_tag(v: Any) -> str | None:
     return None
 
 
-_UNION_TAGS = {"<distribution>", "<number>", "<name>", "<isotropic>", "<von_mises>",
-               "<table>"}
+_UNION_TAGS = {"<lognormal>", "<normal>", "<number>", "<name>", "<isotropic>",
+               "<von_mises>", "<table>"}
 
 DiameterSpec = Annotated[
     Annotated[PosFloat, Tag("<number>")]
-    | Annotated[DiameterDistribution, Tag("<distribution>")],
+    | Annotated[Lognormal, Tag("<lognormal>")]
+    | Annotated[Normal, Tag("<normal>")],
     Discriminator(
         _diameter_tag, custom_error_type="fibredyn_union",
         custom_error_message="must be a diameter > 0 in µm or a table "
@@ -243,9 +206,9 @@ DiameterSpec = Annotated[
 ]
 OrientationSpec = Annotated[
     Annotated[Literal["isotropic"], Tag("<name>")]
-    | Annotated[IsotropicOrientation, Tag("<isotropic>")]
-    | Annotated[VonMisesOrientation, Tag("<von_mises>")]
-    | Annotated[TableOrientationConfig, Tag("<table>")],
+    | Annotated[Isotropic, Tag("<isotropic>")]
+    | Annotated[VonMises, Tag("<von_mises>")]
+    | Annotated[TableOrientation, Tag("<table>")],
     Discriminator(
         _orientation_tag, custom_error_type="fibredyn_union",
         custom_error_message="must be 'isotropic', {dist = 'von_mises', angle_deg, kappa} "
@@ -341,20 +304,8 @@ class NetworkConfig(_Section):
     # ---------------------------------------------------------------- conversion
     def generator_kwargs(self, fibre_density: float) -> dict[str, Any]:
         """Keyword arguments of :func:`~fibredyn.network.generate.generate_network`."""
-        if isinstance(self.diameter, DiameterDistribution):
-            diam: Any = {"kind": self.diameter.dist, "mean": self.diameter.mean,
-                         "std": self.diameter.std}
-        else:
-            diam = float(self.diameter)
-        o = self.orientation
-        if isinstance(o, VonMisesOrientation):
-            orient: Any = {"kind": "von_mises", "mean_angle": math.radians(o.angle_deg),
-                           "kappa": o.kappa}
-        elif isinstance(o, TableOrientationConfig):
-            orient = {"kind": "table", "angles": [math.radians(a) for a in o.angles_deg],
-                      "weights": list(o.weights), "mode": o.mode}
-        else:
-            orient = "isotropic"
+        diam: Any = self.diameter
+        orient: Any = self.orientation
         return {
             "cell": tuple(self.cell), "n_fibres": self.n_fibres,
             "length_density": self.length_density, "basis_weight": self.basis_weight,
@@ -637,8 +588,8 @@ def _models_in(annotation: Any) -> list[type[BaseModel]]:
 
 
 _TAG_MODELS: dict[str, type[BaseModel]] = {
-    "<distribution>": DiameterDistribution, "<isotropic>": IsotropicOrientation,
-    "<von_mises>": VonMisesOrientation, "<table>": TableOrientationConfig,
+    "<lognormal>": Lognormal, "<normal>": Normal, "<isotropic>": Isotropic,
+    "<von_mises>": VonMises, "<table>": TableOrientation,
 }
 
 

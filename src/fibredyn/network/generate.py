@@ -68,10 +68,22 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
+from fibredyn.network.distributions import (
+    Diameter,
+    Fixed,
+    FixedAngle,
+    Isotropic,
+    Lognormal,
+    Normal,
+    Orientation,
+    TableOrientation,
+    VonMises,
+    wrap_pi,
+)
 from fibredyn.network.types import Network
 
 __all__ = [
@@ -109,7 +121,6 @@ def amount_given(**amounts: object) -> list[str]:
     return given
 _MAX_POINTS = 20_000_000
 _MAX_CONSECUTIVE_REJECTIONS = 10_000
-_MAX_TRUNCATION_TRIES = 10_000
 
 
 # ----------------------------------------------------------------------------- checks
@@ -142,113 +153,42 @@ def _nonneg(field: str, value: Any, unit: str = "") -> float:
     return v
 
 
-def _wrap_pi(theta: float) -> float:
-    """Angle reduced to ``[0, π)`` (axial direction)."""
-    t = math.fmod(theta, math.pi)
-    if t < 0.0:
-        t += math.pi
-    if t >= math.pi:  # fmod/rounding edge cases
-        t = 0.0
-    return t
+_wrap_pi = wrap_pi
+_DIAMETERS = {"fixed": Fixed, "lognormal": Lognormal, "normal": Normal}
+_ORIENTATIONS = {"isotropic": Isotropic, "von_mises": VonMises, "table": TableOrientation,
+                 "fixed": FixedAngle}
 
 
-# ----------------------------------------------------------------------------- diameters
-@dataclass(frozen=True)
-class Fixed:
-    """Every fibre has diameter ``value`` (µm)."""
-
-    value: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "value", _positive("diameter.value", self.value, "µm"))
-
-    def sample(self, rng: np.random.Generator) -> float:
-        return self.value
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "fixed", "value": self.value}
-
-
-@dataclass(frozen=True)
-class Lognormal:
-    """Lognormal diameter with the given ``mean`` and ``std`` *of the diameter itself* (µm).
-
-    Internally ``σ² = ln(1 + std²/mean²)``, ``μ = ln(mean) − σ²/2``.
-    """
-
-    mean: float
-    std: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "mean", _positive("diameter.mean", self.mean, "µm"))
-        object.__setattr__(self, "std", _nonneg("diameter.std", self.std, "µm"))
-
-    @property
-    def log_params(self) -> tuple[float, float]:
-        """``(μ, σ)`` of ln(diameter)."""
-        s2 = math.log1p((self.std / self.mean) ** 2)
-        return math.log(self.mean) - 0.5 * s2, math.sqrt(s2)
-
-    def sample(self, rng: np.random.Generator) -> float:
-        if self.std == 0.0:
-            rng.standard_normal()  # keep the stream layout independent of std
-            return self.mean
-        mu, sigma = self.log_params
-        return math.exp(mu + sigma * float(rng.standard_normal()))
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "lognormal", "mean": self.mean, "std": self.std}
-
-
-@dataclass(frozen=True)
-class Normal:
-    """Normal diameter (µm) truncated to ``> 0`` by redrawing.
-
-    ``mean`` and ``std`` are those of the parent normal; the sample mean/std of the
-    truncated distribution differ noticeably only when ``std/mean`` ≳ 0.3.
-    """
-
-    mean: float
-    std: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "mean", _positive("diameter.mean", self.mean, "µm"))
-        object.__setattr__(self, "std", _nonneg("diameter.std", self.std, "µm"))
-
-    def sample(self, rng: np.random.Generator) -> float:
-        for _ in range(_MAX_TRUNCATION_TRIES):
-            d = self.mean + self.std * float(rng.standard_normal())
-            if d > 0.0:
-                return d
-        raise ValueError(  # unreachable for mean > 0 in practice
-            f"diameter = Normal({self.mean}, {self.std}): no positive draw in "
-            f"{_MAX_TRUNCATION_TRIES} tries"
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "normal", "mean": self.mean, "std": self.std}
-
-
-Diameter = Fixed | Lognormal | Normal
+def _record(kinds: Mapping[str, Any], field: str, spec: Mapping) -> Any:
+    """A record from its configuration form ``{"dist": ..., fields}``."""
+    cls = kinds.get(spec.get("dist"))  # type: ignore[arg-type]
+    if cls is None:
+        raise _bad(f"{field}.dist", spec.get("dist"), " or ".join(repr(k) for k in kinds))
+    try:
+        return cls(**dict(spec))
+    except ValueError as exc:
+        raise ValueError(str(exc)) from None
 
 
 def parse_diameter(spec: Any) -> Diameter:
-    """Diameter distribution from a simple form.
+    """Diameter distribution (:mod:`.distributions`) from a simple form.
 
     Accepted: a positive number (fixed); an instance of :class:`Fixed`,
     :class:`Lognormal`, :class:`Normal`; a tuple/list ``("fixed", d)``,
     ``("lognormal", mean, std)``, ``("normal", mean, std)``; a dict with ``kind`` and
-    the same fields (``{"kind": "lognormal", "mean": 0.6, "std": 0.1}``).
+    the same fields (``{"kind": "lognormal", "mean": 0.6, "std": 0.1}``) or the
+    configuration's form ``{"dist": "lognormal", "mean": 0.6, "std": 0.1}``.
     """
     if isinstance(spec, (Fixed, Lognormal, Normal)):
         return spec
     if isinstance(spec, (int, float, np.integer, np.floating)) and not isinstance(spec, bool):
-        # Fixed.__post_init__ validates and converts the value to float
-        return Fixed(cast(float, spec))
+        return Fixed(value=_positive("diameter.value", spec, "µm"))
     allowed = (
         "a positive number, ('fixed', d), ('lognormal', mean, std), ('normal', mean, std), "
         "or a dict {'kind': ..., 'mean': ..., 'std': ...} / {'kind': 'fixed', 'value': ...}"
     )
+    if isinstance(spec, Mapping) and "dist" in spec:
+        return _record(_DIAMETERS, "diameter", spec)
     if isinstance(spec, Mapping):
         kind = spec.get("kind")
         fields = {"fixed": ("value",), "lognormal": ("mean", "std"), "normal": ("mean", "std")}
@@ -270,168 +210,22 @@ def parse_diameter(spec: Any) -> Diameter:
     if len(args) != n_args[kind]:
         raise _bad("diameter", spec, allowed)
     if kind == "fixed":
-        return Fixed(args[0])
-    if kind == "lognormal":
-        return Lognormal(args[0], args[1])
-    return Normal(args[0], args[1])
-
-
-# ----------------------------------------------------------------------------- orientation
-@dataclass(frozen=True)
-class Isotropic:
-    """Uniform axial angle in ``[0, π)``."""
-
-    def sample(self, rng: np.random.Generator) -> float:
-        return _wrap_pi(math.pi * float(rng.random()))
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "isotropic"}
-
-
-@dataclass(frozen=True)
-class FixedAngle:
-    """Every fibre at angle ``angle`` (rad, reduced to ``[0, π)``)."""
-
-    angle: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "angle", _wrap_pi(_real("orientation.angle", self.angle)))
-
-    def sample(self, rng: np.random.Generator) -> float:
-        rng.random()  # one draw, like Isotropic, to keep the stream layout
-        return self.angle
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "fixed", "angle": self.angle}
-
-
-@dataclass(frozen=True)
-class VonMises:
-    """Axial (π-periodic) von Mises distribution.
-
-    Density on ``[0, π)``: ``exp(κ cos 2(θ − mean_angle)) / (π I0(κ))``; sampled as
-    ``θ = φ/2 mod π`` with ``φ ~ vonMises(2·mean_angle, κ)`` on the full circle.
-    ``κ = 0`` is isotropic; for large ``κ`` the angular std is ≈ ``1/(2√κ)``.
-    """
-
-    mean_angle: float
-    kappa: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "mean_angle", _wrap_pi(_real("orientation.mean_angle", self.mean_angle))
-        )
-        k = _nonneg("orientation.kappa", self.kappa)
-        if k > 1e8:
-            raise _bad("orientation.kappa", self.kappa, "0 <= kappa <= 1e8")
-        object.__setattr__(self, "kappa", k)
-
-    def sample(self, rng: np.random.Generator) -> float:
-        phi = float(rng.vonmises(2.0 * self.mean_angle, self.kappa))
-        return _wrap_pi(0.5 * phi)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "von_mises", "mean_angle": self.mean_angle, "kappa": self.kappa}
-
-
-@dataclass(frozen=True)
-class TableOrientation:
-    """Tabulated orientation distribution.
-
-    ``angles`` (rad, reduced to ``[0, π)``, distinct) and non-negative ``weights``
-    (any scale, positive sum).
-
-    ``mode="discrete"`` (default): each fibre gets exactly one of the ``angles`` with
-    probability ∝ weight (e.g. a 0°/90° mesh).
-    ``mode="histogram"``: the angles are bin centres on the axial circle; bin edges
-    lie halfway between neighbouring (sorted, π-periodic) angles and the angle is
-    uniform inside the chosen bin (a measured orientation histogram).
-    One draw of ``rng.random()`` picks the bin, a second places the angle inside it
-    (histogram mode only).
-    """
-
-    angles: tuple[float, ...]
-    weights: tuple[float, ...]
-    mode: str = "discrete"
-
-    def __post_init__(self) -> None:
-        try:
-            a = [_wrap_pi(_real("orientation.angles[]", x)) for x in self.angles]
-            w = [_nonneg("orientation.weights[]", x) for x in self.weights]
-        except TypeError:
-            raise _bad(
-                "orientation.angles/weights", (self.angles, self.weights), "sequences of numbers"
-            ) from None
-        if len(a) == 0 or len(a) != len(w):
-            raise _bad(
-                "orientation.weights",
-                self.weights,
-                f"as many weights as angles ({len(a)}), at least one",
-            )
-        if not math.fsum(w) > 0.0:
-            raise _bad("orientation.weights", self.weights, "non-negative with a positive sum")
-        if len(set(a)) != len(a):
-            raise _bad("orientation.angles", self.angles, "distinct angles modulo π")
-        if self.mode not in ("discrete", "histogram"):
-            raise _bad("orientation.mode", self.mode, "'discrete' or 'histogram'")
-        order = sorted(range(len(a)), key=lambda i: a[i])
-        object.__setattr__(self, "angles", tuple(a[i] for i in order))
-        object.__setattr__(self, "weights", tuple(w[i] for i in order))
-
-    def _cdf(self) -> list[float]:
-        tot = math.fsum(self.weights)
-        c, acc = [], 0.0
-        for w in self.weights:
-            acc += w
-            c.append(acc / tot)
-        c[-1] = 1.0
-        return c
-
-    def bin_edges(self) -> list[tuple[float, float]]:
-        """(lo, hi) of each bin in histogram mode (``hi`` may exceed π: wrap it)."""
-        a = self.angles
-        n = len(a)
-        if n == 1:
-            return [(0.0, math.pi)]
-        edges = []
-        for i in range(n):
-            prev = a[i - 1] - (math.pi if i == 0 else 0.0)
-            nxt = a[i + 1] if i + 1 < n else a[0] + math.pi
-            edges.append((0.5 * (prev + a[i]), 0.5 * (a[i] + nxt)))
-        return edges
-
-    def sample(self, rng: np.random.Generator) -> float:
-        u = float(rng.random())
-        cdf = self._cdf()
-        i = 0
-        while i < len(cdf) - 1 and u >= cdf[i]:
-            i += 1
-        if self.mode == "discrete":
-            return self.angles[i]
-        lo, hi = self.bin_edges()[i]
-        return _wrap_pi(lo + (hi - lo) * float(rng.random()))
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "kind": "table",
-            "angles": list(self.angles),
-            "weights": list(self.weights),
-            "mode": self.mode,
-        }
-
-
-Orientation = Isotropic | VonMises | TableOrientation | FixedAngle
+        return Fixed(value=_positive("diameter.value", args[0], "µm"))
+    mean = _positive("diameter.mean", args[0], "µm")
+    std = _nonneg("diameter.std", args[1], "µm")
+    return Lognormal(mean=mean, std=std) if kind == "lognormal" else Normal(mean=mean, std=std)
 
 
 def parse_orientation(spec: Any) -> Orientation:
-    """Orientation distribution from a simple form.
+    """Orientation distribution (:mod:`.distributions`) from a simple form.
 
-    Accepted: ``"isotropic"``; ``("von_mises", mean_angle, kappa)``;
-    ``("table", angles, weights)`` or ``("table", angles, weights, mode)``;
-    ``("fixed", angle)``; dicts ``{"kind": "isotropic"}``,
-    ``{"kind": "von_mises", "mean_angle": ..., "kappa": ...}``,
-    ``{"kind": "table", "angles": [...], "weights": [...], "mode": "discrete"}``,
-    ``{"kind": "fixed", "angle": ...}``; or an instance. Angles in rad.
+    Accepted: ``"isotropic"``; an instance; the configuration's dicts (``{"dist":
+    "von_mises", "angle_deg": ..., "kappa": ...}``, degrees); and the radian forms
+    ``("von_mises", mean_angle, kappa)``, ``("table", angles, weights)`` or ``("table",
+    angles, weights, mode)``, ``("fixed", angle)``, dicts ``{"kind": "isotropic"}``,
+    ``{"kind": "von_mises", "mean_angle": ..., "kappa": ...}``, ``{"kind": "table",
+    "angles": [...], "weights": [...], "mode": "discrete"}``, ``{"kind": "fixed",
+    "angle": ...}`` (angles in rad).
     """
     if isinstance(spec, (Isotropic, VonMises, TableOrientation, FixedAngle)):
         return spec
@@ -443,6 +237,8 @@ def parse_orientation(spec: Any) -> Orientation:
         if spec.lower() == "isotropic":
             return Isotropic()
         raise _bad("orientation", spec, allowed)
+    if isinstance(spec, Mapping) and "dist" in spec:
+        return _record(_ORIENTATIONS, "orientation", spec)
     if isinstance(spec, Mapping):
         kind = spec.get("kind")
         fields = {
@@ -463,18 +259,25 @@ def parse_orientation(spec: Any) -> Orientation:
         kind, args = spec[0].lower(), list(spec[1:])
     else:
         raise _bad("orientation", spec, allowed)
+    deg = math.degrees
     if kind == "isotropic" and not args:
         return Isotropic()
     if kind == "von_mises" and len(args) == 2:
-        return VonMises(args[0], args[1])
+        kappa = _nonneg("orientation.kappa", args[1])
+        return VonMises(angle_deg=deg(_real("orientation.mean_angle", args[0])), kappa=kappa)
     if kind == "fixed" and len(args) == 1:
-        return FixedAngle(args[0])
+        return FixedAngle(angle_deg=deg(_real("orientation.angle", args[0])))
     if kind == "table" and len(args) in (2, 3):
         try:
             angles, weights = tuple(args[0]), tuple(args[1])
         except TypeError:
             raise _bad("orientation", spec, allowed) from None
-        return TableOrientation(angles, weights, *(args[2:]))
+        a = [deg(_real("orientation.angles[]", x)) for x in angles]
+        w = [_nonneg("orientation.weights[]", x) for x in weights]
+        mode = args[2] if len(args) == 3 else "discrete"
+        if mode not in ("discrete", "histogram"):
+            raise _bad("orientation.mode", mode, "'discrete' or 'histogram'")
+        return TableOrientation(angles_deg=a, weights=w, mode=mode)  # type: ignore[arg-type]
     raise _bad("orientation", spec, allowed)
 
 
