@@ -62,7 +62,7 @@ from fibredyn.contact.bonds import BONDING_RULES, BondLaw, BondLawError
 from fibredyn.contact.settings import ContactConfig
 from fibredyn.elements.section import CircularSection
 from fibredyn.errors import ConfigError
-from fibredyn.materials import ElastoPlastic
+from fibredyn.materials import ElastoPlastic, MaterialError
 from fibredyn.network.distributions import (
     Isotropic,
     Lognormal,
@@ -329,16 +329,15 @@ class MaterialConfig(_Section):
 
     table = "material"
 
-    name: Annotated[str, Field(min_length=1, max_length=200)] = Field(
-        default=_PAN.name, description="label")
-    youngs_modulus: PosFloat = Field(default=_PAN.youngs_modulus, description="E, GPa")
-    poisson: Annotated[float, Field(ge=0, lt=0.5)] = Field(
-        default=_PAN.poisson, description="Poisson's ratio (torsion only; assumed)")
-    density: PosFloat = Field(
-        default=_PAN.density, description="µg/µm³ (1180 kg/m³ = 1.18e-6; assumed)")
-    yield_stress: Annotated[float, Field(gt=0, allow_inf_nan=True)] = Field(
+    name: Annotated[str, Field(max_length=200)] = Field(default=_PAN.name, description="label")
+    youngs_modulus: float = Field(default=_PAN.youngs_modulus, description="E, GPa")
+    poisson: float = Field(default=_PAN.poisson,
+                           description="Poisson's ratio (torsion only; assumed)")
+    density: float = Field(default=_PAN.density,
+                           description="µg/µm³ (1180 kg/m³ = 1.18e-6; assumed)")
+    yield_stress: Annotated[float, Field(allow_inf_nan=True)] = Field(
         default=_PAN.yield_stress, description="initial yield stress σ_y, GPa (inf = elastic)")
-    tangent_modulus: NonNegFloat | None = Field(
+    tangent_modulus: float | None = Field(
         default=_PAN.tangent_modulus,
         description="bilinear post-yield slope E_t, GPa, < E (or give hardening_table)")
     hardening_table: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None \
@@ -346,7 +345,7 @@ class MaterialConfig(_Section):
                 description="[[α, σ], ...]: yield stress GPa vs equivalent plastic strain, "
                             "α from 0, σ from yield_stress (instead of tangent_modulus)",
                 json_schema_extra={"example": [[0.0, 0.46307], [0.5, 0.56]]})
-    failure_strain: PosFloat | None = Field(
+    failure_strain: float | None = Field(
         default=_PAN.failure_strain,
         description="engineering strain at failure (\"none\" = no failure)")
 
@@ -367,30 +366,11 @@ class MaterialConfig(_Section):
 
     @model_validator(mode="after")
     def _check(self) -> MaterialConfig:
-        if math.isnan(self.yield_stress):
-            raise _custom("yield_stress", self.yield_stress, "must be > 0 (or inf for elastic)")
-        E = self.youngs_modulus
-        if self.tangent_modulus is not None and self.hardening_table is not None:
-            raise _custom("tangent_modulus", self.tangent_modulus,
-                          "give either tangent_modulus or hardening_table, not both")
-        if self.tangent_modulus is not None and not self.tangent_modulus < E:
-            raise _custom("tangent_modulus", self.tangent_modulus,
-                          f"must be < youngs_modulus = {E:g} GPa")
-        if self.failure_strain is not None and not math.isinf(self.yield_stress):
-            ey = self.yield_stress / E
-            if not self.failure_strain > ey:
-                raise _custom("failure_strain", self.failure_strain,
-                              f"must be > the yield strain yield_stress/youngs_modulus = "
-                              f"{ey:.6g}")
+        # the rules live in ElastoPlastic; its error names the field
         try:
             self.to_material()
-        except ValueError as exc:
-            msg = str(exc)
-            field = next((f for f in ("hardening_table", "failure_strain", "tangent_modulus",
-                                      "yield_stress") if f in msg), "material")
-            if "; allowed: " in msg:
-                msg = "allowed: " + msg.split("; allowed: ", 1)[1]
-            raise _custom(field, getattr(self, field, None), msg) from None
+        except MaterialError as exc:
+            raise _custom(exc.field, getattr(self, exc.field, exc.value), exc.allowed) from None
         return self
 
     def to_material(self) -> ElastoPlastic:

@@ -48,8 +48,17 @@ BILINEAR_ALPHA_END = 1.0e3
 PROPS_COLUMNS = ("youngs_modulus", "poisson", "density", "shear_modulus", "failure_plastic_strain")
 
 
-def _bad(field: str, value: Any, allowed: str) -> ValueError:
-    return ValueError(f"material {field} = {value!r} is invalid; allowed: {allowed}")
+class MaterialError(ValueError):
+    """An invalid material value: ``field``, ``value`` and what is ``allowed`` (the
+    configuration's ``[material]`` reports the same three)."""
+
+    def __init__(self, field: str, value: Any, allowed: str) -> None:
+        super().__init__(f"material {field} = {value!r} is invalid; allowed: {allowed}")
+        self.field, self.value, self.allowed = field, value, allowed
+
+
+def _bad(field: str, value: Any, allowed: str) -> MaterialError:
+    return MaterialError(field, value, allowed)
 
 
 def _as_float(field: str, value: Any) -> float:
@@ -107,10 +116,10 @@ class ElastoPlastic:
             raise _bad("name", self.name, "a non-empty string")
         E = _as_float("youngs_modulus", self.youngs_modulus)
         if not (0.0 < E < math.inf):
-            raise _bad("youngs_modulus", self.youngs_modulus, "0 < E < inf (GPa)")
+            raise _bad("youngs_modulus", self.youngs_modulus, "must be > 0 (GPa, finite)")
         nu = _as_float("poisson", self.poisson)
         if not (0.0 <= nu < 0.5):
-            raise _bad("poisson", self.poisson, "0 <= poisson < 0.5")
+            raise _bad("poisson", self.poisson, "must be >= 0 and < 0.5")
         rho = _as_float("density", self.density)
         if not (0.0 < rho < math.inf):
             raise _bad("density", self.density, "0 < density < inf (µg/µm³; 1180 kg/m³ = 1.18e-6)")
@@ -125,9 +134,8 @@ class ElastoPlastic:
         set_(self, "yield_stress", sy)
 
         if self.tangent_modulus is not None and self.hardening_table is not None:
-            raise ValueError(
-                "material tangent_modulus and hardening_table are both given; allowed: at most one"
-            )
+            raise _bad("tangent_modulus", self.tangent_modulus,
+                       "give either tangent_modulus or hardening_table, not both")
         elastic = math.isinf(sy)
         if elastic:
             for fld in ("tangent_modulus", "hardening_table", "failure_strain"):
@@ -141,9 +149,8 @@ class ElastoPlastic:
         if self.tangent_modulus is not None:
             et = _as_float("tangent_modulus", self.tangent_modulus)
             if not (0.0 <= et < E):
-                raise _bad(
-                    "tangent_modulus", self.tangent_modulus, f"0 <= tangent_modulus < E = {E} (GPa)"
-                )
+                raise _bad("tangent_modulus", self.tangent_modulus,
+                           f"must be >= 0 and < youngs_modulus = {E:g} GPa")
             set_(self, "tangent_modulus", et)
         if self.hardening_table is not None:
             set_(self, "hardening_table", _check_table(self.hardening_table, sy))
@@ -154,7 +161,8 @@ class ElastoPlastic:
                 raise _bad(
                     "failure_strain",
                     self.failure_strain,
-                    f"finite and > yield strain σ_y/E = {ey:.6g} (engineering strain)",
+                    f"must be > the yield strain yield_stress/youngs_modulus = {ey:.6g} "
+                    "(engineering strain, finite)",
                 )
             set_(self, "failure_strain", ef)
 
