@@ -61,11 +61,9 @@ from .frame import (
     direction_angle,
     grip_elements,
     network_origin,
-    split_halves,
-    split_sides,
 )
+from .loads import LOADS, load_named
 
-LOADS = ("tension", "shear", "biaxial")
 #: treatments of free fragments (:mod:`.fragments`)
 FRAGMENTS = ("free", "damp", "delete")
 #: strains of the seed paper's Fig. 6 break counts and the counts it reports there
@@ -112,7 +110,7 @@ class TestConfig(Section):
 
     __test__ = False  # not a pytest test class
 
-    load: Literal[LOADS] = Field(  # type: ignore[valid-type]
+    load: Literal[tuple(LOADS)] = Field(  # type: ignore[valid-type]
         default="tension", description="\"tension\" (the paper's), \"shear\" or \"biaxial\"")
     direction: Literal["x", "z"] | float = Field(
         default="x",
@@ -345,24 +343,15 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     origin = opt.origin if opt.origin is not None else network_origin(network)
     frame = Frame.of(cell, opt.direction, origin)
     x0 = model.x0
-    if opt.load == "biaxial":
-        sides = split_sides(model, x0, cell, opt.direction, origin)
-        movers = {"right": frame.d, "top": frame.t}
-        lengths = {"right": frame.length, "top": frame.width}
-        fixed = ["left", "bottom"]
-        left, right = np.concatenate([sides["left"], sides["bottom"]]), \
-            np.concatenate([sides["right"], sides["top"]])
-    else:
-        left, right = split_halves(model, x0, cell, opt.direction, origin)
-        sides = {"left": left, "right": right}
-        movers = {"right": frame.d if opt.load == "tension" else frame.t}
-        lengths = {"right": frame.length}
-        fixed = ["left"]
+    lay = load_named(opt.load).layout(model, x0, frame, opt.direction, origin)
+    sides, movers, lengths, fixed = lay.sides, lay.movers, lay.lengths, lay.fixed
+    left, right = lay.halves()
     for name in list(sides):
         if sides[name].size == 0:
             raise ValueError(f"network: no fibre end on the frame part '{name}'; "
                              "the test needs fibres tied to every part of the frame")
-    L_main = float(lengths["right"])
+    main = lay.main
+    L_main = float(lengths[main])
     vel = opt.velocity if opt.velocity is not None else opt.strain_rate * L_main
     t_ramp = opt.ramp_strain * L_main / vel
     constraints = []
@@ -399,9 +388,9 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
                              "grip_breaks", "eroded_length_um")}
     grip = grip_elements(model, np.concatenate(list(sides.values())))
     L0 = model.lengths()
-    if opt.load == "biaxial":
-        curve["strain_z"] = []
-        curve["force_z_mN"] = []
+    for col_e, col_f, _ in lay.extra:
+        curve[col_e] = []
+        curve[col_f] = []
     if isinstance(drag, FragmentDrag):
         curve["fragment_drag_work_nJ"] = []
         curve["free_fragment_nodes"] = []
@@ -418,8 +407,8 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     low_since = [None]
 
     def record(s: Simulation) -> None:
-        eps = parts["right"].strain(s)
-        F = parts["right"].force(s)
+        eps = parts[main].strain(s)
+        F = parts[main].force(s)
         e = s.state.energy
         active = s.state.es["active"]
         # elements deleted as fragments count as neither eroded nor present
@@ -441,11 +430,11 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
         curve["friction_work_nJ"].append(e["friction_work"] - (drag.work if drag else 0.0))
         curve["energy_error"].append(s.energy_error())
         curve["hermans"].append(hermans_from_positions(s.state.x, model.conn, active,
-                                                       axis=movers["right"]))
+                                                       axis=movers[main]))
         curve["n_contacts"].append(contact[0].n_active if contact else 0)
-        if opt.load == "biaxial":
-            curve["strain_z"].append(parts["top"].strain(s))
-            curve["force_z_mN"].append(parts["top"].force(s))
+        for col_e, col_f, name in lay.extra:
+            curve[col_e].append(parts[name].strain(s))
+            curve[col_f].append(parts[name].force(s))
         if isinstance(drag, FragmentDrag):
             curve["fragment_drag_work_nJ"].append(drag.work)
             curve["free_fragment_nodes"].append(drag.n_free_nodes)
