@@ -278,8 +278,7 @@ def test_table_orientation_round_trip():
     cfg = apply_overrides(CaseConfig(), {"network.orientation": {
         "dist": "table", "angles_deg": [0.0, 90.0], "weights": [3.0, 1.0], "mode": "histogram"}})
     assert cf.loads_config(cf.dumps_config(cfg)) == cfg
-    kw = cfg.network.generator_kwargs(1.18e-6)
-    assert kw["orientation"].angles == (0.0, math.pi / 2)
+    assert cfg.network.orientation.angles == (0.0, math.pi / 2)
 
 
 def test_default_template_is_commented_and_loads_to_defaults():
@@ -322,8 +321,7 @@ def test_material_block_of_fit_is_a_valid_config():
 def test_conversions():
     c = apply_overrides(CaseConfig.smoke(), {
         "network.orientation": {"dist": "von_mises", "angle_deg": 90.0, "kappa": 50.0}})
-    kw = c.network.generator_kwargs(c.material.density)
-    assert kw["orientation"].mean_angle == pytest.approx(math.pi / 2)
+    assert c.network.orientation.mean_angle == pytest.approx(math.pi / 2)
     net = c.generate_network()
     assert net.n_fibres == 4 and tuple(net.cell) == (40.0, 40.0)
     assert np.all(np.abs(np.diff(net.points[net.fibre_ptr[0]:net.fibre_ptr[1], 0])) < 2.1)

@@ -314,7 +314,6 @@ def test_meta_is_json_and_complete():
     "kwargs,match",
     [
         (dict(n_fibres=10, length_density=1.0), "exactly one"),
-        (dict(), "exactly one"),
         (dict(n_fibres=0), "n_fibres"),
         (dict(n_fibres=True), "n_fibres"),
         (dict(n_fibres=2.5), "n_fibres"),
@@ -322,7 +321,7 @@ def test_meta_is_json_and_complete():
         (dict(basis_weight=float("nan")), "basis_weight"),
         (dict(n_fibres=5, cell=(100.0, -1.0)), r"cell\[1\]"),
         (dict(n_fibres=5, cell=(100.0,)), "cell"),
-        (dict(n_fibres=5, diameter=-0.6), "diameter.value"),
+        (dict(n_fibres=5, diameter=-0.6), "diameter"),
         (dict(n_fibres=5, diameter=("lognormal", 0.6)), "diameter"),
         (dict(n_fibres=5, diameter=("weibull", 0.6, 0.1)), "diameter.kind"),
         (dict(n_fibres=5, diameter={"kind": "normal", "mean": 0.6}), "diameter"),
@@ -335,7 +334,8 @@ def test_meta_is_json_and_complete():
         (dict(n_fibres=5, orientation=("table", [0.0], [1.0], "spline")), "orientation.mode"),
         (dict(n_fibres=5, fibre_density=0.0), "fibre_density"),
         (dict(n_fibres=5, element_length=0.0), "element_length"),
-        (dict(n_fibres=5, element_length=60.0), "min_length"),
+        (dict(n_fibres=5, element_length=60.0), "element_length"),
+        (dict(n_fibres=5, min_length=150.0), "min_length"),
         (dict(n_fibres=5, waviness_amplitude=-1.0), "waviness_amplitude"),
         (dict(n_fibres=5, waviness_amplitude=1.0, waviness_wavelength=2.0), "waviness_wavelength"),
         (dict(n_fibres=5, plane_spacing=0.3), "plane_spacing"),
@@ -358,7 +358,7 @@ def test_validation_message_names_value_and_allowed():
     with pytest.raises(ValueError) as exc:
         generate_network(n_fibres=5, diameter=-0.6)
     msg = str(exc.value)
-    assert "-0.6" in msg and "allowed" in msg
+    assert "network.diameter = -0.6" in msg and "must be > 0" in msg
 
 
 def test_orientation_only_realizations_share_positions_and_diameters():

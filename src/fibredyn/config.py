@@ -50,9 +50,7 @@ import numpy as np
 import tomli_w
 from pydantic import (
     BaseModel,
-    Discriminator,
     Field,
-    Tag,
     ValidationError,
     model_validator,
 )
@@ -63,18 +61,13 @@ from fibredyn.contact.settings import ContactConfig
 from fibredyn.elements.section import CircularSection
 from fibredyn.errors import ConfigError
 from fibredyn.materials import ElastoPlastic, MaterialError
-from fibredyn.network.distributions import (
-    Isotropic,
-    Lognormal,
-    Normal,
-    TableOrientation,
-    VonMises,
-)
-from fibredyn.network.generate import (
-    AMOUNT_KEYS,
+from fibredyn.network.distributions import Isotropic, Lognormal, Normal, TableOrientation, VonMises
+from fibredyn.network.spec import (
     DEFAULT_ELEMENT_LENGTH,
-    MAX_FIBRES,
-    amount_given,
+    DEFAULT_N_FIBRES,
+    TAG_MODELS,
+    UNION_TAGS,
+    NetworkConfig,
 )
 from fibredyn.procedures.deposit import DepositionConfig, DepositionOptions
 from fibredyn.procedures.tensile import TensileOptions, TestConfig
@@ -113,13 +106,9 @@ __all__ = [
     "PAPER_N_FIBRES",
 ]
 
-#: Number of fibres of the default case. The paper does not state it; its Fig. 6 shows
-#: 15 fibre breaks accumulated at strain 1.15, so the network has clearly more than 15
-#: fibres, and a dilute network with a peak force of ~0.14 mN (about one fibre's
-#: failure load, 0.17 mN for D = 0.6 µm) has only a few fibres bridging the cut at any
-#: time. 20 straight fibres in the 100 µm cell is our choice (length density ≈ 0.2 µm⁻¹).
-PAPER_N_FIBRES = 10
-#: Element length of the default case, µm (≈ 1.7 diameters; the paper gives none).
+#: Number of fibres of the default case (:data:`fibredyn.network.spec.DEFAULT_N_FIBRES`)
+PAPER_N_FIBRES = DEFAULT_N_FIBRES
+#: Element length of the default case, µm (the paper gives none)
 PAPER_ELEMENT_LENGTH = DEFAULT_ELEMENT_LENGTH
 #: Number of ParaView frames of the default case.
 DEFAULT_VTK_FRAMES = 25
@@ -161,161 +150,13 @@ _show = show
 
 
 # ============================================================================ network
-#: a diameter distribution of ``network.diameter`` (:mod:`fibredyn.network.distributions`)
+# the ``[network]`` table and its distribution records live with the generator
+# (:mod:`fibredyn.network.spec`, :mod:`fibredyn.network.distributions`); their former
+# names here:
 DiameterDistribution = Lognormal | Normal
 IsotropicOrientation = Isotropic
 VonMisesOrientation = VonMises
 TableOrientationConfig = TableOrientation
-
-
-def _diameter_tag(v: Any) -> str | None:
-    if isinstance(v, BaseModel):
-        v = {"dist": getattr(v, "dist", None)}
-    if isinstance(v, Mapping):
-        dist = v.get("dist")
-        return {"lognormal": "<lognormal>", "normal": "<normal>"}.get(dist) \
-            if isinstance(dist, str) else None
-    return "<number>"
-
-
-def _orientation_tag(v: Any) -> str | None:
-    if isinstance(v, str):
-        return "<name>"
-    if isinstance(v, BaseModel):
-        v = {"dist": getattr(v, "dist", None)}
-    if isinstance(v, Mapping):
-        dist = v.get("dist")
-        if not isinstance(dist, str):
-            return None
-        return {"isotropic": "<isotropic>", "von_mises": "<von_mises>",
-                "table": "<table>"}.get(dist)
-    return None
-
-
-_UNION_TAGS = {"<lognormal>", "<normal>", "<number>", "<name>", "<isotropic>",
-               "<von_mises>", "<table>"}
-
-DiameterSpec = Annotated[
-    Annotated[PosFloat, Tag("<number>")]
-    | Annotated[Lognormal, Tag("<lognormal>")]
-    | Annotated[Normal, Tag("<normal>")],
-    Discriminator(
-        _diameter_tag, custom_error_type="fibredyn_union",
-        custom_error_message="must be a diameter > 0 in µm or a table "
-                             "{dist = 'lognormal'|'normal', mean, std}"),
-]
-OrientationSpec = Annotated[
-    Annotated[Literal["isotropic"], Tag("<name>")]
-    | Annotated[Isotropic, Tag("<isotropic>")]
-    | Annotated[VonMises, Tag("<von_mises>")]
-    | Annotated[TableOrientation, Tag("<table>")],
-    Discriminator(
-        _orientation_tag, custom_error_type="fibredyn_union",
-        custom_error_message="must be 'isotropic', {dist = 'von_mises', angle_deg, kappa} "
-                             "or {dist = 'table', angles_deg, weights}"),
-]
-
-
-class NetworkConfig(_Section):
-    """The random fibre network (seed paper §2; :func:`fibredyn.network.generate.generate_network`)."""
-
-    table = "network"
-
-    cell: list[PosFloat] = Field(
-        default_factory=lambda: [100.0, 100.0], min_length=2, max_length=2,
-        description="[Lx, Lz], µm: the cell in the x–z plane (paper: 100 × 100)")
-    n_fibres: Annotated[int, Field(ge=1, le=MAX_FIBRES)] | None = Field(
-        default=PAPER_N_FIBRES,
-        description="number of fibres (exactly one of n_fibres / length_density / "
-                    "basis_weight; the paper does not state it)")
-    length_density: PosFloat | None = Field(
-        default=None, description="µm of fibre per µm² of cell", json_schema_extra={"example": 0.2})
-    basis_weight: PosFloat | None = Field(
-        default=None, description="g/m² (uses material.density)", json_schema_extra={"example": 0.05})
-    diameter: DiameterSpec = Field(
-        default=0.6, description="µm, or {dist = \"lognormal\", mean = 0.6, std = 0.1} "
-                         "(paper: 600 nm)")
-    orientation: OrientationSpec = Field(
-        default="isotropic",
-        description="\"isotropic\", {dist = \"von_mises\", angle_deg = 0, kappa = 2} or "
-                    "{dist = \"table\", angles_deg = [0, 90], weights = [1, 1]}")
-    waviness_amplitude: NonNegFloat = Field(
-        default=0.0, description="in-plane sinusoidal waviness amplitude, µm (0 = straight)")
-    waviness_wavelength: PosFloat = Field(
-        default=20.0, description="waviness wavelength, µm (>= 4 element lengths when wavy)")
-    element_length: PosFloat = Field(
-        default=PAPER_ELEMENT_LENGTH, description="target beam element length, µm")
-    plane_spacing: PosFloat | None = Field(
-        default=None, description="vertical spacing of the initial fibre planes, µm "
-                          "(\"none\" = 1.5 × the largest diameter)",
-        json_schema_extra={"example": 0.9})
-    seed: Annotated[int, Field(ge=0)] = Field(
-        default=0, description="random seed (same seed, same network, bit for bit)")
-    position_seed: Annotated[int, Field(ge=0)] | None = Field(
-        default=None, description="own seed of the fibre positions (\"none\" = from seed); "
-        "with any of the three sub-seeds set, positions, orientations and diameters are "
-        "drawn from independent streams (common random numbers)",
-        json_schema_extra={"example": 0})
-    orientation_seed: Annotated[int, Field(ge=0)] | None = Field(
-        default=None, description="own seed of the fibre orientations (\"none\" = from seed)",
-        json_schema_extra={"example": 0})
-    diameter_seed: Annotated[int, Field(ge=0)] | None = Field(
-        default=None, description="own seed of the diameters, waviness signs and material "
-        "draws (\"none\" = from seed)", json_schema_extra={"example": 0})
-
-    @model_validator(mode="before")
-    @classmethod
-    def _amount_default(cls, data: Any) -> Any:
-        # giving length_density or basis_weight replaces the default n_fibres
-        if isinstance(data, Mapping) and "n_fibres" not in data:
-            if any(data.get(k) is not None and not _is_none_str(data.get(k))
-                   for k in ("length_density", "basis_weight")):
-                data = dict(data)
-                data["n_fibres"] = None
-        return data
-
-    @model_validator(mode="after")
-    def _check(self) -> NetworkConfig:
-        try:
-            amount_given(**{k: getattr(self, k) for k in AMOUNT_KEYS})
-        except ValueError:
-            given = {k: getattr(self, k) for k in AMOUNT_KEYS if getattr(self, k) is not None}
-            raise _custom("n_fibres / length_density / basis_weight", given or "none",
-                          "exactly one of them (the others \"none\" or left out)") from None
-        lmin = min(self.cell)
-        if not self.element_length < 0.5 * lmin:
-            raise _custom("element_length", self.element_length,
-                          f"must be < min(cell)/2 = {0.5 * lmin:g} µm (fibres need at least "
-                          "two elements)")
-        if self.waviness_amplitude > 0 and self.waviness_wavelength < 4 * self.element_length:
-            raise _custom("waviness_wavelength", self.waviness_wavelength,
-                          f"must be >= 4 × element_length = {4 * self.element_length:g} µm "
-                          "when waviness_amplitude > 0")
-        if self.plane_spacing is not None:
-            d = self.diameter if isinstance(self.diameter, float) else self.diameter.mean
-            what = "the fibre diameter" if isinstance(self.diameter, float) else \
-                "the mean diameter (the largest sampled one is checked at generation)"
-            if self.plane_spacing < d:
-                raise _custom("plane_spacing", self.plane_spacing,
-                              f"must be >= {what} = {d:g} µm (otherwise fibres "
-                              "interpenetrate)")
-        return self
-
-    # ---------------------------------------------------------------- conversion
-    def generator_kwargs(self, fibre_density: float) -> dict[str, Any]:
-        """Keyword arguments of :func:`~fibredyn.network.generate.generate_network`."""
-        diam: Any = self.diameter
-        orient: Any = self.orientation
-        return {
-            "cell": tuple(self.cell), "n_fibres": self.n_fibres,
-            "length_density": self.length_density, "basis_weight": self.basis_weight,
-            "fibre_density": fibre_density, "diameter": diam, "orientation": orient,
-            "waviness_amplitude": self.waviness_amplitude,
-            "waviness_wavelength": self.waviness_wavelength,
-            "element_length": self.element_length, "plane_spacing": self.plane_spacing,
-            "seed": self.seed, "position_seed": self.position_seed,
-            "orientation_seed": self.orientation_seed, "diameter_seed": self.diameter_seed,
-        }
 
 
 def _is_none_str(v: Any) -> bool:
@@ -543,7 +384,7 @@ class CaseConfig(_Section):
         from fibredyn.network.generate import generate_network
 
         try:
-            return generate_network(**self.network.generator_kwargs(self.material.density))
+            return generate_network(self.network, fibre_density=self.material.density)
         except ValueError as exc:
             raise ConfigError(f"network: {exc}") from None
 
@@ -567,10 +408,6 @@ def _models_in(annotation: Any) -> list[type[BaseModel]]:
     return out
 
 
-_TAG_MODELS: dict[str, type[BaseModel]] = {
-    "<lognormal>": Lognormal, "<normal>": Normal, "<isotropic>": Isotropic,
-    "<von_mises>": VonMises, "<table>": TableOrientation,
-}
 
 
 def did_you_mean(word: str, options: Any) -> str:
@@ -586,10 +423,10 @@ def _allowed_keys(loc: tuple, root: type[BaseModel] | None = None) -> list[str] 
     table."""
     candidates: list[type[BaseModel]] = [CaseConfig if root is None else root]
     for part in loc:
-        if part in _TAG_MODELS:
-            candidates = [_TAG_MODELS[part]]
+        if part in TAG_MODELS:
+            candidates = [TAG_MODELS[part]]
             continue
-        if part in _UNION_TAGS or isinstance(part, int):
+        if part in UNION_TAGS or isinstance(part, int):
             continue
         nxt: list[type[BaseModel]] = []
         for m in candidates:
@@ -633,7 +470,7 @@ _MESSAGES = {
 
 def _format_one(err: Mapping[str, Any], *, section_prefix: tuple = (),
                 root: type[BaseModel] | None = None) -> str:
-    loc = tuple(p for p in (section_prefix + tuple(err.get("loc", ()))) if p not in _UNION_TAGS)
+    loc = tuple(p for p in (section_prefix + tuple(err.get("loc", ()))) if p not in UNION_TAGS)
     typ = err.get("type", "")
     ctx = err.get("ctx") or {}
     if typ == "fibredyn":

@@ -11,7 +11,8 @@ default and one rule wherever it enters.
 Rules of every section: unknown keys are rejected, types are strict (an integer is
 accepted for a real number), numbers are finite unless a field allows ``inf``, records
 are frozen, and the string ``"none"`` switches an optional value off (TOML has no
-null). Tuples are accepted where a list is expected (Python callers).
+null). Tuples are accepted where a list is expected and NumPy scalars where a number
+is (Python callers).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from collections.abc import Mapping
 from functools import cache
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Union
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
@@ -133,6 +135,8 @@ class Section(_Record):
                     data[name] = None
                 elif isinstance(v, tuple):
                     data[name] = list(v)
+                elif isinstance(v, np.generic):  # NumPy scalars of Python callers
+                    data[name] = v.item()
         return data
 
 

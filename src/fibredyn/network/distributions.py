@@ -19,6 +19,8 @@ the distribution's parameters.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -27,7 +29,8 @@ from pydantic import Field, model_validator
 from ..schema import NonNegFloat, PosFloat, Section, field_error
 
 __all__ = ["Fixed", "Lognormal", "Normal", "Isotropic", "VonMises", "TableOrientation",
-           "FixedAngle", "Diameter", "Orientation", "wrap_pi", "MAX_TRUNCATION_TRIES"]
+           "FixedAngle", "Diameter", "Orientation", "MaterialMixture", "parse_material",
+           "wrap_pi", "MAX_TRUNCATION_TRIES"]
 
 #: redraws of a truncated normal diameter before giving up
 MAX_TRUNCATION_TRIES = 10_000
@@ -41,6 +44,37 @@ def wrap_pi(theta: float) -> float:
     if t >= math.pi:  # fmod/rounding edge cases
         t = 0.0
     return t
+
+
+# ----------------------------------------------------------------------------- checks (the Python API's forms)
+def _bad(field: str, value: Any, allowed: str) -> ValueError:
+    return ValueError(f"{field} = {value!r} is invalid; allowed: {allowed}")
+
+
+def _real(field: str, value: Any, allowed: str = "a finite real number") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise _bad(field, value, allowed)
+    v = float(value)
+    if not math.isfinite(v):
+        raise _bad(field, value, allowed)
+    return v
+
+
+def _positive(field: str, value: Any, unit: str = "") -> float:
+    allowed = f"a finite real number > 0{(' (' + unit + ')') if unit else ''}"
+    v = _real(field, value, allowed)
+    if not v > 0.0:
+        raise _bad(field, value, allowed)
+    return v
+
+
+def _nonneg(field: str, value: Any, unit: str = "") -> float:
+    allowed = f"a finite real number >= 0{(' (' + unit + ')') if unit else ''}"
+    v = _real(field, value, allowed)
+    if v < 0.0:
+        raise _bad(field, value, allowed)
+    return v
+
 
 
 # ----------------------------------------------------------------------------- diameters
@@ -267,3 +301,64 @@ class TableOrientation(Section):
 
 
 Orientation = Isotropic | VonMises | TableOrientation | FixedAngle
+
+
+# ----------------------------------------------------------------------------- materials
+@dataclass(frozen=True)
+class MaterialMixture:
+    """Each fibre's material index drawn from ``ids`` with probability ∝ ``weights``."""
+
+    ids: tuple[int, ...]
+    weights: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        ids = tuple(self.ids)
+        w = tuple(self.weights)
+        if not ids or len(ids) != len(w):
+            raise _bad("material.weights", self.weights, f"as many weights as ids ({len(ids)})")
+        for i in ids:
+            if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or i < 0:
+                raise _bad("material.ids[]", i, "integers >= 0")
+        ws = [_nonneg("material.weights[]", x) for x in w]
+        if not math.fsum(ws) > 0.0:
+            raise _bad("material.weights", self.weights, "non-negative with a positive sum")
+        object.__setattr__(self, "ids", tuple(int(i) for i in ids))
+        object.__setattr__(self, "weights", tuple(ws))
+
+    def sample(self, rng: np.random.Generator) -> int:
+        u = float(rng.random()) * math.fsum(self.weights)
+        acc = 0.0
+        for i, w in zip(self.ids, self.weights, strict=True):
+            acc += w
+            if u < acc:
+                return i
+        return self.ids[-1]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "mixture", "ids": list(self.ids), "weights": list(self.weights)}
+
+
+def parse_material(spec: Any) -> int | np.ndarray | MaterialMixture:
+    """``int`` (all fibres), a per-fibre integer sequence, a :class:`MaterialMixture`
+    or ``{"kind": "mixture", "ids": [...], "weights": [...]}``."""
+    if isinstance(spec, MaterialMixture):
+        return spec
+    if isinstance(spec, Mapping):
+        if spec.get("kind") != "mixture" or set(spec) != {"kind", "ids", "weights"}:
+            raise _bad("material", dict(spec), "{'kind': 'mixture', 'ids': [...], 'weights': [...]}")
+        return MaterialMixture(tuple(spec["ids"]), tuple(spec["weights"]))
+    if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
+        if spec < 0:
+            raise _bad("material", spec, "an integer >= 0")
+        return int(spec)
+    try:
+        arr = np.asarray(spec)
+    except Exception:  # any failure means "not an array"
+        raise _bad("material", spec, "an int >= 0, a per-fibre int array, or a mixture") from None
+    if arr.ndim != 1 or arr.size == 0 or arr.dtype.kind not in "iu" or (arr < 0).any():
+        raise _bad(
+            "material", spec, "an int >= 0, a 1-D per-fibre array of ints >= 0, or a mixture"
+        )
+    return arr.astype(np.int64)
+
+

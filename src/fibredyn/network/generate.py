@@ -66,8 +66,7 @@ Units: µm, µg/µm³, rad.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -78,12 +77,19 @@ from fibredyn.network.distributions import (
     FixedAngle,
     Isotropic,
     Lognormal,
+    MaterialMixture,
     Normal,
     Orientation,
     TableOrientation,
     VonMises,
+    _bad,
+    _nonneg,
+    _positive,
+    _real,
+    parse_material,
     wrap_pi,
 )
+from fibredyn.network.spec import MAX_FIBRES, GenerationOptions, NetworkConfig
 from fibredyn.network.types import Network
 
 __all__ = [
@@ -103,54 +109,8 @@ __all__ = [
 ]
 
 GENERATOR_VERSION = 1
-MAX_FIBRES = 1_000_000
-#: element length of generated networks, µm (≈ 3.3 diameters of the paper's 600 nm
-#: fibres; the paper gives none): the default of the API and of ``network.element_length``
-DEFAULT_ELEMENT_LENGTH = 2.0
-#: the three ways of giving the amount of fibre, exactly one of which is used
-AMOUNT_KEYS = ("n_fibres", "length_density", "basis_weight")
-
-
-def amount_given(**amounts: object) -> list[str]:
-    """The names among :data:`AMOUNT_KEYS` given (not None); raises ``ValueError`` unless
-    exactly one is: the rule of :func:`generate_network` and of ``[network]``."""
-    given = [k for k in AMOUNT_KEYS if amounts.get(k) is not None]
-    if len(given) != 1:
-        raise ValueError(f"exactly one of n_fibres / length_density / basis_weight must be "
-                         f"given; got {given or 'none'}")
-    return given
 _MAX_POINTS = 20_000_000
 _MAX_CONSECUTIVE_REJECTIONS = 10_000
-
-
-# ----------------------------------------------------------------------------- checks
-def _bad(field: str, value: Any, allowed: str) -> ValueError:
-    return ValueError(f"{field} = {value!r} is invalid; allowed: {allowed}")
-
-
-def _real(field: str, value: Any, allowed: str = "a finite real number") -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise _bad(field, value, allowed)
-    v = float(value)
-    if not math.isfinite(v):
-        raise _bad(field, value, allowed)
-    return v
-
-
-def _positive(field: str, value: Any, unit: str = "") -> float:
-    allowed = f"a finite real number > 0{(' (' + unit + ')') if unit else ''}"
-    v = _real(field, value, allowed)
-    if not v > 0.0:
-        raise _bad(field, value, allowed)
-    return v
-
-
-def _nonneg(field: str, value: Any, unit: str = "") -> float:
-    allowed = f"a finite real number >= 0{(' (' + unit + ')') if unit else ''}"
-    v = _real(field, value, allowed)
-    if v < 0.0:
-        raise _bad(field, value, allowed)
-    return v
 
 
 _wrap_pi = wrap_pi
@@ -281,65 +241,6 @@ def parse_orientation(spec: Any) -> Orientation:
     raise _bad("orientation", spec, allowed)
 
 
-# ----------------------------------------------------------------------------- materials
-@dataclass(frozen=True)
-class MaterialMixture:
-    """Each fibre's material index drawn from ``ids`` with probability ∝ ``weights``."""
-
-    ids: tuple[int, ...]
-    weights: tuple[float, ...]
-
-    def __post_init__(self) -> None:
-        ids = tuple(self.ids)
-        w = tuple(self.weights)
-        if not ids or len(ids) != len(w):
-            raise _bad("material.weights", self.weights, f"as many weights as ids ({len(ids)})")
-        for i in ids:
-            if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or i < 0:
-                raise _bad("material.ids[]", i, "integers >= 0")
-        ws = [_nonneg("material.weights[]", x) for x in w]
-        if not math.fsum(ws) > 0.0:
-            raise _bad("material.weights", self.weights, "non-negative with a positive sum")
-        object.__setattr__(self, "ids", tuple(int(i) for i in ids))
-        object.__setattr__(self, "weights", tuple(ws))
-
-    def sample(self, rng: np.random.Generator) -> int:
-        u = float(rng.random()) * math.fsum(self.weights)
-        acc = 0.0
-        for i, w in zip(self.ids, self.weights, strict=True):
-            acc += w
-            if u < acc:
-                return i
-        return self.ids[-1]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "mixture", "ids": list(self.ids), "weights": list(self.weights)}
-
-
-def parse_material(spec: Any) -> int | np.ndarray | MaterialMixture:
-    """``int`` (all fibres), a per-fibre integer sequence, a :class:`MaterialMixture`
-    or ``{"kind": "mixture", "ids": [...], "weights": [...]}``."""
-    if isinstance(spec, MaterialMixture):
-        return spec
-    if isinstance(spec, Mapping):
-        if spec.get("kind") != "mixture" or set(spec) != {"kind", "ids", "weights"}:
-            raise _bad("material", dict(spec), "{'kind': 'mixture', 'ids': [...], 'weights': [...]}")
-        return MaterialMixture(tuple(spec["ids"]), tuple(spec["weights"]))
-    if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
-        if spec < 0:
-            raise _bad("material", spec, "an integer >= 0")
-        return int(spec)
-    try:
-        arr = np.asarray(spec)
-    except Exception:  # any failure means "not an array"
-        raise _bad("material", spec, "an int >= 0, a per-fibre int array, or a mixture") from None
-    if arr.ndim != 1 or arr.size == 0 or arr.dtype.kind not in "iu" or (arr < 0).any():
-        raise _bad(
-            "material", spec, "an int >= 0, a 1-D per-fibre array of ints >= 0, or a mixture"
-        )
-    return arr.astype(np.int64)
-
-
 # ----------------------------------------------------------------------------- geometry
 def clip_line_to_cell(
     px: float, pz: float, theta: float, lx: float, lz: float
@@ -446,35 +347,34 @@ def _streams(seed: int, position_seed: int | None, orientation_seed: int | None,
         for k, s in enumerate((position_seed, orientation_seed, diameter_seed)))
 
 
-def generate_network(
-    *,
-    cell: Sequence[float] = (100.0, 100.0),
-    n_fibres: int | None = None,
-    length_density: float | None = None,
-    basis_weight: float | None = None,
-    fibre_density: float = 1.18e-6,
-    diameter: Any = 0.6,
-    orientation: Any = "isotropic",
-    waviness_amplitude: float = 0.0,
-    waviness_wavelength: float = 20.0,
-    element_length: float = DEFAULT_ELEMENT_LENGTH,
-    plane_spacing: float | None = None,
-    y0: float = 0.0,
-    material: Any = 0,
-    seed: int = 0,
-    min_length: float | None = None,
-    position_seed: int | None = None,
-    orientation_seed: int | None = None,
-    diameter_seed: int | None = None,
-) -> Network:
+def _api_form(kw: dict[str, Any]) -> dict[str, Any]:
+    """The Python API's extra forms made records: legacy diameter/orientation tuples,
+    ``kind`` dicts and radian forms (:func:`parse_diameter`, :func:`parse_orientation`),
+    a :class:`Fixed` diameter as its number."""
+    out = dict(kw)
+    d = out.get("diameter")
+    if d is not None and not isinstance(d, (Lognormal, Normal)) and not (
+            isinstance(d, (int, float, np.integer, np.floating)) and not isinstance(d, bool)):
+        d = parse_diameter(d)
+        out["diameter"] = d.value if isinstance(d, Fixed) else d
+    o = out.get("orientation")
+    if o is not None and not isinstance(o, str):
+        out["orientation"] = parse_orientation(o)
+    return out
+
+
+def generate_network(options: NetworkConfig | None = None, /, **kwargs: Any) -> Network:
     """Generate a random fibre network (see the module docstring for all rules).
 
-    Parameters
-    ----------
+    ``options`` is a :class:`~fibredyn.network.spec.NetworkConfig` (the ``[network]``
+    table) or :class:`~fibredyn.network.spec.GenerationOptions`; keyword arguments
+    give or replace its fields, with their defaults, units and rules defined there:
+
     cell : (Lx, Lz), µm
         The cell ``[0, Lx] × [0, Lz]`` in the x–z plane.
     n_fibres, length_density, basis_weight
-        Exactly one: number of fibres; µm of fibre per µm² of cell; g/m².
+        Exactly one: number of fibres (default 10); µm of fibre per µm² of cell; g/m²
+        (giving one of the last two drops the default ``n_fibres``).
     fibre_density : µg/µm³
         Fibre material density, used only to convert ``basis_weight``
         (1180 kg/m³ = 1.18e-6 µg/µm³).
@@ -486,7 +386,8 @@ def generate_network(
         In-plane sinusoidal waviness (0 = straight). The wavelength must be
         ``>= 4 element_length`` when the amplitude is positive.
     element_length : µm
-        Target segment length; each fibre gets ``ceil(length/element_length)`` segments.
+        Target segment length (default 2 µm); each fibre gets
+        ``ceil(length/element_length)`` segments; below half the smaller cell side.
     plane_spacing : µm or None
         Vertical distance between consecutive fibre planes, ``>= max diameter``;
         default 1.5 × the largest sampled diameter.
@@ -507,6 +408,9 @@ def generate_network(
         Shortest accepted chord (default ``2 * element_length``); must be below
         ``min(Lx, Lz)``.
 
+    Bad values raise :class:`~fibredyn.errors.ConfigError` (a ``ValueError``) naming
+    ``network.<field>``.
+
     Returns
     -------
     Network
@@ -514,60 +418,22 @@ def generate_network(
         ``cell`` (2,), ``angle`` (F,) the sampled chord angles, and ``meta`` with the
         generation parameters, seed, realised totals and rejection count.
     """
-    # ---- validate
-    try:
-        cell_t = tuple(cell)
-    except TypeError:
-        raise _bad("cell", cell, "a pair (Lx, Lz) of positive lengths in µm") from None
-    if len(cell_t) != 2:
-        raise _bad("cell", cell, "a pair (Lx, Lz) of positive lengths in µm")
-    lx = _positive("cell[0] (Lx)", cell_t[0], "µm")
-    lz = _positive("cell[1] (Lz)", cell_t[1], "µm")
-    amount_given(n_fibres=n_fibres, length_density=length_density, basis_weight=basis_weight)
-    if n_fibres is not None:
-        if isinstance(n_fibres, bool) or not isinstance(n_fibres, (int, np.integer)) \
-                or not 1 <= n_fibres <= MAX_FIBRES:
-            raise _bad("n_fibres", n_fibres, f"an integer in [1, {MAX_FIBRES}]")
-        n_fibres = int(n_fibres)
-    rho = _positive("fibre_density", fibre_density, "µg/µm³; 1180 kg/m³ = 1.18e-6")
-    target_length = target_mass = None
-    if length_density is not None:
-        target_length = _positive("length_density", length_density, "µm/µm²") * lx * lz
-    if basis_weight is not None:
-        target_mass = _positive("basis_weight", basis_weight, "g/m²") * 1e-6 * lx * lz
-    diam = parse_diameter(diameter)
-    orient = parse_orientation(orientation)
-    mat = parse_material(material)
-    if isinstance(mat, np.ndarray) and (n_fibres is None or mat.shape[0] != n_fibres):
-        raise _bad(
-            "material",
-            f"array of length {mat.shape[0]}",
-            "a per-fibre array only together with n_fibres of the same length "
-            "(use a mixture for density targets)",
-        )
-    amp = _nonneg("waviness_amplitude", waviness_amplitude, "µm")
-    wl = _positive("waviness_wavelength", waviness_wavelength, "µm")
-    h = _positive("element_length", element_length, "µm")
-    if amp > 0.0 and wl < 4.0 * h:
-        raise _bad("waviness_wavelength", waviness_wavelength,
-                   f">= 4 * element_length = {4.0 * h} µm when waviness_amplitude > 0")
-    lmin = 2.0 * h if min_length is None else _positive("min_length", min_length, "µm")
-    if not lmin < min(lx, lz):
-        raise _bad("min_length", lmin, f"< min(Lx, Lz) = {min(lx, lz)} µm "
-                   "(default min_length = 2 * element_length)")
-    if plane_spacing is not None:
-        plane_spacing = _positive("plane_spacing", plane_spacing, "µm")
-    y0f = _real("y0", y0)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise _bad("seed", seed, "an integer >= 0")
-    seed = int(seed)
-    sub = {}
-    for name, v in (("position_seed", position_seed), ("orientation_seed", orientation_seed),
-                    ("diameter_seed", diameter_seed)):
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer))
-                              or v < 0):
-            raise _bad(name, v, "an integer >= 0 or None")
-        sub[name] = None if v is None else int(v)
+    base = {} if options is None else dict(options)
+    opt = GenerationOptions(**_api_form(base | kwargs))
+    lx, lz = (float(c) for c in opt.cell)
+    n_fibres, length_density, basis_weight = opt.n_fibres, opt.length_density, opt.basis_weight
+    rho = opt.fibre_density
+    target_length = None if length_density is None else length_density * lx * lz
+    target_mass = None if basis_weight is None else basis_weight * 1e-6 * lx * lz
+    diam: Diameter = opt.diameter if isinstance(opt.diameter, (Lognormal, Normal)) \
+        else Fixed(value=opt.diameter)
+    orient = Isotropic() if isinstance(opt.orientation, str) else opt.orientation
+    mat = opt.materials
+    amp, wl, h = opt.waviness_amplitude, opt.waviness_wavelength, opt.element_length
+    lmin = 2.0 * h if opt.min_length is None else opt.min_length
+    plane_spacing, y0f, seed = opt.plane_spacing, opt.y0, opt.seed
+    sub = {"position_seed": opt.position_seed, "orientation_seed": opt.orientation_seed,
+           "diameter_seed": opt.diameter_seed}
 
     # ---- draw
     rng_pos, rng_ori, rng_dia = _streams(seed, sub["position_seed"], sub["orientation_seed"],
