@@ -184,8 +184,10 @@ def _legacy_bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, bre
     return stored
 
 
-def _legacy(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspring, bdamage,
-            n_bonds, dt, k_scale, kt_ratio, law, breakable, broke, f_con):
+def _legacy(x, v, w, R, conn, radius, active, m_el, j_el, bi, bj, bs, bt, brest, bspring,
+            bref, bpsi, bdamage, n_bonds, dt, k_scale, kt_ratio, kr_scale, law, breakable,
+            broke, f_con):
+    assert kr_scale == 0.0
     return _legacy_bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest,
                                bspring, n_bonds, dt, k_scale, kt_ratio, f_con), 0.0
 

@@ -19,7 +19,23 @@ criterion of Camanho & Dávila (2002) for mixed mode:
 Under proportional loading to full separation the dissipated work is G_c exactly
 (the area ½ K_eff λ₀ λ_f of the bilinear law); it does not depend on the penalty
 stiffnesses K_n = k, K_s = k_t (mN/µm), which set only the elastic part.
-Units: µm, µs, mN, nJ.
+
+Moment transfer (``junctions.moment_stiffness`` > 0, docs/theory.md §5.2): the bond
+also holds the relative rotation of the two fibres' material at its points. The
+rotation of fibre i at parameter s is the geodesic interpolation of its element's
+nodal triads, R_i(s) = exp(s·log(R_b R_aᵀ)) R_a; at formation the bond stores
+G₀ = R_i(s)ᵀ R_j(t), so the relative rotation vector ψ = log(R_i(s) G₀ R_j(t)ᵀ) (rad,
+spatial) is 0 for a fresh bond and for any rigid rotation of the pair. Split about
+the current bond normal n: twisting ψ_t = ψ·n, bending ψ_b = |ψ − ψ_t n|. The moment
+M = (1 − d) k_r ψ (mN·µm) acts as −M on i and +M on j, split (1 − s, s) and (1 − t, t)
+over the element nodes like the force (its energy ½ k_r |ψ|² gives these moments
+exactly: X ψ = ψ and J_l(ψ)^{-T} ψ = ψ for X = exp(W(ψ))); k_r = k_r,scale·J_i J_j/
+(J_i + J_j)/dt², J the half-element rotary inertias, the rotational analogue of the
+translational penalty. The shear force then acts at the point dividing the axis
+distance in the ratio r_i : r_j (arms r·dist/(r_i + r_j)), so the bond pair's forces
+and moments balance exactly. The four modes (n, s, b, t) enter one damage d:
+:func:`bond_damage_moments`.
+Units: µm, µs, mN, nJ (mN·µm), rad.
 """
 
 from __future__ import annotations
@@ -27,6 +43,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..rotations import matrix_to_rotvec, rotvec_to_matrix
 from ._forces import _damped_normal, _distribute, _find_key, _node_friction, _parallel_weight
 from .narrowphase import closest_of_nodes
 
@@ -36,6 +53,10 @@ LAW_S = 1
 LAW_GN = 2
 LAW_GS = 3
 LAW_ETA = 4
+LAW_MB = 5
+LAW_MT = 6
+LAW_GB = 7
+LAW_GT = 8
 
 
 @njit(cache=True, inline="always")
@@ -61,6 +82,102 @@ def bond_damage(dn, ds, kn, ks, law):
     if lam >= lamf or lamf <= lam0:
         return 1.0, b
     return lamf * (lam - lam0) / (lam * (lamf - lam0)), b
+
+
+@njit(cache=True, inline="always")
+def bond_damage_moments(dn, ds, tb, tt, kn, ks, kr, law):
+    """Damage d ∈ [0, 1] and the non-opening energy share B of a bond that also carries
+    moments: normal opening ``dn`` ≥ 0 and slip ``ds`` ≥ 0 (µm), bending and twisting
+    rotations ``tb``, ``tt`` ≥ 0 (rad), stiffnesses ``kn``, ``ks`` (mN/µm) and ``kr``
+    (mN·µm/rad), law ``[N, S, G_n, G_s, η, M_b, M_t, G_b, G_t]`` (mN, mN, nJ, nJ, 1,
+    mN·µm, mN·µm, nJ, nJ).
+
+    The rule of :func:`bond_damage` over the four modes m with generalised separations
+    q_m, stiffnesses K_m, tractions T_m = K_m q_m, strengths S_m (docs/theory.md §5.2,
+    eqs. 5.2.5–5.2.8), written without a length scale (an effective separation
+    λ = |(δ_n, δ_s, ℓθ_b, ℓθ_t)| gives the same d for any ℓ):
+
+    * load factor ρ = √(Σ (T_m/S_m)²): onset at ρ = 1 (quadratic initiation);
+    * elastic energy U = ½ Σ K_m q_m², shares β_m = ½ K_m q_m²/U, B = 1 − β_n;
+    * G_c = G_n + (G_mix − G_n) B^η, G_mix = Σ_{m≠n} β_m G_m / B (the B–K law with
+      the non-opening modes pooled as in Abaqus' three-mode form);
+    * ratio f = λ_f/λ₀ = G_c/U₀, U₀ = U/ρ² the energy at onset on this ray;
+    * d = f (ρ − 1) / (ρ (f − 1)), 1 from ρ ≥ f.
+
+    With tb = tt = 0 this is the law of :func:`bond_damage` (the same d up to rounding)."""
+    tn = kn * dn
+    ts = ks * ds
+    ub = kr * tb
+    ut = kr * tt
+    en = 0.5 * tn * dn
+    es = 0.5 * ts * ds
+    eb = 0.5 * ub * tb
+    et = 0.5 * ut * tt
+    u = en + es + eb + et
+    if u <= 0.0:
+        return 0.0, 0.0
+    bshare = (es + eb + et) / u
+    rho2 = (tn / law[LAW_N]) ** 2 + (ts / law[LAW_S]) ** 2 + (ub / law[LAW_MB]) ** 2 + \
+        (ut / law[LAW_MT]) ** 2
+    if rho2 <= 1.0:
+        return 0.0, bshare
+    rho = np.sqrt(rho2)
+    gc = law[LAW_GN]
+    if es + eb + et > 0.0:
+        gmix = (es * law[LAW_GS] + eb * law[LAW_GB] + et * law[LAW_GT]) / (es + eb + et)
+        gc += (gmix - law[LAW_GN]) * bshare ** law[LAW_ETA]
+    f = gc * rho2 / u
+    if rho >= f or f <= 1.0:
+        return 1.0, bshare
+    return f * (rho - 1.0) / (rho * (f - 1.0)), bshare
+
+
+@njit(cache=True, inline="always")
+def _interp_rotation(R, a, b, s, out, m1, th):
+    """Rotation of the material of element (a, b) at parameter s: the geodesic
+    interpolation ``out = exp(s·log(R_b R_aᵀ)) R_a`` of the nodal triads R (N, 3, 3).
+    m1 (3, 3), th (3,) scratch."""
+    for p in range(3):
+        for q in range(3):
+            m1[p, q] = R[b, p, 0] * R[a, q, 0] + R[b, p, 1] * R[a, q, 1] + \
+                R[b, p, 2] * R[a, q, 2]
+    matrix_to_rotvec(m1, th)
+    rotvec_to_matrix(s * th[0], s * th[1], s * th[2], m1)
+    for p in range(3):
+        for q in range(3):
+            out[p, q] = m1[p, 0] * R[a, 0, q] + m1[p, 1] * R[a, 1, q] + m1[p, 2] * R[a, 2, q]
+
+
+@njit(cache=True)
+def bond_reference(R, conn, bi, bj, bs, bt, out):
+    """Reference relative rotations ``out`` (K, 3, 3) = R_i(s)ᵀ R_j(t) of the bonds
+    (bi, bj, bs, bt) (K,) at their formation, from the nodal rotations R (N, 3, 3)."""
+    ri = np.empty((3, 3))
+    rj = np.empty((3, 3))
+    m1 = np.empty((3, 3))
+    th = np.empty(3)
+    for k in range(bi.shape[0]):
+        _interp_rotation(R, conn[bi[k], 0], conn[bi[k], 1], bs[k], ri, m1, th)
+        _interp_rotation(R, conn[bj[k], 0], conn[bj[k], 1], bt[k], rj, m1, th)
+        for p in range(3):
+            for q in range(3):
+                out[k, p, q] = ri[0, p] * rj[0, q] + ri[1, p] * rj[1, q] + ri[2, p] * rj[2, q]
+
+
+@njit(cache=True, inline="always")
+def _relative_rotation(R, a, b, c, d, s, t, g0, psi, ri, rj, m1, th):
+    """Relative rotation vector ``psi`` (3,) = log(R_i(s) G₀ R_j(t)ᵀ) (rad) of a bond
+    with reference g0 (3, 3) between element (a, b) at s and (c, d) at t.
+    ri, rj, m1 (3, 3), th (3,) scratch."""
+    _interp_rotation(R, a, b, s, ri, m1, th)
+    _interp_rotation(R, c, d, t, rj, m1, th)
+    for p in range(3):
+        for q in range(3):
+            m1[p, q] = ri[p, 0] * g0[0, q] + ri[p, 1] * g0[1, q] + ri[p, 2] * g0[2, q]
+    for p in range(3):
+        for q in range(3):
+            ri[p, q] = m1[p, 0] * rj[q, 0] + m1[p, 1] * rj[q, 1] + m1[p, 2] * rj[q, 2]
+    matrix_to_rotvec(ri, psi)
 
 
 @njit(cache=True, inline="always")
@@ -100,8 +217,9 @@ def _inherited(prev_keys, n_prev, fibre, i, j, n_el):
 
 
 @njit(cache=True)
-def bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspring,
-                bdamage, n_bonds, dt, k_scale, kt_ratio, law, breakable, broke, f_con):
+def bond_forces(x, v, w, R, conn, radius, active, m_el, j_el, bi, bj, bs, bt, brest,
+                bspring, bref, bpsi, bdamage, n_bonds, dt, k_scale, kt_ratio, kr_scale, law,
+                breakable, broke, f_con):
     """Forces of the bonds into ``f_con`` (N, 6): for every intact bond, the material
     points at fixed parameters (s, t) are held together by a normal spring acting in
     tension (distance above its rest value ``brest``, µm; compression is left to the
@@ -109,19 +227,35 @@ def bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspr
     updated) without slip limit, both with the penalty stiffness
     ``k = k_scale·m_i m_j/(m_i + m_j)/dt²`` (k_t = kt_ratio·k), scaled by (1 − d).
 
-    bdamage (K,) : damage d of each bond (updated; 1 = broken, skipped). law (5,) :
-    ``[N, S, G_n, G_s, η]`` (mN, mN, nJ, nJ, 1), used when ``breakable``; otherwise the
-    bonds never damage (the arithmetic is then that of unbreakable welds). broke (K,)
-    int8 out: 1 for the bonds that broke at this step. Bonds of eroded elements are
-    skipped. Returns ``(stored, dissipated)`` nJ: the energy held by the bonds and the
-    work their damage dissipated over this step."""
+    With ``kr_scale`` > 0 the bonds also carry moments (module docstring): the relative
+    rotation ψ of the material of the two elements against the reference ``bref``
+    (K, 3, 3) from the nodal rotations R (N, 3, 3), the moment (1 − d) k_r ψ with
+    ``k_r = kr_scale·J_i J_j/(J_i + J_j)/dt²`` (j_el (E,) half-element rotary inertia,
+    µg·µm²), the shear force at the point dividing the axis distance r_i : r_j, and the
+    damage of :func:`bond_damage_moments`; ``bpsi`` (K, 3) receives ψ (rad). With
+    ``kr_scale`` = 0 (pin joints) R, j_el, bref and bpsi are not used and the
+    arithmetic is that of the kernel before moment transfer.
+
+    bdamage (K,) : damage d of each bond (updated; 1 = broken, skipped). law (9,) :
+    ``[N, S, G_n, G_s, η, M_b, M_t, G_b, G_t]`` (mN, mN, nJ, nJ, 1, mN·µm, mN·µm, nJ,
+    nJ), used when ``breakable``; otherwise the bonds never damage (the arithmetic is
+    then that of unbreakable welds). broke (K,) int8 out: 1 for the bonds that broke at
+    this step. Bonds of eroded elements are skipped. Returns ``(stored, dissipated)``
+    nJ: the energy held by the bonds and the work their damage dissipated over this
+    step."""
     stored = 0.0
     dissip = 0.0
+    moments = kr_scale > 0.0
     sp = np.empty(3)
     n = np.empty(3)
     vt = np.empty(3)
     wi = np.empty(3)
     wj = np.empty(3)
+    psi = np.zeros(3)
+    mi3 = np.empty((3, 3))
+    mj3 = np.empty((3, 3))
+    m1 = np.empty((3, 3))
+    th = np.empty(3)
     for k in range(n_bonds):
         broke[k] = 0
         i = bi[k]
@@ -157,6 +291,21 @@ def bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspr
             sp[q] -= sn * n[q]
         ri = radius[i]
         rj = radius[j]
+        kr = 0.0
+        e_r = 0.0
+        if moments:
+            # shear at the point dividing the axis distance r_i : r_j: the pair's
+            # moments balance (Σ (x × f + m) = 0) whatever the opening
+            arm = dist / (ri + rj)
+            ri *= arm
+            rj *= arm
+            _relative_rotation(R, a, b, c, d, s, t, bref[k], psi, mi3, mj3, m1, th)
+            for q in range(3):
+                bpsi[k, q] = psi[q]
+            ji = j_el[i]
+            jj = j_el[j]
+            kr = kr_scale * ji * jj / ((ji + jj) * dt * dt)
+            e_r = 0.5 * kr * (psi[0] ** 2 + psi[1] ** 2 + psi[2] ** 2)
         _surface_velocity(v, w, a, b, c, d, s, t, ri, rj, n, vt, wi, wj)
         for q in range(3):
             vn += vt[q] * n[q]
@@ -165,25 +314,42 @@ def bond_forces(x, v, w, conn, radius, active, m_el, bi, bj, bs, bt, brest, bspr
             sp[q] += kt * dt * (vt[q] - vn * n[q])
             bspring[k, q] = sp[q]
         e_s = 0.5 * (sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2) / kt
+        keep = 1.0
         if breakable:
             ds = np.sqrt(sp[0] ** 2 + sp[1] ** 2 + sp[2] ** 2) / kt
-            dtrial, _ = bond_damage(max(ext, 0.0), ds, kn, kt, law)
+            if moments:
+                # twisting about the bond normal, bending the rest (eq. 5.2.4)
+                p_t = psi[0] * n[0] + psi[1] * n[1] + psi[2] * n[2]
+                p_b = np.sqrt(max(psi[0] ** 2 + psi[1] ** 2 + psi[2] ** 2 - p_t * p_t, 0.0))
+                dtrial, _ = bond_damage_moments(max(ext, 0.0), ds, p_b, abs(p_t), kn, kt,
+                                                kr, law)
+            else:
+                dtrial, _ = bond_damage(max(ext, 0.0), ds, kn, kt, law)
             d_old = bdamage[k]
             d_new = max(d_old, dtrial)
-            dissip += (d_new - d_old) * (e_n + e_s)
+            dissip += (d_new - d_old) * (e_n + e_s + e_r)
             bdamage[k] = d_new
             if d_new >= 1.0:
                 broke[k] = 1
                 continue
             keep = 1.0 - d_new
-            stored += keep * (e_n + e_s)
+            stored += keep * (e_n + e_s + e_r)
             fn *= keep
             for q in range(3):
                 sp[q] *= keep
         else:
             stored += e_n
             stored += e_s
+            stored += e_r
         _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp, 0, f_con.shape[0])
+        if moments:
+            # −M on element i, +M on j, split by the shape weights of the force
+            for q in range(3):
+                mq = keep * kr * psi[q]
+                f_con[a, 3 + q] -= (1.0 - s) * mq
+                f_con[b, 3 + q] -= s * mq
+                f_con[c, 3 + q] += (1.0 - t) * mq
+                f_con[d, 3 + q] += t * mq
     return stored, dissip
 
 

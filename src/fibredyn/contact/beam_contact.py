@@ -12,7 +12,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from ._bonds import bond_forces, pairs_within_gap, unbonded_friction
+from ._bonds import bond_forces, bond_reference, pairs_within_gap, unbonded_friction
 from ._forces import (
     MODE_BONDED,
     MODE_FRICTIONAL,
@@ -225,6 +225,8 @@ class BeamContact:
         self.fibre = np.ascontiguousarray(model.fibre, dtype=np.int64)
         self.arc0, self.arc1 = model.arc_coordinates()
         self.m_el = 0.5 * b.element_masses() * sim.mass_scale
+        #: half-element rotary inertia (µg·µm²), as in the solver's lumped inertia
+        self.j_el = self.m_el * 0.5 * self.radius ** 2 * sim.rotary_scale
         r_min = float(self.radius.min())
         skin = self.skin if self.skin is not None else AUTO_SKIN_RANGE[0] * r_min
         self._skin_range = (AUTO_SKIN_RANGE[0] * r_min, AUTO_SKIN_RANGE[1] * r_min)
@@ -243,6 +245,8 @@ class BeamContact:
         self.bonds_rest = np.zeros(0)
         self.bonds_spring = np.zeros((0, 3))
         self.bonds_damage = np.zeros(0)
+        self.bonds_ref = np.zeros((0, 3, 3))
+        self.bonds_psi = np.zeros((0, 3))
         self.fric_keys = np.zeros(0, dtype=np.int64)
         self.fric_springs = np.zeros((0, 3))
         self._bond_keys: set[int] = set()
@@ -339,16 +343,19 @@ class BeamContact:
             self._bonded_at_start = True
             if law.bond_gap > 0.0:
                 self._add_bonds_within_gap(sim, pairs, n_pairs)
-            self._add_bonds(s.x, n_act, sim.dt)
+            self._add_bonds(s.R, n_act, sim.dt)
         elif law.bonding == "contact":
-            self._add_bonds(s.x, n_act, sim.dt)
+            self._add_bonds(s.R, n_act, sim.dt)
         nb = self.bonds_i.shape[0]
         if self._broke.shape[0] != nb:
             self._broke = np.zeros(nb, dtype=np.int8)
+        if self.bonds_psi.shape[0] != nb:
+            self.bonds_psi = np.zeros((nb, 3))
         stored, work = bond_forces(
-            s.x, s.v, s.w, self.conn, self.radius, s.es["active"], self.m_el, self.bonds_i,
-            self.bonds_j, self.bonds_s, self.bonds_t, self.bonds_rest, self.bonds_spring,
-            self.bonds_damage, nb, sim.dt, k_scale, self.tangential_ratio, law.law(),
+            s.x, s.v, s.w, s.R, self.conn, self.radius, s.es["active"], self.m_el, self.j_el,
+            self.bonds_i, self.bonds_j, self.bonds_s, self.bonds_t, self.bonds_rest,
+            self.bonds_spring, self.bonds_ref, self.bonds_psi, self.bonds_damage, nb, sim.dt,
+            k_scale, self.tangential_ratio, PENALTY_BASE * law.moment_stiffness, law.law(),
             law.breakable, self._broke, s.f_con)
         self.bond_damage_work += work
         if law.breakable and self._broke.any():
@@ -390,6 +397,10 @@ class BeamContact:
                                           - tb * s.x[d])) - float(self.bonds_rest[k]), 0.0)
             ds = float(np.linalg.norm(sp)) / kt
             en, es = kn * dn * dn, kt * ds * ds
+            if law.moment_stiffness > 0.0:  # the rotational modes count as non-opening
+                ji, jj = self.j_el[i], self.j_el[j]
+                kr = PENALTY_BASE * law.moment_stiffness * ji * jj / ((ji + jj) * sim.dt ** 2)
+                es += kr * float(self.bonds_psi[k] @ self.bonds_psi[k])
             self.bond_breaks.append({
                 "time": s.t, "step": s.step, "fibre": int(self.fibre[i]), "element": i,
                 "fibre_2": int(self.fibre[j]), "element_2": j,
@@ -434,7 +445,7 @@ class BeamContact:
     _STATE = ("keys", "springs", "bonds_i", "bonds_j", "bonds_s", "bonds_t", "bonds_rest",
               "bonds_spring")
     #: bond state added with breakable bonds (absent from older checkpoints)
-    _BOND_STATE = ("bonds_damage", "fric_keys", "fric_springs")
+    _BOND_STATE = ("bonds_damage", "fric_keys", "fric_springs", "bonds_ref")
 
     def get_state(self) -> tuple[dict, dict]:
         """(arrays, scalars) that restore this provider exactly (history springs, bonds
@@ -464,6 +475,12 @@ class BeamContact:
         self.fric_keys = np.array(arr.get("fric_keys", np.zeros(0)), dtype=np.int64)
         self.fric_springs = np.array(arr.get("fric_springs", np.zeros((0, 3))),
                                      dtype=np.float64).reshape(-1, 3)
+        # reference rotations of the moments (absent before moment transfer: those
+        # checkpoints were pin joints, the reference is then unused)
+        nb = self.bonds_i.shape[0]
+        self.bonds_ref = np.array(arr.get("bonds_ref", np.tile(np.eye(3), (nb, 1, 1))),
+                                  dtype=np.float64).reshape(nb, 3, 3)
+        self.bonds_psi = np.zeros((nb, 3))
         self._bond_keys = {int(i) * self.conn.shape[0] + int(j)
                            for i, j in zip(self.bonds_i, self.bonds_j, strict=True)}
         self._bond_keys.update(int(k) for k in sc.get("bond_keys", ()))
@@ -482,8 +499,9 @@ class BeamContact:
         self._last_build_step = int(sc.get("last_build_step", -1))
         self._buffers(max(nl.n_pairs, 1))
 
-    def _add_bonds(self, x, n_act: int, dt: float) -> None:
-        """Bond the contacts of this step that were never bonded (nor excluded)."""
+    def _add_bonds(self, R, n_act: int, dt: float) -> None:
+        """Bond the contacts of this step that were never bonded (nor excluded); R
+        (N, 3, 3) the nodal rotations (the reference of the bonds' moments)."""
         info = self.info[:n_act]
         E = self.conn.shape[0]
         once = self.bond_law.breakable
@@ -500,7 +518,7 @@ class BeamContact:
                 if once and any(k2 in self._bond_keys for k2 in self._neighbour_keys(i, j)):
                     continue
                 new.append((i, j, row[2], row[3], self.radius[i] + self.radius[j] + row[4]))
-        self._append_bonds(new, dt)
+        self._append_bonds(new, R, dt)
 
     def _add_bonds_within_gap(self, sim, pairs, n_pairs: int) -> None:
         """Bond every crossing whose surfaces are within ``bond_gap`` (µm) at the first
@@ -526,7 +544,7 @@ class BeamContact:
             if best and key not in self._bond_keys:
                 self._bond_keys.add(key)
                 new.append((i, j, r[1], r[2], r[3]))
-        self._append_bonds(new, sim.dt)
+        self._append_bonds(new, s.R, sim.dt)
 
     def _neighbour_keys(self, i: int, j: int) -> list[int]:
         """Keys of the element pairs next to (i, j) (±1 along either fibre)."""
@@ -540,7 +558,7 @@ class BeamContact:
                     out.append(min(ii, jj) * E + max(ii, jj))
         return out
 
-    def _append_bonds(self, new: list, dt: float) -> None:
+    def _append_bonds(self, new: list, R, dt: float) -> None:
         if not new:
             return
         arr = np.array(new)
@@ -548,7 +566,13 @@ class BeamContact:
         bj = arr[:, 1].astype(np.int64)
         mi, mj = self.m_el[bi], self.m_el[bj]
         kn = PENALTY_BASE * self.penalty_scale * mi * mj / ((mi + mj) * dt * dt)
-        self.bond_law.check_stiffness(kn, self.tangential_ratio * kn)
+        ji, jj = self.j_el[bi], self.j_el[bj]
+        kr = PENALTY_BASE * self.bond_law.moment_stiffness * ji * jj / ((ji + jj) * dt * dt)
+        self.bond_law.check_stiffness(kn, self.tangential_ratio * kn, kr)
+        ref = np.zeros((len(new), 3, 3))
+        bond_reference(R, self.conn, bi, bj, np.ascontiguousarray(arr[:, 2]),
+                       np.ascontiguousarray(arr[:, 3]), ref)
+        self.bonds_ref = np.concatenate([self.bonds_ref, ref])
         self.bonds_i = np.concatenate([self.bonds_i, bi])
         self.bonds_j = np.concatenate([self.bonds_j, bj])
         self.bonds_s = np.concatenate([self.bonds_s, arr[:, 2]])
