@@ -12,12 +12,13 @@ from fibredyn import verify_contact as vc
 from fibredyn.bc import Fixed, NodalMotion
 from fibredyn.config import CaseConfig, ConfigError, apply_overrides, default_config_text
 from fibredyn.contact import beam_contact as bc_mod
-from fibredyn.contact._bonds import bond_damage
+from fibredyn.contact._bonds import bond_damage, bond_damage_moments, bond_forces, bond_reference
 from fibredyn.contact._forces import _distribute
 from fibredyn.contact.beam_contact import BeamContact
 from fibredyn.contact.bonds import BondLaw
 from fibredyn.materials import ElastoPlastic
 from fibredyn.model import Model
+from fibredyn.rotations import rotvec_to_matrix
 from fibredyn.solver import CentralDifference, Simulation
 
 
@@ -305,3 +306,210 @@ def test_run_folder_reports_junction_breaks(tmp_path):
     assert curve["bond_damage_work_nJ"].iloc[-1] == pytest.approx(summary["bond_damage_work_nJ"])
     assert junctions["fibre_2"].notna().all() and np.isfinite(junctions["x_um"]).all()
     assert list(br["time_us"]) == sorted(br["time_us"])
+
+
+# ---------------------------------------------------------------------------- moments
+MOMENT_LAW9 = np.array([0.01, 0.02, 2e-4, 6e-4, 2.0, 0.003, 0.002, 1.5e-4, 1e-4])
+
+
+def _integrate4(law, k, e, lam_max, n=40000):
+    """Proportional separations q = λ e (δ_n, δ_s µm; θ_b, θ_t rad) to full damage with
+    stiffnesses k (4,): dissipated work Σ Δd U (nJ), the tractions at the largest load
+    factor, the final damage and the energy share B."""
+    d_old, work, peak, best, b = 0.0, 0.0, np.zeros(4), 0.0, 0.0
+    strengths = law[[0, 1, 5, 6]]
+    for lam in np.linspace(0.0, lam_max, n + 1)[1:]:
+        q = lam * e
+        d, b = bond_damage_moments(q[0], q[1], q[2], q[3], k[0], k[1], k[2], law)
+        d = max(d_old, d)
+        work += (d - d_old) * 0.5 * float(np.sum(k[[0, 1, 2, 2]] * q * q))
+        d_old = d
+        tr = (1 - d) * k[[0, 1, 2, 2]] * q
+        r = float(np.sqrt(np.sum((tr / strengths) ** 2)))
+        if r > best:
+            best, peak = r, tr
+        if d >= 1.0:
+            break
+    return work, peak, d_old, b
+
+
+@pytest.mark.parametrize("e", [(0, 0, 1, 0), (0, 0, 0, 1), (1, 0, 1, 0), (0.3, 1, 0, 0.5),
+                               (1, 1, 1, 1)])
+def test_moment_law_pure_modes_and_mixed_rule(e):
+    """Pure bending / twisting dissipate G_b / G_t at peak M_b / M_t; mixed paths start
+    on the quadratic criterion and dissipate G_n + (G_mix − G_n) B^η, G_mix the
+    energy-weighted mean of G_s, G_b, G_t (docs/theory.md §5.2)."""
+    law = MOMENT_LAW9
+    k = np.array([1.5, 0.9, 0.15])
+    e = np.asarray(e, dtype=float)
+    e = e / np.linalg.norm(e)
+    work, peak, d, b = _integrate4(law, k, e, lam_max=0.5)
+    assert d == 1.0
+    u = 0.5 * k[[0, 1, 2, 2]] * e * e
+    beta = u / u.sum()
+    gmix = float(beta[1:] @ law[[3, 7, 8]]) / beta[1:].sum() if beta[1:].sum() else 0.0
+    gc = law[2] + (gmix - law[2]) * (1 - beta[0]) ** law[4]
+    assert b == pytest.approx(1 - beta[0], rel=1e-12)
+    assert work == pytest.approx(gc, rel=2e-3)
+    assert float(np.sum((peak / law[[0, 1, 5, 6]]) ** 2)) == pytest.approx(1.0, rel=2e-3)
+    if e[0] == e[1] == e[3] == 0:
+        assert work == pytest.approx(law[7], rel=2e-3) and peak[2] == pytest.approx(law[5], rel=2e-3)
+
+
+@pytest.mark.parametrize(("dn", "ds"), [(0.004, 0.0), (0.008, 0.01), (0.02, 0.015), (0.0, 0.05)])
+def test_moment_law_without_rotation_is_the_force_law(dn, ds):
+    d4, b4 = bond_damage_moments(dn, ds, 0.0, 0.0, 1.5, 0.9, 0.15, MOMENT_LAW9)
+    d2, b2 = bond_damage(dn, ds, 1.5, 0.9, MOMENT_LAW9)
+    assert d4 == pytest.approx(d2, abs=1e-12) and b4 == pytest.approx(b2, abs=1e-12)
+
+
+def _rotation(rv):
+    out = np.empty((3, 3))
+    rotvec_to_matrix(rv[0], rv[1], rv[2], out)
+    return out
+
+
+def _one_bond(rng, law_kr=0.5):
+    """Kernel inputs of one bond between elements (0: nodes 0-1) and (1: nodes 2-3)."""
+    x = np.array([[-0.5, 0.0, 0.0], [0.5, 0.0, 0.0], [0.2, 0.6, -0.5], [0.2, 0.6, 0.5]])
+    R = np.stack([_rotation(rng.normal(0, 0.3, 3)) for _ in range(4)])
+    conn = np.array([[0, 1], [2, 3]])
+    bi, bj = np.array([0]), np.array([1])
+    bs, bt = np.array([0.7]), np.array([0.5])
+    ref = np.zeros((1, 3, 3))
+    bond_reference(R, conn, bi, bj, bs, bt, ref)
+    return x, R, conn, bi, bj, bs, bt, ref
+
+
+def _call(x, v, w, R, conn, bi, bj, bs, bt, ref, spring, kr_scale, law=None):
+    f = np.zeros((4, 6))
+    psi = np.zeros((1, 3))
+    law = MOMENT_LAW9 if law is None else law
+    st, _ = bond_forces(x, v, w, R, conn, np.array([0.3, 0.3]), np.array([True, True]),
+                        np.array([1e-7, 1.3e-7]), np.array([4e-9, 5e-9]), bi, bj, bs, bt,
+                        np.array([0.6]), spring, ref, psi, np.zeros(1), 1, 2e-4, 0.5, 1.0,
+                        kr_scale, law, False, np.zeros(1, np.int8), f)
+    return f, psi, st
+
+
+def test_fresh_bond_is_moment_free_and_rigid_rotations_give_none():
+    rng = np.random.default_rng(3)
+    x, R, conn, bi, bj, bs, bt, ref = _one_bond(rng)
+    z = np.zeros((4, 3))
+    f, psi, st = _call(x, z, z, R, conn, bi, bj, bs, bt, ref, np.zeros((1, 3)), 0.5)
+    assert np.abs(psi).max() < 1e-14 and np.abs(f).max() < 1e-12 and st < 1e-20
+    Q = _rotation([0.4, -1.1, 0.7])  # the whole pair turned rigidly
+    f, psi, _ = _call(x @ Q.T, z, z, np.einsum("ij,njk->nik", Q, R), conn, bi, bj, bs, bt,
+                      ref, np.zeros((1, 3)), 0.5)
+    assert np.abs(psi).max() < 1e-12
+
+
+def test_bond_pair_forces_and_moments_balance():
+    """An opened, sheared, bent and twisted bond: Σ f = 0 and Σ (x × f + m) = 0 over
+    the four nodes to round-off (the shear acts at the point dividing the axis
+    distance r_i : r_j; the moments are equal and opposite)."""
+    rng = np.random.default_rng(5)
+    x, R, conn, bi, bj, bs, bt, ref = _one_bond(rng)
+    x = x + rng.normal(0, 0.05, x.shape)
+    x[2:, 1] += 0.02  # opened by 20 nm
+    R = np.einsum("nij,njk->nik", np.stack([_rotation(rng.normal(0, 0.05, 3))
+                                            for _ in range(4)]), R)
+    v, w = rng.normal(0, 1.0, (4, 3)), rng.normal(0, 1.0, (4, 3))
+    f, psi, _ = _call(x, v, w, R, conn, bi, bj, bs, bt, ref, np.array([[1e-3, 2e-3, -1e-3]]),
+                      0.5)
+    assert np.linalg.norm(psi) > 0.01
+    scale = np.abs(f).max()
+    assert np.abs(f[:, :3].sum(axis=0)).max() < 1e-13 * scale
+    mom = np.cross(x, f[:, :3]).sum(axis=0) + f[:, 3:].sum(axis=0)
+    assert np.abs(mom).max() < 1e-13 * scale
+    # without shear: the moment k_r ψ on the second element, −k_r ψ on the first,
+    # split by the shape weights
+    z = np.zeros((4, 3))
+    f, psi, st = _call(x, z, z, R, conn, bi, bj, bs, bt, ref, np.zeros((1, 3)), 0.5)
+    kr = 0.5 * 4e-9 * 5e-9 / (9e-9 * 2e-4**2)
+    m = kr * psi[0]
+    assert np.allclose(f[2, 3:], (1 - bt[0]) * m, rtol=1e-12, atol=0)
+    assert np.allclose(f[3, 3:], bt[0] * m, rtol=1e-12, atol=0)
+    assert np.allclose(f[0, 3:], -(1 - bs[0]) * m, rtol=1e-12, atol=0)
+    assert np.allclose(f[1, 3:], -bs[0] * m, rtol=1e-12, atol=0)
+    assert st >= 0.5 * kr * float(psi[0] @ psi[0])
+
+
+@pytest.mark.parametrize("name", ["contact_bond_bending_peak", "contact_bond_bending_energy",
+                                  "contact_bond_twisting_peak", "contact_bond_twisting_energy"])
+def test_bond_moment_quick(name):
+    r = vc.run_case(name, quick=True)
+    assert r.passed, r
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["contact_bond_bending_peak", "contact_bond_bending_energy",
+                                  "contact_bond_twisting_peak", "contact_bond_twisting_energy",
+                                  "contact_bond_mixed_onset", "contact_bond_mixed_energy"])
+def test_bond_moment_independent_of_dt_and_mesh(name):
+    r = vc.run_case(name, quick=False)
+    assert r.passed, r
+    if "mixed" not in name:
+        assert len(r.details["runs"]) == 4
+
+
+def test_moment_bond_checkpoint_resumes_bit_for_bit():
+    ref, _, t_end = vc.bond_rotate_simulation("twisting")
+    ref.run(t_end=t_end)
+    sim, contact, _ = vc.bond_rotate_simulation("twisting")
+    sim.run(t_end=0.4 * t_end)
+    assert 0.0 < contact.bonds_damage[0] < 1.0 or np.abs(contact.bond_moments(sim.dt)).max() > 0
+    arr, meta = sim.get_checkpoint()
+    sim2, contact2, _ = vc.bond_rotate_simulation("twisting")
+    sim2.restore_checkpoint(arr, meta)
+    sim2.run(t_end=t_end)
+    assert np.array_equal(sim2.state.x, ref.state.x)
+    assert np.array_equal(sim2.state.R, ref.state.R)
+    assert sim2.state.energy["bond_damage_work"] == ref.state.energy["bond_damage_work"]
+    assert len(contact2.bond_breaks) == 1
+
+
+def test_unbreakable_moment_bonds_transfer_moments_and_balance_energy():
+    """Moments on, infinitely strong: the network of the weld test runs stably, the
+    bonds carry moments, and the result differs from the pin joints."""
+    runs = []
+    for ms in (0.0, 1.0):
+        sim, contact = _network_sim()
+        contact.bond_law = BondLaw(moment_stiffness=ms)
+        sim.run(n_steps=1500)
+        runs.append((sim.state.x.copy(), contact.bond_moments(sim.dt),
+                     float(sim.histories()["energy_error"][-1])))
+    (x0, m0, _), (x1, m1, err1) = runs
+    assert np.abs(m0).max() == 0.0 and np.abs(m1).max() > 0.0
+    assert not np.array_equal(x0, x1)
+    assert err1 < 0.02
+
+
+def test_moment_fields_validated_and_in_template():
+    text = default_config_text()
+    assert "moment_stiffness = 0.0" in text and "bending_strength = inf" in text
+    cfg = CaseConfig()
+    c2 = apply_overrides(cfg, {"contact.mode": "bonded", "junctions.moment_stiffness": 1.0,
+                               "junctions.normal_strength": 0.01,
+                               "junctions.shear_strength": 0.01,
+                               "junctions.normal_energy": 1e-3, "junctions.shear_energy": 1e-3,
+                               "junctions.bending_strength": 0.003,
+                               "junctions.twisting_strength": 0.002,
+                               "junctions.bending_energy": 1e-4,
+                               "junctions.twisting_energy": 1e-4})
+    assert c2.to_tensile_options().bonds.moments_breakable
+    for bad, field in [({"junctions.moment_stiffness": 1.5}, "junctions.moment_stiffness"),
+                       ({"junctions.bending_strength": 0.003}, "junctions.bending_strength"),
+                       ({"junctions.moment_stiffness": 1.0, "junctions.normal_strength": 0.01,
+                         "junctions.shear_strength": 0.01, "junctions.normal_energy": 1e-3,
+                         "junctions.shear_energy": 1e-3}, "junctions.bending_strength"),
+                       ({"junctions.moment_stiffness": 1.0, "junctions.normal_strength": 0.01,
+                         "junctions.shear_strength": 0.01, "junctions.normal_energy": 1e-3,
+                         "junctions.shear_energy": 1e-3, "junctions.bending_strength": 0.003,
+                         "junctions.twisting_strength": 0.002,
+                         "junctions.twisting_energy": 1e-4}, "junctions.bending_energy")]:
+        with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+            apply_overrides(cfg, bad)
+    law = BondLaw(**{k: v for k, v in vc.MOMENT_LAW.items()})
+    with pytest.raises(ValueError, match=r"junctions\.bending_energy = 0\.00015: must exceed"):
+        law.check_stiffness(np.array([10.0]), np.array([10.0]), np.array([0.01]))

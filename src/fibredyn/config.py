@@ -564,7 +564,8 @@ class JunctionsConfig(_Section):
     """Bonds of ``contact.mode = "bonded"`` (:class:`~fibredyn.contact.bonds.BondLaw`):
     a bilinear (linear-softening) cohesive law per mode with the quadratic initiation
     and Benzeggagh–Kenane propagation criteria (Camanho & Dávila 2002; docs/theory.md
-    §5.2). Broken bonds fall back to frictional contact. Used by the test only."""
+    §5.2), optionally with bending and twisting moments (``moment_stiffness`` > 0).
+    Broken bonds fall back to frictional contact. Used by the test only."""
 
     normal_strength: Strength = Field(
         default=_BOND["normal_strength"],
@@ -583,7 +584,9 @@ class JunctionsConfig(_Section):
         json_schema_extra={"example": 3e-4})
     bk_exponent: PosFloat = Field(
         default=_BOND["bk_exponent"],
-        description="Benzeggagh-Kenane exponent: G_c = G_n + (G_s - G_n) B^eta")
+        description="Benzeggagh-Kenane exponent: G_c = G_n + (G_s - G_n) B^eta (with "
+                    "moments G_s is the energy-weighted mean of the shear, bending and "
+                    "twisting energies)")
     bonding: Literal[BONDING_RULES] = Field(  # type: ignore[valid-type]
         default=_BOND["bonding"],
         description="\"contact\" (weld every crossing at its first contact during the test) "
@@ -592,6 +595,30 @@ class JunctionsConfig(_Section):
         default=_BOND["bond_gap"],
         description="crossings whose surfaces are this close at the test's start are "
                     "bonded, µm (0 = touching ones)")
+    moment_stiffness: Annotated[float, Field(ge=0, le=1)] = Field(
+        default=_BOND["moment_stiffness"],
+        description="moment transfer: 0 = pin joints (bonds carry forces only, the "
+                    "default); up to 1 = bonds also resist the fibres' relative rotation "
+                    "with k_r = 0.5 x this x J_eff/dt^2, the rotational analogue of the "
+                    "contact penalty (J_eff from the two elements' rotary inertias)",
+        json_schema_extra={"example": 1.0})
+    bending_strength: Strength = Field(
+        default=_BOND["bending_strength"],
+        description="peak bending moment of a bond, mN·µm (about an axis normal to the "
+                    "bond; needs moment_stiffness > 0; finite when the force strengths "
+                    "are)")
+    twisting_strength: Strength = Field(
+        default=_BOND["twisting_strength"],
+        description="peak twisting moment of a bond (about the line joining its two "
+                    "points), mN·µm (as bending_strength)")
+    bending_energy: PosFloat | None = Field(
+        default=_BOND["bending_energy"],
+        description="fracture energy in pure bending, nJ (needed with finite moment "
+                    "strengths)", json_schema_extra={"example": 1.5e-4})
+    twisting_energy: PosFloat | None = Field(
+        default=_BOND["twisting_energy"],
+        description="fracture energy in pure twisting, nJ (needed with finite moment "
+                    "strengths)", json_schema_extra={"example": 1e-4})
 
     @model_validator(mode="after")
     def _check(self) -> JunctionsConfig:

@@ -875,6 +875,181 @@ def case_bond_shear_energy(quick: bool = False) -> CaseResult:
     return _bond_case("contact_bond_shear_energy", "x", "energy", quick)
 
 
+# ---------------------------------------------------------------------------- bond moments
+#: bond law of the moment cases: BOND_LAW with moment transfer (the rotational penalty
+#: at its full value) and moment strengths of the order of LOAD × the fibre radius,
+#: mN·µm; fracture energies G_b, G_t (nJ): critical rotations 2G/M = 0.1 rad
+MOMENT_LAW = {**BOND_LAW, "moment_stiffness": 1.0, "bending_strength": 0.003,
+              "twisting_strength": 0.002, "bending_energy": 1.5e-4, "twisting_energy": 1e-4}
+#: rotation speed of the moment cases, rad/µs
+BOND_SPIN = 0.1
+#: rotation axis of the rigid fibre B (along z, crossing A along x; the bond normal
+#: is y): bending about z (B rolls on A about its own axis), twisting about y
+MOMENT_AXES = {"bending": "rz", "twisting": "ry"}
+
+
+def bond_rotate_simulation(mode: str, safety: float = 0.8, element: float = 1.0,
+                           law: dict | None = None, opening: float = 0.0,
+                           fix_a: bool | None = None) -> tuple[Simulation, BeamContact, float]:
+    """(simulation, contact, end time µs) of a bonded crossing failed by a relative
+    rotation: fibre A (along x) clamped at its end nodes, or held at every node with
+    ``fix_a`` (default: in bending, where a turn of A's section about z would move its
+    surface point sideways, 0.3 µm above its axis, and shear the bond; in twisting A's
+    section turns about the bond normal, which moves no surface point, so A's interior
+    is free),
+    fibre B (along z, 2.2 µm, 1 pm overlap as in :func:`bond_pull_simulation`) a rigid
+    body turned about the bond's contact point (the point of the axis distance at r_A
+    from A's axis) at BOND_SPIN (ramped over 0.05 µs) about z (``mode`` "bending") or
+    y ("twisting"), moved apart normally (y) at ``opening`` µm/µs at the same time,
+    until 1.3 times the critical rotation; the bond law ``law`` (default
+    :data:`MOMENT_LAW`); everything else the pipeline's defaults."""
+    from .contact.bonds import BondLaw
+
+    gap = -1e-6
+    model = crossed_pair(gap=gap, length_b=2.2, element=element)
+    a = _fibre_nodes(model, 0)
+    b = _fibre_nodes(model, 1)
+    bl = BondLaw(**(law or MOMENT_LAW))
+    G = float(bl.bending_energy if mode == "bending" else bl.twisting_energy)  # type: ignore[arg-type]
+    M = bl.bending_strength if mode == "bending" else bl.twisting_strength
+    t_r = 0.05
+    w = BOND_SPIN
+
+    def ramp(c: float) -> Callable[[float], float]:
+        return lambda t: c * min(t / t_r, 1.0)
+
+    dof = MOMENT_AXES[mode]
+    pres: dict = {d: 0.0 for d in ("x", "y", "z", "rx", "ry", "rz")}
+    pres[dof] = ramp(w)
+    if opening:
+        pres["y"] = ramp(opening)
+    contact = BeamContact(mode="bonded", bonds=bl)
+    if fix_a is None:
+        fix_a = mode == "bending"
+    hold = Fixed(a if fix_a else np.array([a[0], a[-1]]), name="A")
+    sim = Simulation(model, CentralDifference(safety=safety), contact=[contact],
+                     constraints=[hold, RigidBody(b, pres, name="B",
+                                                  centre=(0.2, 0.5 * (D + gap), 0.0))],
+                     failure=False, history_every=1)
+    return sim, contact, 1.3 * 2.0 * G / M / w + t_r
+
+
+def _bond_rotate(mode: str, safety: float, element: float) -> dict:
+    """:func:`bond_rotate_simulation` run to its end: peak reaction moment (mN·µm) on B
+    about the rotation axis, the bond's dissipated work (nJ), and the references."""
+    sim, contact, t_end = bond_rotate_simulation(mode, safety, element)
+    law = contact.bond_law
+    sim.run(t_end=t_end)
+    h = sim.histories()
+    m = np.abs(h[f"B.m{MOMENT_AXES[mode][1]}"])
+    return {"peak_mNum": float(m.max()), "work_nJ": float(h["bond_damage_work"][-1]),
+            "strength_mNum": law.bending_strength if mode == "bending" else
+            law.twisting_strength,
+            "energy_nJ": law.bending_energy if mode == "bending" else law.twisting_energy,
+            "n_bonds": int(contact.bonds_i.size), "n_broken": len(contact.bond_breaks),
+            "mode_mixity": contact.bond_breaks[0]["mode_mixity"] if contact.bond_breaks
+            else float("nan"),
+            "kr_mNum_per_rad": float(contact.bond_stiffnesses(sim.dt)["kr"][0]),
+            "dt_us": sim.dt, "n_steps": sim.state.step,
+            "energy_error": float(h["energy_error"][-1])}
+
+
+def _moment_case(name: str, mode: str, what: str, quick: bool) -> CaseResult:
+    combos = [(BOND_SAFETY[0], BOND_ELEMENTS[0])] if quick else \
+        [(sf, el) for sf in BOND_SAFETY for el in BOND_ELEMENTS]
+    runs = []
+    for sf, el in combos:
+        r = _cached(("bond_moment", mode, sf, el),
+                    lambda sf=sf, el=el: _bond_rotate(mode, sf, el))
+        runs.append({"safety": sf, "element_um": el, **r})
+    ref_key, got_key, tol = ("strength_mNum", "peak_mNum", 0.02) if what == "peak" else \
+        ("energy_nJ", "work_nJ", 0.05)
+    errs = [abs(r[got_key] - r[ref_key]) / r[ref_key] for r in runs]
+    worst = int(np.argmax(errs))
+    ok = all(r["n_bonds"] == 1 and r["n_broken"] == 1 and r["mode_mixity"] > 0.99
+             for r in runs)
+    rows = "; ".join(f"safety {r['safety']:g}, element {r['element_um']:g} µm: "
+                     f"{r[got_key]:.5g}" for r in runs)
+    label = "peak moment (mN·µm)" if what == "peak" else "bond_damage_work (nJ)"
+    return _result(name, runs[worst][ref_key], runs[worst][got_key], tol,
+                   f"{label} vs {ref_key}: {rows}", rel_error=max(errs), passed=ok,
+                   runs=runs)
+
+
+def case_bond_bending_peak(quick: bool = False) -> CaseResult:
+    """A bonded crossing failed in pure bending (B turned about its own axis through
+    the contact point): peak moment vs bending strength, for two time-step safety
+    factors and two element lengths."""
+    return _moment_case("contact_bond_bending_peak", "bending", "peak", quick)
+
+
+def case_bond_bending_energy(quick: bool = False) -> CaseResult:
+    """Same runs: the work dissipated by the bond equals the bending fracture energy."""
+    return _moment_case("contact_bond_bending_energy", "bending", "energy", quick)
+
+
+def case_bond_twisting_peak(quick: bool = False) -> CaseResult:
+    """A bonded crossing failed in pure twisting (B turned about the bond normal):
+    peak moment vs twisting strength."""
+    return _moment_case("contact_bond_twisting_peak", "twisting", "peak", quick)
+
+
+def case_bond_twisting_energy(quick: bool = False) -> CaseResult:
+    """Same runs: the work dissipated by the bond equals the twisting fracture energy."""
+    return _moment_case("contact_bond_twisting_energy", "twisting", "energy", quick)
+
+
+#: the mixed case: opening with bending, A held at every node, so the bond's
+#: separations follow the prescribed motion; G_n differs from G_b by a factor 2.5
+MIXED_LAW = {**MOMENT_LAW, "normal_energy": 6e-5}
+#: opening speed of the mixed case, µm/µs: with BOND_SPIN about z, the force and
+#: moment reach similar fractions of their strengths
+MIXED_OPENING = 0.02
+
+
+def _bond_mixed() -> dict:
+    """Opening + bending to failure: the largest quadratic onset measure
+    √((F/N)² + (M/M_b)²) of B's reactions, the dissipated work, the B–K reference
+    G_n + (G_b − G_n) B^η from the energy share B at the onset."""
+    sim, contact, t_end = bond_rotate_simulation("bending", law=MIXED_LAW,
+                                                 opening=MIXED_OPENING, fix_a=True)
+    law = contact.bond_law
+    sim.run(t_end=t_end)
+    h = sim.histories()
+    f, m = np.abs(h["B.fy"]), np.abs(h["B.mz"])
+    r = np.hypot(f / law.normal_strength, m / law.bending_strength)
+    p = int(np.argmax(r))
+    rho = float(r[p])
+    k = contact.bond_stiffnesses(sim.dt)
+    en = f[p] ** 2 / (2.0 * float(k["kn"][0]))
+    eb = m[p] ** 2 / (2.0 * float(k["kr"][0]))
+    b_at = float(eb / (en + eb))
+    work_at = float(h["bond_damage_work"][p])
+    gc = law.normal_energy + (law.bending_energy - law.normal_energy) * b_at ** law.bk_exponent  # type: ignore[operator]
+    return {"onset_measure": rho, "mode_share_B": b_at, "work_at_peak_nJ": work_at,
+            "work_nJ": float(h["bond_damage_work"][-1]), "gc_bk_nJ": gc,
+            "n_broken": len(contact.bond_breaks), "n_bonds": int(contact.bonds_i.size)}
+
+
+def case_bond_mixed_onset(quick: bool = False) -> CaseResult:
+    """Opening + bending: the peak of √((F/N)² + (M/M_b)²) over the run is 1 (the
+    quadratic initiation criterion of docs/theory.md §5.2)."""
+    r = _cached(("bond_mixed",), _bond_mixed)
+    return _result("contact_bond_mixed_onset", 1.0, r["onset_measure"], 0.02,
+                   f"onset at energy share B = {r['mode_share_B']:.3f} (bending)",
+                   passed=r["n_broken"] == 1 and 0.2 < r["mode_share_B"] < 0.8, **r)
+
+
+def case_bond_mixed_energy(quick: bool = False) -> CaseResult:
+    """Same run: the dissipated work equals the Benzeggagh–Kenane G_c of the onset's
+    energy share B (G_n + (G_b − G_n) B^η)."""
+    r = _cached(("bond_mixed",), _bond_mixed)
+    return _result("contact_bond_mixed_energy", r["gc_bk_nJ"], r["work_nJ"], 0.05,
+                   f"G_n = {MIXED_LAW['normal_energy']:g}, G_b = "
+                   f"{MIXED_LAW['bending_energy']:g} nJ, B = {r['mode_share_B']:.3f}",
+                   passed=r["n_broken"] == 1 and 0.2 < r["mode_share_B"] < 0.8, **r)
+
+
 # ---------------------------------------------------------------------------- capstan
 #: friction of the capstan cases (issue 12): μ = FD = 0.3 in steady sliding (DC·v = 100)
 CAPSTAN_FRICTION = (0.4, 0.3, 1e3)
@@ -1210,6 +1385,12 @@ CASES: list[tuple[str, Callable[..., CaseResult]]] = [
     ("contact_bond_normal_energy", case_bond_normal_energy),
     ("contact_bond_shear_peak", case_bond_shear_peak),
     ("contact_bond_shear_energy", case_bond_shear_energy),
+    ("contact_bond_bending_peak", case_bond_bending_peak),
+    ("contact_bond_bending_energy", case_bond_bending_energy),
+    ("contact_bond_twisting_peak", case_bond_twisting_peak),
+    ("contact_bond_twisting_energy", case_bond_twisting_energy),
+    ("contact_bond_mixed_onset", case_bond_mixed_onset),
+    ("contact_bond_mixed_energy", case_bond_mixed_energy),
     ("contact_capstan_fibre_90", case_capstan_fibre_half_pi),
     ("contact_capstan_fibre_180", case_capstan_fibre_pi),
     ("contact_capstan_sphere_180", case_capstan_sphere),

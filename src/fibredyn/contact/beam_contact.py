@@ -428,6 +428,28 @@ class BeamContact:
                 "n_bonds_broken": int(np.count_nonzero(self.bonds_damage >= 1.0)),
                 "bond_damage_work_nJ": float(self.bond_damage_work)}
 
+    def bond_stiffnesses(self, dt: float) -> dict[str, np.ndarray]:
+        """Stiffnesses of the bonds at the time step ``dt`` (µs): normal ``kn`` and
+        tangential ``kt`` (mN/µm), rotational ``kr`` (mN·µm/rad; 0 for pin joints),
+        each (K,)."""
+        if not self._ready:
+            z = np.zeros(0)
+            return {"kn": z, "kt": z, "kr": z}
+        mi, mj = self.m_el[self.bonds_i], self.m_el[self.bonds_j]
+        kn = PENALTY_BASE * self.penalty_scale * mi * mj / ((mi + mj) * dt * dt)
+        ji, jj = self.j_el[self.bonds_i], self.j_el[self.bonds_j]
+        kr = PENALTY_BASE * self.bond_law.moment_stiffness * ji * jj / ((ji + jj) * dt * dt)
+        return {"kn": kn, "kt": self.tangential_ratio * kn, "kr": kr}
+
+    def bond_moments(self, dt: float) -> np.ndarray:
+        """(K, 3) moment each bond exerts on its second element (mN·µm, spatial; the
+        first gets the opposite) at the last step: (1 − d) k_r ψ, 0 for broken bonds
+        and pin joints."""
+        if not self._ready or self.bonds_psi.shape[0] != self.bonds_i.shape[0]:
+            return np.zeros((self.bonds_i.shape[0] if self._ready else 0, 3))
+        keep = np.where(self.bonds_damage < 1.0, 1.0 - self.bonds_damage, 0.0)
+        return (keep * self.bond_stiffnesses(dt)["kr"])[:, None] * self.bonds_psi
+
     def _adapt_skin(self, interval: int, n_active_el: int, n_pairs: int) -> None:
         """Next build's skin from the last rebuild interval (steps): grow it while the
         rebuilds cost more per step than the candidate pairs, shrink it when they cost
