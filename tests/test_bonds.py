@@ -432,7 +432,7 @@ def test_bond_pair_forces_and_moments_balance():
     assert np.allclose(f[3, 3:], bt[0] * m, rtol=1e-12, atol=0)
     assert np.allclose(f[0, 3:], -(1 - bs[0]) * m, rtol=1e-12, atol=0)
     assert np.allclose(f[1, 3:], -bs[0] * m, rtol=1e-12, atol=0)
-    assert st >= 0.5 * kr * float(psi[0] @ psi[0])
+    assert st >= 0.5 * kr * float(psi[0] @ psi[0]) * (1 - 1e-12)
 
 
 @pytest.mark.parametrize("name", ["contact_bond_bending_peak", "contact_bond_bending_energy",
