@@ -176,3 +176,32 @@ def test_missing_experiment_file_is_named(tmp_path):
     study.write_text('[study]\nname = "x"\nexperiment = ["nope.csv"]\n')
     with pytest.raises(ConfigError, match="study.experiment = 'nope.csv'"):
         load_study(study)
+
+
+def test_table_csv_holds_the_exponents_and_intervals(tmp_path):
+    """Issue 17 item 5: the exponents of the power laws and their 95 % intervals are
+    columns of table.csv too, each point carrying the fit of its group."""
+    study = tmp_path / "study.toml"
+    study.write_text('[study]\nname = "density"\nrealizations = 2\n'
+                     '[study.grid]\n"network.n_fibres" = [2, 4, 8]\n'
+                     '[base]\n"network.cell" = [40.0, 40.0]\n')
+    res = run_study(load_study(study), tmp_path / "out", workers=1, progress=False,
+                    run_fn=density_run)
+    assert res.ok
+    table = pd.read_csv(tmp_path / "out" / "table.csv")
+    fits = pd.read_csv(tmp_path / "out" / "fits.csv")
+    assert len(table) == 3
+    for m in FIT_METRICS:
+        col = f"{m}_exponent_vs_network.n_fibres"
+        assert {col, f"{col}_ci95_low", f"{col}_ci95_high"} <= set(table.columns)
+        f = fits[fits["metric"] == m].iloc[0]
+        for suffix, src in (("", "exponent"), ("_ci95_low", "exponent_ci95_low"),
+                            ("_ci95_high", "exponent_ci95_high")):
+            vals = table[col + suffix].to_numpy(float)
+            ref = float(f[src])
+            assert np.allclose(vals, ref, equal_nan=True) or (np.isnan(vals).all()
+                                                              and np.isnan(ref))
+    k = table["initial_stiffness_mN_per_um_exponent_vs_network.n_fibres"]
+    assert k.iloc[0] == pytest.approx(1.5, abs=0.02)
+    assert (table["initial_stiffness_mN_per_um_exponent_vs_network.n_fibres_ci95_low"] < 1.5
+            ).all()

@@ -29,7 +29,7 @@ import numpy as np
 from .values import cell_label
 
 __all__ = ["MIN_SPAN", "FIT_METRICS", "FIT_COLUMNS", "power_law", "fit_power_laws",
-           "fit_parameters", "derived_metrics", "initial_stiffness"]
+           "fit_parameters", "fit_columns", "derived_metrics", "initial_stiffness"]
 
 #: smallest ratio max/min of a parameter's values for a power-law fit
 MIN_SPAN = 4.0
@@ -124,8 +124,7 @@ def fit_power_laws(table: Any, params: Sequence[str] | None = None,
         groups = fin.groupby(others, dropna=False, sort=False) if others else [((), fin)]
         for key, g in groups:
             key = key if isinstance(key, tuple) else (key,)
-            name = ", ".join(f"{o}={cell_label(k)}" for o, k in zip(others, key, strict=True)) \
-                or "all runs"
+            name = _group_label(dict(zip(others, key, strict=True)), others)
             g = g.copy()
             g["_fit_group"] = name
             g["_fit_parameter"] = p
@@ -137,6 +136,33 @@ def fit_power_laws(table: Any, params: Sequence[str] | None = None,
                 rows.append({"parameter": p, "group": name, "metric": m, **res})
     fits = pd.DataFrame(rows, columns=list(FIT_COLUMNS))
     return fits, (pd.concat(data, ignore_index=True) if data else fin.iloc[0:0])
+
+
+def _group_label(row: Any, others: Sequence[str]) -> str:
+    """The ``group`` label of :func:`fit_power_laws` of a row's other parameters."""
+    return ", ".join(f"{o}={cell_label(row[o])}" for o in others) or "all runs"
+
+
+def fit_columns(summary: Any, fits: Any, params: Sequence[str]) -> Any:
+    """``summary`` (the per-point table of :func:`~fibredyn.study.aggregate.aggregate`)
+    with the power laws of ``fits`` appended: for every fitted parameter p and metric
+    m, the columns ``<m>_exponent_vs_<p>``, ``<m>_exponent_vs_<p>_ci95_low`` and
+    ``<m>_exponent_vs_<p>_ci95_high``, each row holding the fit of its group (the runs
+    sharing its values of the other parameters; NaN where that fit is undefined)."""
+    out = summary.copy()
+    if fits is None or not len(fits):
+        return out
+    for p in dict.fromkeys(fits["parameter"]):
+        others = [o for o in params if o != p and o in out]
+        groups = out.apply(lambda r, others=others: _group_label(r, others), axis=1)
+        fp = fits[fits["parameter"] == p]
+        for m in dict.fromkeys(fp["metric"]):
+            fm = fp[fp["metric"] == m].set_index("group")
+            base = f"{m}_exponent_vs_{p}"
+            for col, src in ((base, "exponent"), (f"{base}_ci95_low", "exponent_ci95_low"),
+                             (f"{base}_ci95_high", "exponent_ci95_high")):
+                out[col] = groups.map(fm[src]).astype(float)
+    return out
 
 
 def initial_stiffness(strain: Sequence[float], force: Sequence[float], gauge_length_um: float,

@@ -1,5 +1,6 @@
 """The report of a study: results.csv/.parquet, table.csv (mean ± std per point, the
-paper's Table 2), fits.csv (power laws), and the pictures: Fig. 8 (all realizations
+paper's Table 2, with the power-law exponents and their 95 % intervals), fits.csv
+(power laws), and the pictures: Fig. 8 (all realizations
 of a point), the mean curve, Fig. 9 (one realization against a measured curve),
 metrics against each varied parameter, and the log–log power-law figure."""
 
@@ -21,7 +22,7 @@ from .figures import (
     plot_power_laws,
     plot_realization_vs_experiment,
 )
-from .fits import fit_power_laws
+from .fits import fit_columns, fit_power_laws
 from .folder import RUN_SPEC_FILE, plan_of
 from .values import safe_name
 
@@ -172,6 +173,11 @@ def report(out_dir: str | os.PathLike, experiment: Any = None) -> ReportResult:
             for p in dict.fromkeys(fits["parameter"]):
                 files.append(plot_power_laws(fits, data[data["_fit_parameter"] == p], p,
                                              out / f"power_laws_{safe_name(p)}.png"))
+    if fits is not None and len(fits):
+        # table.csv again, with the exponents and 95 % intervals of the power laws of
+        # each point's group (issue 17; fits.csv has the full fits)
+        with atomic_output(out / "table.csv", "w") as fh:
+            fit_columns(summary, fits, params).to_csv(fh, index=False)
 
     comparison = None
     if exp_curves:
