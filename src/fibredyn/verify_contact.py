@@ -38,6 +38,14 @@ contact_bond_normal_peak       breakable bond pulled apart normally: peak force 
 contact_bond_normal_energy     same runs: bond_damage_work vs normal fracture energy          5 %
 contact_bond_shear_peak        breakable bond sheared apart: peak force vs shear strength    2 %
 contact_bond_shear_energy      same runs: bond_damage_work vs shear fracture energy           5 %
+contact_bond_bending_peak      bonded crossing turned apart about B's axis (A held): peak    2 %
+                               moment vs bending strength (2 safety factors x 2 elements)
+contact_bond_bending_energy    same runs: bond_damage_work vs bending fracture energy         5 %
+contact_bond_twisting_peak     turned about the bond normal (A clamped at its ends): peak    2 %
+                               moment vs twisting strength (2 x 2 runs)
+contact_bond_twisting_energy   same runs: bond_damage_work vs twisting fracture energy        5 %
+contact_bond_mixed_onset       opening + bending: max √((F/N)² + (M/M_b)²) vs 1               2 %
+contact_bond_mixed_energy      same run: bond_damage_work vs B–K G_n + (G_b − G_n) B^η        5 %
 contact_capstan_fibre_90       thin fibre wrapped π/2 over a fixed fibre, steady sliding:    3 %
                                T_pull/T_hold vs capstan law e^(μθR/(R+r))
 contact_capstan_fibre_180      same, wrapped by π                                            3 %
@@ -882,7 +890,7 @@ def case_bond_shear_energy(quick: bool = False) -> CaseResult:
 MOMENT_LAW = {**BOND_LAW, "moment_stiffness": 1.0, "bending_strength": 0.003,
               "twisting_strength": 0.002, "bending_energy": 1.5e-4, "twisting_energy": 1e-4}
 #: rotation speed of the moment cases, rad/µs
-BOND_SPIN = 0.1
+BOND_SPIN = 0.4
 #: rotation axis of the rigid fibre B (along z, crossing A along x; the bond normal
 #: is y): bending about z (B rolls on A about its own axis), twisting about y
 MOMENT_AXES = {"bending": "rz", "twisting": "ry"}
@@ -1004,7 +1012,7 @@ def case_bond_twisting_energy(quick: bool = False) -> CaseResult:
 MIXED_LAW = {**MOMENT_LAW, "normal_energy": 6e-5}
 #: opening speed of the mixed case, µm/µs: with BOND_SPIN about z, the force and
 #: moment reach similar fractions of their strengths
-MIXED_OPENING = 0.02
+MIXED_OPENING = 0.08
 
 
 def _bond_mixed() -> dict:
