@@ -279,10 +279,17 @@ def test_junctions_section_in_config_and_template():
             apply_overrides(cfg, bad)
 
 
+MOMENT_OVERRIDES = {"junctions.moment_stiffness": 1.0, "junctions.bending_strength": 0.001,
+                    "junctions.twisting_strength": 0.001, "junctions.bending_energy": 5e-5,
+                    "junctions.twisting_energy": 5e-5}
+
+
 @pytest.mark.slow
-def test_run_folder_reports_junction_breaks(tmp_path):
-    """The pipeline with breakable bonds: junction rows in breaks.csv (type column),
-    bond counts and energy in summary.json, the curve's bond columns."""
+@pytest.mark.parametrize("moments", [False, True])
+def test_run_folder_reports_junction_breaks(tmp_path, moments):
+    """The pipeline with breakable bonds (pin joints, and with moment transfer):
+    junction rows in breaks.csv (type column), bond counts and energy in summary.json,
+    the curve's bond columns."""
     import json
 
     import pandas as pd
@@ -292,7 +299,8 @@ def test_run_folder_reports_junction_breaks(tmp_path):
     cfg = apply_overrides(CaseConfig.smoke(), {
         "contact.mode": "bonded", "junctions.normal_strength": 0.003,
         "junctions.shear_strength": 0.003, "junctions.normal_energy": 1e-4,
-        "junctions.shear_energy": 1e-4, "output.plots": False, "output.vtk_frames": 0})
+        "junctions.shear_energy": 1e-4, "output.plots": False, "output.vtk_frames": 0,
+        **(MOMENT_OVERRIDES if moments else {})})
     run_case(cfg, tmp_path / "run")
     br = pd.read_csv(tmp_path / "run" / "breaks.csv")
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
