@@ -985,25 +985,26 @@ def _moment_case(name: str, mode: str, what: str, quick: bool) -> CaseResult:
 
 
 def case_bond_bending_peak(quick: bool = False) -> CaseResult:
-    """A bonded crossing failed in pure bending (B turned about its own axis through
-    the contact point): peak moment vs bending strength, for two time-step safety
-    factors and two element lengths."""
+    """Peak moment of a bonded crossing with moment transfer turned apart in pure
+    bending (B turned about its own axis through the contact point, A held) vs the
+    bending strength, for two time-step safety factors and two element lengths."""
     return _moment_case("contact_bond_bending_peak", "bending", "peak", quick)
 
 
 def case_bond_bending_energy(quick: bool = False) -> CaseResult:
-    """Same runs: the work dissipated by the bond equals the bending fracture energy."""
+    """Work dissipated by the bond of the bending runs vs the bending fracture energy."""
     return _moment_case("contact_bond_bending_energy", "bending", "energy", quick)
 
 
 def case_bond_twisting_peak(quick: bool = False) -> CaseResult:
-    """A bonded crossing failed in pure twisting (B turned about the bond normal):
-    peak moment vs twisting strength."""
+    """Peak moment of a bonded crossing with moment transfer turned apart in pure
+    twisting (B turned about the bond normal, A clamped at its ends) vs the twisting
+    strength, for two time-step safety factors and two element lengths."""
     return _moment_case("contact_bond_twisting_peak", "twisting", "peak", quick)
 
 
 def case_bond_twisting_energy(quick: bool = False) -> CaseResult:
-    """Same runs: the work dissipated by the bond equals the twisting fracture energy."""
+    """Work dissipated by the bond of the twisting runs vs the twisting fracture energy."""
     return _moment_case("contact_bond_twisting_energy", "twisting", "energy", quick)
 
 
@@ -1040,7 +1041,7 @@ def _bond_mixed() -> dict:
 
 
 def case_bond_mixed_onset(quick: bool = False) -> CaseResult:
-    """Opening + bending: the peak of √((F/N)² + (M/M_b)²) over the run is 1 (the
+    """Largest √((F/N)² + (M/M_b)²) of a bond opened and bent at once vs 1 (the
     quadratic initiation criterion of docs/theory.md §5.2)."""
     r = _cached(("bond_mixed",), _bond_mixed)
     return _result("contact_bond_mixed_onset", 1.0, r["onset_measure"], 0.02,
@@ -1049,8 +1050,8 @@ def case_bond_mixed_onset(quick: bool = False) -> CaseResult:
 
 
 def case_bond_mixed_energy(quick: bool = False) -> CaseResult:
-    """Same run: the dissipated work equals the Benzeggagh–Kenane G_c of the onset's
-    energy share B (G_n + (G_b − G_n) B^η)."""
+    """Work dissipated by the bond opened and bent at once vs the Benzeggagh–Kenane
+    G_c = G_n + (G_b − G_n) B^η of the energy share B at the onset."""
     r = _cached(("bond_mixed",), _bond_mixed)
     return _result("contact_bond_mixed_energy", r["gc_bk_nJ"], r["work_nJ"], 0.05,
                    f"G_n = {MIXED_LAW['normal_energy']:g}, G_b = "
