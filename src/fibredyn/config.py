@@ -35,7 +35,6 @@ element length, the plane spacing) are documented on the fields.
 
 from __future__ import annotations
 
-import dataclasses
 import difflib
 import math
 import re
@@ -44,7 +43,7 @@ import types
 import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Union
 
 import numpy as np
 import tomli_w
@@ -56,7 +55,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from fibredyn.contact.bonds import BONDING_RULES, BondLaw, BondLawError
+from fibredyn.contact.bonds import BondLaw
 from fibredyn.contact.settings import ContactConfig
 from fibredyn.elements.section import CircularSection
 from fibredyn.errors import ConfigError
@@ -71,7 +70,7 @@ from fibredyn.network.spec import (
 )
 from fibredyn.procedures.deposit import DepositionConfig, DepositionOptions
 from fibredyn.procedures.tensile import TensileOptions, TestConfig
-from fibredyn.schema import NONE_STRINGS, NonNegFloat, PosFloat, Section, field_error, show
+from fibredyn.schema import NONE_STRINGS, PosFloat, Section, field_error, show
 
 __all__ = [
     "CaseConfig",
@@ -117,30 +116,7 @@ DEFAULT_CHECKPOINT_US = 2.0
 
 
 
-# ============================================================================ defaults
-def _dc_defaults(cls: type) -> dict[str, Any]:
-    """Field defaults of a dataclass (default factories called)."""
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
-        if f.default is not dataclasses.MISSING:
-            out[f.name] = f.default
-        elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
-            out[f.name] = f.default_factory()  # type: ignore[misc]
-    return out
-
-
-_BOND = _dc_defaults(BondLaw)
 _PAN = ElastoPlastic.pan_table1()
-
-
-def _d(table: dict[str, Any], key: str, fallback: Any) -> Any:
-    """Default ``key`` from a dataclass's defaults, else ``fallback`` (so the config
-    still imports if a procedure option is renamed or dropped; the drift test in
-    tests/test_config.py then fails)."""
-    v = table.get(key, fallback)
-    if isinstance(v, tuple):
-        v = list(v)
-    return v
 
 
 # ============================================================================ base model
@@ -230,82 +206,8 @@ class MaterialConfig(_Section):
 SectionConfig = CircularSection
 
 
-#: a strength (mN): > 0, ``inf`` allowed (bonds that never break)
-Strength = Annotated[float, Field(gt=0, allow_inf_nan=True)]
-
-
-class JunctionsConfig(_Section):
-    """Bonds of ``contact.mode = "bonded"`` (:class:`~fibredyn.contact.bonds.BondLaw`):
-    a bilinear (linear-softening) cohesive law per mode with the quadratic initiation
-    and Benzeggagh–Kenane propagation criteria (Camanho & Dávila 2002; docs/theory.md
-    §5.2), optionally with bending and twisting moments (``moment_stiffness`` > 0).
-    Broken bonds fall back to frictional contact. Used by the test only."""
-
-    table = "junctions"
-
-    normal_strength: Strength = Field(
-        default=_BOND["normal_strength"],
-        description="peak opening force of a bond, mN (inf = never breaks, welds)")
-    shear_strength: Strength = Field(
-        default=_BOND["shear_strength"],
-        description="peak shear force of a bond, mN (inf = never breaks; both finite or "
-                    "both inf)")
-    normal_energy: PosFloat | None = Field(
-        default=_BOND["normal_energy"],
-        description="fracture energy in pure opening, nJ (needed with finite strengths)",
-        json_schema_extra={"example": 2e-4})
-    shear_energy: PosFloat | None = Field(
-        default=_BOND["shear_energy"],
-        description="fracture energy in pure shear, nJ (needed with finite strengths)",
-        json_schema_extra={"example": 3e-4})
-    bk_exponent: PosFloat = Field(
-        default=_BOND["bk_exponent"],
-        description="Benzeggagh-Kenane exponent: G_c = G_n + (G_s - G_n) B^eta (with "
-                    "moments G_s is the energy-weighted mean of the shear, bending and "
-                    "twisting energies)")
-    bonding: Literal[BONDING_RULES] = Field(  # type: ignore[valid-type]
-        default=_BOND["bonding"],
-        description="\"contact\" (weld every crossing at its first contact during the test) "
-                    "or \"initial\" (only crossings within bond_gap at the test's start)")
-    bond_gap: NonNegFloat = Field(
-        default=_BOND["bond_gap"],
-        description="crossings whose surfaces are this close at the test's start are "
-                    "bonded, µm (0 = touching ones)")
-    moment_stiffness: Annotated[float, Field(ge=0, le=1)] = Field(
-        default=_BOND["moment_stiffness"],
-        description="moment transfer: 0 = pin joints (bonds carry forces only, the "
-                    "default); up to 1 = bonds also resist the fibres' relative rotation "
-                    "with k_r = 0.5 x this x J_eff/dt^2, the rotational analogue of the "
-                    "contact penalty (J_eff from the two elements' rotary inertias)",
-        json_schema_extra={"example": 1.0})
-    bending_strength: Strength = Field(
-        default=_BOND["bending_strength"],
-        description="peak bending moment of a bond, mN·µm (about an axis normal to the "
-                    "bond; needs moment_stiffness > 0; finite when the force strengths "
-                    "are)")
-    twisting_strength: Strength = Field(
-        default=_BOND["twisting_strength"],
-        description="peak twisting moment of a bond (about the line joining its two "
-                    "points), mN·µm (as bending_strength)")
-    bending_energy: PosFloat | None = Field(
-        default=_BOND["bending_energy"],
-        description="fracture energy in pure bending, nJ (needed with finite moment "
-                    "strengths)", json_schema_extra={"example": 1.5e-4})
-    twisting_energy: PosFloat | None = Field(
-        default=_BOND["twisting_energy"],
-        description="fracture energy in pure twisting, nJ (needed with finite moment "
-                    "strengths)", json_schema_extra={"example": 1e-4})
-
-    @model_validator(mode="after")
-    def _check(self) -> JunctionsConfig:
-        try:
-            self.to_bond_law()
-        except BondLawError as exc:
-            raise _custom(exc.field, exc.value, exc.allowed) from None
-        return self
-
-    def to_bond_law(self) -> BondLaw:
-        return BondLaw(**self.model_dump())
+#: the ``[junctions]`` table is the bond law itself
+JunctionsConfig = BondLaw
 
 
 # ============================================================================ output

@@ -8,9 +8,12 @@ Kernels in :mod:`._bonds`; theory in docs/theory.md §5.2. Units: mN, nJ, µm, m
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import Annotated, Literal
 
 import numpy as np
+from pydantic import Field, model_validator
+
+from ..schema import NonNegFloat, PosFloat, Section, field_error
 
 #: bonding rules: "contact" welds every element pair at its first contact (the
 #: deposited crossings at the test's first step and any contact made later; today's
@@ -34,9 +37,12 @@ def _bad(name: str, value, allowed: str) -> BondLawError:
     return BondLawError(name, value, allowed)
 
 
-@dataclass
-class BondLaw:
-    """Cohesive law of the bonds (bilinear traction–separation per mode, quadratic
+#: a strength: > 0, ``inf`` allowed (bonds that never break)
+Strength = Annotated[float, Field(gt=0, allow_inf_nan=True)]
+
+
+class BondLaw(Section):
+    """The ``[junctions]`` record: cohesive law of the bonds (bilinear traction–separation per mode, quadratic
     initiation, Benzeggagh–Kenane propagation; Camanho & Dávila 2002).
 
     normal_strength, shear_strength : peak normal (opening) and shear force of a bond,
@@ -69,61 +75,82 @@ class BondLaw:
         pure twisting, nJ; required when the moment strengths are finite.
     """
 
-    normal_strength: float = math.inf
-    shear_strength: float = math.inf
-    normal_energy: float | None = None
-    shear_energy: float | None = None
-    bk_exponent: float = 2.0
-    bonding: str = "contact"
-    bond_gap: float = 0.0
-    moment_stiffness: float = 0.0
-    bending_strength: float = math.inf
-    twisting_strength: float = math.inf
-    bending_energy: float | None = None
-    twisting_energy: float | None = None
+    table = "junctions"
 
-    def __post_init__(self) -> None:
-        for name in ("normal_strength", "shear_strength"):
-            v = float(getattr(self, name))
-            if not (v > 0):  # also NaN
-                raise _bad(name, getattr(self, name), "must be > 0 mN (inf: never breaks)")
-            setattr(self, name, v)
+    normal_strength: Strength = Field(
+        default=math.inf,
+        description="peak opening force of a bond, mN (inf = never breaks, welds)")
+    shear_strength: Strength = Field(
+        default=math.inf,
+        description="peak shear force of a bond, mN (inf = never breaks; both finite or "
+                    "both inf)")
+    normal_energy: PosFloat | None = Field(
+        default=None,
+        description="fracture energy in pure opening, nJ (needed with finite strengths)",
+        json_schema_extra={"example": 2e-4})
+    shear_energy: PosFloat | None = Field(
+        default=None,
+        description="fracture energy in pure shear, nJ (needed with finite strengths)",
+        json_schema_extra={"example": 3e-4})
+    bk_exponent: PosFloat = Field(
+        default=2.0,
+        description="Benzeggagh-Kenane exponent: G_c = G_n + (G_s - G_n) B^eta (with "
+                    "moments G_s is the energy-weighted mean of the shear, bending and "
+                    "twisting energies)")
+    bonding: Literal[BONDING_RULES] = Field(  # type: ignore[valid-type]
+        default="contact",
+        description="\"contact\" (weld every crossing at its first contact during the test) "
+                    "or \"initial\" (only crossings within bond_gap at the test's start)")
+    bond_gap: NonNegFloat = Field(
+        default=0.0,
+        description="crossings whose surfaces are this close at the test's start are "
+                    "bonded, µm (0 = touching ones)")
+    moment_stiffness: Annotated[float, Field(ge=0, le=MAX_MOMENT_STIFFNESS)] = Field(
+        default=0.0,
+        description="moment transfer: 0 = pin joints (bonds carry forces only, the "
+                    "default); up to 1 = bonds also resist the fibres' relative rotation "
+                    "with k_r = 0.5 x this x J_eff/dt^2, the rotational analogue of the "
+                    "contact penalty (J_eff from the two elements' rotary inertias)",
+        json_schema_extra={"example": 1.0})
+    bending_strength: Strength = Field(
+        default=math.inf,
+        description="peak bending moment of a bond, mN·µm (about an axis normal to the "
+                    "bond; needs moment_stiffness > 0; finite when the force strengths "
+                    "are)")
+    twisting_strength: Strength = Field(
+        default=math.inf,
+        description="peak twisting moment of a bond (about the line joining its two "
+                    "points), mN·µm (as bending_strength)")
+    bending_energy: PosFloat | None = Field(
+        default=None,
+        description="fracture energy in pure bending, nJ (needed with finite moment "
+                    "strengths)", json_schema_extra={"example": 1.5e-4})
+    twisting_energy: PosFloat | None = Field(
+        default=None,
+        description="fracture energy in pure twisting, nJ (needed with finite moment "
+                    "strengths)", json_schema_extra={"example": 1e-4})
+
+    @model_validator(mode="after")
+    def _rules(self) -> BondLaw:
+        try:
+            self._check()
+        except BondLawError as exc:
+            raise field_error(exc.field, exc.value, exc.allowed) from None
+        return self
+
+    def _check(self) -> None:
+        """The rules between fields (each field's own range is its type)."""
         if math.isinf(self.normal_strength) != math.isinf(self.shear_strength):
             raise _bad("shear_strength" if math.isinf(self.normal_strength) else
                        "normal_strength", min(self.normal_strength, self.shear_strength),
                        "normal_strength and shear_strength must both be finite (breakable "
                        "bonds) or both inf (bonds that never break)")
         for name in ("normal_energy", "shear_energy"):
-            v = getattr(self, name)
-            if v is None:
-                if self.breakable:
-                    raise _bad(name, None, "needs a fracture energy > 0 nJ when the "
-                                             "strengths are finite")
-                continue
-            if not (math.isfinite(float(v)) and float(v) > 0):
-                raise _bad(name, v, "must be a finite number > 0 nJ")
-            setattr(self, name, float(v))
-        if not (math.isfinite(float(self.bk_exponent)) and self.bk_exponent > 0):
-            raise _bad("bk_exponent", self.bk_exponent, "must be a finite number > 0")
-        self.bk_exponent = float(self.bk_exponent)
-        if self.bonding not in BONDING_RULES:
-            raise _bad("bonding", self.bonding, f"allowed {list(BONDING_RULES)}")
-        if not (math.isfinite(float(self.bond_gap)) and self.bond_gap >= 0):
-            raise _bad("bond_gap", self.bond_gap, "must be a finite number >= 0 µm")
-        self.bond_gap = float(self.bond_gap)
-        self._check_moments()
-
-    def _check_moments(self) -> None:
-        ms = self.moment_stiffness
-        if not (math.isfinite(float(ms)) and 0.0 <= float(ms) <= MAX_MOMENT_STIFFNESS):
-            raise _bad("moment_stiffness", ms, f"must be a number in [0, "
-                       f"{MAX_MOMENT_STIFFNESS:g}] (0 = pin joints, no moment transfer)")
-        self.moment_stiffness = float(ms)
+            if getattr(self, name) is None and self.breakable:
+                raise _bad(name, None, "needs a fracture energy > 0 nJ when the "
+                                       "strengths are finite")
         for name in ("bending_strength", "twisting_strength"):
-            v = float(getattr(self, name))
-            if not (v > 0):
-                raise _bad(name, getattr(self, name), "must be > 0 mN·µm (inf: never breaks)")
-            setattr(self, name, v)
+            v = getattr(self, name)
             if self.moment_stiffness == 0.0 and math.isfinite(v):
                 raise _bad(name, v, "needs moment_stiffness > 0 (without moment transfer "
                                     "the bonds carry no moments); leave it inf")
@@ -132,15 +159,13 @@ class BondLaw:
                            "shear_strength are finite and inf when they are inf "
                            f"(normal_strength = {self.normal_strength:g})")
         for name in ("bending_energy", "twisting_energy"):
-            v = getattr(self, name)
-            if v is None:
-                if self.moments_breakable:
-                    raise _bad(name, None, "needs a fracture energy > 0 nJ when the moment "
-                                             "strengths are finite")
-                continue
-            if not (math.isfinite(float(v)) and float(v) > 0):
-                raise _bad(name, v, "must be a finite number > 0 nJ")
-            setattr(self, name, float(v))
+            if getattr(self, name) is None and self.moments_breakable:
+                raise _bad(name, None, "needs a fracture energy > 0 nJ when the moment "
+                                       "strengths are finite")
+
+    def to_bond_law(self) -> BondLaw:
+        """The record itself (the configuration's ``junctions`` is this class)."""
+        return self
 
     @property
     def breakable(self) -> bool:
