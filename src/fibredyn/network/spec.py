@@ -109,8 +109,9 @@ OrientationSpec = Annotated[
     | Annotated[FixedAngle, Tag("<fixed>")],
     Discriminator(
         _orientation_tag, custom_error_type="fibredyn_union",
-        custom_error_message="must be 'isotropic', {dist = 'von_mises', angle_deg, kappa} "
-                             "or {dist = 'table', angles_deg, weights}"),
+        custom_error_message="must be 'isotropic', {dist = 'von_mises', angle_deg, kappa}, "
+                             "{dist = 'table', angles_deg, weights} or {dist = 'fixed', "
+                             "angle_deg}"),
 ]
 
 
