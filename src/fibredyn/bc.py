@@ -138,6 +138,13 @@ class RigidBody:
     def clamped(cls, nodes, name: str = "clamp") -> RigidBody:
         return cls(nodes, {"all": 0.0}, name)
 
+    def translation(self) -> np.ndarray:
+        """(3,) displacement of the reference point from its start, µm (zeros before
+        the body belongs to a :class:`~fibredyn.solver.Simulation`)."""
+        if self._c is None or self._c0 is None:
+            return np.zeros(3)
+        return self._c - self._c0
+
 
 @dataclass
 class PointLoad:

@@ -448,6 +448,46 @@ class Simulation:
                 return
         raise KeyError(f"no constraint named {name!r}; have {self.constraint_names}")
 
+    # ------------------------------------------------------------------ constraint API
+    def constraint(self, name: str) -> NodalMotion | RigidBody:
+        """The constraint called ``name``."""
+        for c in self.constraints:
+            if c.name == name:
+                return c
+        raise KeyError(f"no constraint named {name!r}; have {self.constraint_names}")
+
+    def set_motions(self, displacements: dict[str, Callable[[float], float] | None]) -> None:
+        """Prescribe new displacement histories u(t) (µm; None: the velocity spec again,
+        e.g. 0 = held) of the named :class:`NodalMotion` constraints, from the next
+        step on; the constraints are flattened once for all of them."""
+        for name, u in displacements.items():
+            c = self.constraint(name)
+            if not isinstance(c, NodalMotion):
+                raise TypeError(f"set_motions: {name!r} is a {type(c).__name__}, not a "
+                                "NodalMotion")
+            if u is not None and not callable(u):
+                raise ValueError(f"set_motions: {name!r}: a callable u(t) (µm) or None "
+                                 f"is required, got {type(u).__name__}")
+            c.displacement = u
+        self._compile_constraints()
+
+    def translate_nodes(self, nodes: np.ndarray, shift: Sequence[float]) -> None:
+        """Move ``nodes`` rigidly by ``shift`` (3,) µm (positions only; velocities and
+        rotations are kept). Components that are 0 are left untouched."""
+        x = self.state.x
+        for k in range(3):
+            d = float(shift[k])
+            if d != 0.0:
+                x[nodes, k] += d
+
+    def rigid_translation(self, name: str) -> np.ndarray:
+        """(3,) displacement of the reference point of the rigid body ``name``, µm."""
+        c = self.constraint(name)
+        if not isinstance(c, RigidBody):
+            raise TypeError(f"rigid_translation: {name!r} is a {type(c).__name__}, not a "
+                            "RigidBody")
+        return c.translation()
+
     # ------------------------------------------------------------------ forces
     def _forces(self) -> int:
         """Beam, contact and external forces at the current state; returns the number
@@ -1035,7 +1075,7 @@ class Simulation:
             for i, lab in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
                 h.setdefault(f"{c.name}.{lab}", []).append(float(avg[i]))
             if isinstance(c, RigidBody):
-                d = c._c - c._c0
+                d = c.translation()
                 for i, lab in enumerate(("ux", "uy", "uz")):
                     h.setdefault(f"{c.name}.{lab}", []).append(float(d[i]))
             imp[:] = 0.0

@@ -253,6 +253,20 @@ class BeamContact:
         self._bonded_at_start = False
         self._ready = True
 
+    @property
+    def ready(self) -> bool:
+        """Whether the provider is set up (its first step has run, or a state was set)."""
+        return self._ready
+
+    def list_counters(self) -> dict[str, int]:
+        """The neighbour list's work so far (performance only; the forces do not depend
+        on it): ``contact_list_builds``, ``contact_list_partial_updates``; empty before
+        the first step."""
+        if not self._ready:
+            return {}
+        return {"contact_list_builds": int(self.nlist.n_builds),
+                "contact_list_partial_updates": int(self.nlist.n_partial)}
+
     def _adhesion_reach(self) -> float:
         """Gap (µm) up to which pairs interact: the adhesion range, 0 without adhesion."""
         return self.adhesion_range if self.work_of_adhesion > 0.0 else 0.0

@@ -306,7 +306,6 @@ def _deposit_full(network: Network, materials: list[ElastoPlastic], opt: Deposit
     sim = Simulation(model, CentralDifference(damping=opt.damping, safety=opt.safety), contact=[contact, plane],
                      constraints=constraints, loads=loads, failure=False,
                      mass=MassOptions(target_dt=opt.target_dt), history_every=500)
-    by_name = {c.name: c for c in constraints}
     # elements of the fibres already down (waiting fibres stay in contact as obstacles,
     # held in their planes, as in the paper where every fibre is present throughout)
     deposited = np.zeros(model.n_elements, dtype=bool)
@@ -343,6 +342,7 @@ def _deposit_full(network: Network, materials: list[ElastoPlastic], opt: Deposit
     for gi, group in enumerate(groups):
         t0 = sim.state.t
         longest = 0.0
+        lowering: dict[str, Callable[[float], float] | None] = {}
         for f in group:
             nodes_f = np.arange(model.fibre_nodes[f], model.fibre_nodes[f + 1])
             r_f = radius_f[f]
@@ -356,7 +356,7 @@ def _deposit_full(network: Network, materials: list[ElastoPlastic], opt: Deposit
                 shift = prelower_shift(x[nodes_f], x[model.conn[others]].reshape(-1, 3), rr,
                                        r_f, float(rr.max()) if rr.size else 0.0, y_sub, opt.gap)
                 if shift > 0:
-                    x[nodes_f, 1] -= shift
+                    sim.translate_nodes(nodes_f, (0.0, -shift, 0.0))
                 deposited[el] = True
                 sim.release(waiting[f])
                 starts[f] = sim.state.t
@@ -364,15 +364,14 @@ def _deposit_full(network: Network, materials: list[ElastoPlastic], opt: Deposit
                 dist = max(float(sim.state.x[e, 1] - (y_sub + r_f)), 0.0)
                 ramp = _EndRamp(t0, dist, opt.velocity)
                 ramps[(int(f), k)] = (int(e), ramp)
-                by_name[f"ends_y_{f}_{k}"].displacement = ramp
+                lowering[f"ends_y_{f}_{k}"] = ramp
                 longest = max(longest, dist / opt.velocity)
-        sim._compile_constraints()
+        sim.set_motions(lowering)
         sim.run(t_end=t0 + longest)
-        for f in group:  # ends have arrived: hold them (no per-step callable any more)
-            for k in range(2):
-                by_name[f"ends_y_{f}_{k}"].displacement = None
+        # ends have arrived: hold them (no per-step callable any more)
+        held: dict[str, Callable[[float], float] | None] = dict.fromkeys(lowering)
         finish_ramps(ramps, group, sim.state.x, y_sub, radius_f, blocked)
-        sim._compile_constraints()
+        sim.set_motions(held)
         last = gi == len(groups) - 1
         settle(0.1 * opt.settle_time, (opt.final_settle_time if last else opt.settle_time))
         stages.append({"fibres": [int(f) for f in group], "t_end": sim.state.t,

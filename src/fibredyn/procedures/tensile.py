@@ -233,7 +233,7 @@ class _FramePart:
     def strain(self, sim: Simulation) -> float:
         """Displacement along the motion / gauge length."""
         if self.rigid is not None:
-            du = self.rigid._c - self.rigid._c0
+            du = self.rigid.translation()
         else:
             du = sim.state.x[self._n0] - sim.model.x0[self._n0]
         u = 0.0
@@ -538,9 +538,8 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
                  "n_steps": sim.state.step, "final_energy_error": sim.energy_error()})
     if bonded:
         summ.update(contact[0].bond_counts())
-    if contact and contact[0]._ready:
+    if contact:
         # neighbour-list work of the run (performance only: results do not depend on it)
-        summ.update({"contact_list_builds": int(contact[0].nlist.n_builds),
-                     "contact_list_partial_updates": int(contact[0].nlist.n_partial)})
+        summ.update(contact[0].list_counters())
     return TensileResult(arrays, br, summ, snaps, model, bridging,
                          time.perf_counter() - t_wall, sim if keep_simulation else None, jbr)
