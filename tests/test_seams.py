@@ -1,7 +1,8 @@
 """Procedures, the case pipeline and the study meet the solver and its parts through
 public methods only (issue 13): no module under ``procedures/``, ``study/``, nor
 ``case.py`` or ``run_folder.py``, reads a ``_private`` attribute of an object of another
-module. An AST scan: every ``obj._name`` (one leading underscore) and
+module (nor ``contact/_block.py``, the beam contact inside compiled blocks, of
+``BeamContact`` and ``NeighbourList``). An AST scan: every ``obj._name`` (one leading underscore) and
 ``getattr(obj, "_name")`` whose object is not ``self``/``cls`` must name something the
 module defines itself (a private helper, method or attribute of its own classes)."""
 
@@ -24,6 +25,9 @@ ALLOWED = {("os", "_exit")}
 #: private attributes of the standard library's ProcessPoolExecutor that the study's
 #: scheduler reads to tell a dead worker (no public API says it)
 STDLIB_PRIVATE = {"_executor_manager_thread", "_processes"}
+#: free kernel functions (not object state) a module may call in another: the compiled
+#: twin of the neighbour list's test calls the list module's displacement kernels
+KERNELS_OK = {"contact/_block.py": {"_max_displacement", "_max_displacement_serial"}}
 
 
 def _private(name: str) -> bool:
@@ -47,10 +51,11 @@ def _own_names(tree: ast.AST) -> set[str]:
     return {n for n in own if _private(n)}
 
 
-def violations(source: str) -> list[str]:
-    """``line: expression`` of every read of another module's private attribute."""
+def violations(source: str, allowed: frozenset[str] = frozenset()) -> list[str]:
+    """``line: expression`` of every read of another module's private attribute (but
+    the names in ``allowed``)."""
     tree = ast.parse(source)
-    own = _own_names(tree)
+    own = _own_names(tree) | allowed
     found = []
     for node in ast.walk(tree):
         obj = attr = None
@@ -75,7 +80,8 @@ def violations(source: str) -> list[str]:
 def test_no_private_attributes_of_other_modules(path: Path) -> None:
     if not path.is_file():
         pytest.skip(f"{path.name} does not exist")
-    bad = violations(path.read_text(encoding="utf-8"))
+    rel = path.relative_to(SRC).as_posix()
+    bad = violations(path.read_text(encoding="utf-8"), frozenset(KERNELS_OK.get(rel, ())))
     assert not bad, (f"{path.relative_to(SRC)} reads private attributes of other modules' "
                      "objects (use or add a public method):\n" + "\n".join(bad))
 

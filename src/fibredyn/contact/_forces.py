@@ -545,6 +545,59 @@ def beam_contact_forces(
             adhesion)
 
 
+#: the arrays of a :class:`~fibredyn.contact.beam_contact.BeamContact`'s kernel record
+#: (:meth:`~fibredyn.contact.beam_contact.BeamContact.kernel_inputs`), in this order
+KERNEL_ARRAYS = ("conn", "radius", "fibre", "m_el", "keys", "springs", "new_keys",
+                 "new_springs", "info", "rows", "cnod", "cdat", "work")
+#: its parameters (float64 array), in this order
+KERNEL_PARAMS = ("k_scale", "kt_ratio", "damp_ratio", "fs", "fd", "dc", "w_adh", "adh_range")
+
+
+@njit(cache=True)
+def beam_contact_step(x, v, w, active, dt, n_threads, f_con, inputs, n_keys, swapped,
+                      pairs, n_pairs, gap0, stretch, gap_shift, max_displacement, edisp2):
+    """One step of beam–beam contact: :func:`beam_contact_forces` with a provider's
+    record, then this step's history sorted by key. The one call of the force kernel,
+    made by :meth:`BeamContact.compute` (step by step) and by
+    :func:`fibredyn.contact._block.contact_step` (inside compiled blocks).
+
+    ``inputs`` = (arrays, params, mode) of
+    :meth:`~fibredyn.contact.beam_contact.BeamContact.kernel_inputs`: arrays named by
+    :data:`KERNEL_ARRAYS` (conn (E, 2), radius (E,) µm, fibre (E,), m_el (E,) µg, the
+    two history buffers keys (K,) / springs (K, 3) mN and new_keys / new_springs, info
+    (P, 8), scratch rows (P,), cnod (P, 4), cdat (P, 5), work (P, WORK_COLUMNS)),
+    params (8,) named by :data:`KERNEL_PARAMS` (penalty factor, k_t/k_n, ξ, fs, fd, dc
+    µm, W mN/µm, adhesion reach µm), mode (MODE_*). ``swapped`` = 0: the previous
+    step's history is in keys/springs (``n_keys`` entries) and this step's goes to
+    new_keys/new_springs; 1: the other way round. pairs (P, 2), n_pairs, gap0 (P,) µm,
+    stretch σ, gap_shift µm, max_displacement µm and edisp2 (E,) µm² come from the
+    neighbour list (:class:`~fibredyn.contact.broadphase.NeighbourList`); the kernel's
+    reach is ``2·max_displacement`` (with a round-off margin).
+
+    Returns (n_active, stored, friction work, damping work, max relative penetration,
+    worst contact (row of info), adhesion energy): energies nJ. The written history
+    holds n_active entries, sorted by key."""
+    arrays, par, mode = inputs
+    conn, radius, fibre, m_el, k0, s0, k1, s1, info, rows, cnod, cdat, work = arrays
+    if swapped == 0:
+        keys, springs, new_keys, new_springs = k0, s0, k1, s1
+    else:
+        keys, springs, new_keys, new_springs = k1, s1, k0, s0
+    n_act, stored, dissip, damp, _, _, rel, k_rel, keys_sorted, adh = beam_contact_forces(
+        x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
+        par[0], par[1], par[2], par[3], par[4], par[5], mode, par[6], par[7],
+        keys, springs, n_keys, new_keys, new_springs, info, rows, cnod, cdat, work,
+        gap0, stretch, gap_shift, 2.0 * max_displacement * (1.0 + 1e-9) + 1e-12, edisp2,
+        n_threads, f_con)
+    if not keys_sorted:
+        order = np.argsort(new_keys[:n_act], kind="mergesort")  # stable, as NumPy's
+        k_sorted = new_keys[:n_act][order]
+        s_sorted = new_springs[:n_act][order]
+        new_keys[:n_act] = k_sorted
+        new_springs[:n_act] = s_sorted
+    return n_act, stored, dissip, damp, rel, k_rel, adh
+
+
 @njit(cache=True, parallel=True)
 def _scatter_contacts(cnod, cdat, info, spring, n_act, n_ranges, f_con):
     """Pass 3 of :func:`beam_contact_forces`: add the contact forces to the nodes, from

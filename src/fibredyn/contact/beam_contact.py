@@ -18,7 +18,7 @@ from ._forces import (
     MODE_FRICTIONAL,
     MODE_FRICTIONLESS,
     WORK_COLUMNS,
-    beam_contact_forces,
+    beam_contact_step,
     plane_contact_forces,
     sphere_contact_forces,
 )
@@ -267,6 +267,44 @@ class BeamContact:
         return {"contact_list_builds": int(self.nlist.n_builds),
                 "contact_list_partial_updates": int(self.nlist.n_partial)}
 
+    def kernel_inputs(self, n_pairs: int) -> tuple:
+        """The force kernel's record for a step with ``n_pairs`` candidate pairs,
+        ``(arrays, params, mode)`` as :func:`._forces.beam_contact_step` takes it:
+        arrays named by :data:`._forces.KERNEL_ARRAYS` (this provider's element arrays,
+        conn (E, 2), radius (E,) µm, fibre (E,), half element masses m_el (E,) µg; the
+        history buffers keys (K,) / springs (K, 3) mN holding the previous step's
+        :attr:`n_keys` entries and new_keys / new_springs for this step's; info (P, 8)
+        and the kernel's scratch), grown first to hold ``n_pairs``; params (8,) float64
+        named by :data:`._forces.KERNEL_PARAMS`; mode (``MODES[self.mode]``). Valid until
+        the next step of this provider (buffers may be replaced)."""
+        self._buffers(n_pairs)
+        fr = self.friction
+        arrays = (self.conn, self.radius, self.fibre, self.m_el, self.keys, self.springs,
+                  self.new_keys, self.new_springs, self.info, self._rows, self._cnod,
+                  self._cdat, self._work)
+        params = np.array([PENALTY_BASE * self.penalty_scale, self.tangential_ratio,
+                           self.damping_ratio, fr.fs, fr.fd, fr.dc, self.work_of_adhesion,
+                           self._adhesion_reach()])
+        return arrays, params, MODES[self.mode]
+
+    def commit_steps(self, swapped: bool, n_keys: int, last_relative: float,
+                     worst: dict | None) -> None:
+        """Take over the results of steps made with :meth:`kernel_inputs`' buffers
+        outside :meth:`compute` (compiled blocks, :mod:`._block`): ``swapped`` — the
+        current history is in the other buffer pair; ``n_keys`` its entries;
+        ``last_relative`` the last step's largest relative penetration (the run stops
+        beyond :attr:`max_penetration`); ``worst`` a new worst penetration record
+        (keys of :attr:`worst_penetration`) or None."""
+        if swapped:
+            self.keys, self.new_keys = self.new_keys, self.keys
+            self.springs, self.new_springs = self.new_springs, self.springs
+        self.n_keys = self.n_active = int(n_keys)
+        if worst is not None:
+            self.max_penetration_seen = float(worst["relative"])
+            self.worst_penetration = worst
+        self._pen_alarm = float(last_relative) if last_relative > self.max_penetration \
+            else 0.0
+
     def _adhesion_reach(self) -> float:
         """Gap (µm) up to which pairs interact: the adhesion range, 0 without adhesion."""
         return self.adhesion_range if self.work_of_adhesion > 0.0 else 0.0
@@ -301,26 +339,14 @@ class BeamContact:
                 self._adapt_skin(s.step - self._last_build_step, int(np.count_nonzero(active)),
                                  n_pairs)
             self._last_build_step = s.step
-        self._buffers(n_pairs)
-        fr = self.friction
-        n_act, stored, dissip, damp, _, _, rel, k_rel, keys_sorted, adh = beam_contact_forces(
-            s.x, s.v, s.w, self.conn, self.radius, active, self.fibre, self.m_el,
-            pairs, n_pairs, sim.dt, PENALTY_BASE * self.penalty_scale, self.tangential_ratio,
-            self.damping_ratio, fr.fs, fr.fd, fr.dc, MODES[self.mode],
-            self.work_of_adhesion, self._adhesion_reach(),
-            self.keys, self.springs, self.n_keys, self.new_keys, self.new_springs,
-            self.info, self._rows, self._cnod, self._cdat, self._work, self.nlist.gaps,
-            self.nlist.min_stretch, self.nlist.gap_correction,
-            2.0 * self.nlist.max_displacement * (1.0 + 1e-9) + 1e-12,
-            self.nlist.element_displacement2, sim.n_threads or numba.get_num_threads(), s.f_con)
-        # this step's history becomes the next step's (sorted by key for its lookups;
-        # the neighbour list keeps its pairs sorted, so the keys come out sorted)
+        nl = self.nlist
+        n_act, stored, dissip, damp, rel, k_rel, adh = beam_contact_step(
+            s.x, s.v, s.w, active, sim.dt, sim.n_threads or numba.get_num_threads(), s.f_con,
+            self.kernel_inputs(n_pairs), self.n_keys, 0, pairs, n_pairs, nl.gaps,
+            nl.min_stretch, nl.gap_correction, nl.max_displacement, nl.element_displacement2)
+        # this step's history (sorted by key) becomes the next step's
         self.keys, self.new_keys = self.new_keys, self.keys
         self.springs, self.new_springs = self.new_springs, self.springs
-        if not keys_sorted:
-            order = np.argsort(self.keys[:n_act], kind="stable")
-            self.keys[:n_act] = self.keys[:n_act][order]
-            self.springs[:n_act] = self.springs[:n_act][order]
         self.n_keys = n_act
         self.n_active = n_act
         self.adhesion_energy = adh
@@ -641,6 +667,11 @@ class RigidPlane:
         self.damping_ratio = _check("plane.damping_ratio", damping_ratio, 0.0, 1.0)
         self._ready = False
         self.n_active = 0
+
+    @property
+    def ready(self) -> bool:
+        """Whether the plane is set up (its first step has run, or a state was set)."""
+        return self._ready
 
     def get_state(self) -> tuple[dict, dict]:
         if not self._ready:

@@ -1139,6 +1139,44 @@ class NeighbourList:
         """Force a rebuild at the next :meth:`update` (e.g. after radii or topology change)."""
         self._x_ref = None
 
+    def kernel_state(self, x, conn) -> tuple | None:
+        """The list's arrays and scalars for the compiled twin of :meth:`update`'s test
+        (:func:`fibredyn.contact._block.contact_step`), or None when the list is not
+        built for positions ``x`` (N, 3) and connectivity ``conn`` (E, 2) (the next
+        :meth:`update` rebuilds). ``(arrays, scalars)``:
+
+        * arrays: pairs (P, 2), gaps (P,) µm, x_ref (N, 3) µm, the affine motion F
+          (3, 3), c (3,) µm, F⁻¹ (3, 3), live (N,) bool, ref_step (N,), element skins
+          eskin (E,) µm, active_ref (E,) bool, disp2 (N,) µm², edisp2 (E,) µm² — the
+          list's own arrays, changed in place by the compiled steps;
+        * scalars (dict): min_stretch, gap_correction µm, shrink µm, max_displacement µm,
+          rr_max µm, cutoff µm, n_updates, affine, n_pairs.
+
+        After compiled steps, :meth:`commit_steps` writes the scalars back."""
+        if self._x_ref is None or self._x_ref.shape != x.shape or \
+                self._conn_shape != conn.shape or self._disp2.shape[0] != x.shape[0] or \
+                self._edisp2.shape[0] != conn.shape[0]:
+            return None
+        arrays = (self.pairs, self.gaps, self._x_ref, self._F, self._c, self._F_inv,
+                  self._live, self._ref_step, self._eskin, self._active_ref, self._disp2,
+                  self._edisp2)
+        scalars = {"min_stretch": self.min_stretch, "gap_correction": self.gap_correction,
+                   "shrink": self._shrink, "max_displacement": self.max_displacement,
+                   "rr_max": self._rr_max, "cutoff": self.cutoff,
+                   "n_updates": self._n_updates, "affine": bool(self.affine),
+                   "n_pairs": self.n_pairs}
+        return arrays, scalars
+
+    def commit_steps(self, n_updates: int, min_stretch: float, gap_correction: float,
+                     shrink: float, max_displacement: float) -> None:
+        """Take over the scalars of list tests done outside :meth:`update` on the arrays
+        of :meth:`kernel_state` (the list itself stayed as built)."""
+        self._n_updates = int(n_updates)
+        self.min_stretch = float(min_stretch)
+        self.gap_correction = float(gap_correction)
+        self._shrink = float(shrink)
+        self.max_displacement = float(max_displacement)
+
     def update(self, x, conn, radius, active, fibre, arc0, arc1):
         """Return ``(pairs, rebuilt)``; rebuild first if needed.
 
