@@ -13,6 +13,7 @@ import pytest
 from fibredyn import case as case_mod
 from fibredyn.config import CaseConfig, apply_overrides
 from fibredyn.errors import ConfigError, InstabilityError
+from fibredyn.run_folder import summary_record
 
 SUMMARY_KEYS = ("max_force_mN", "strain_at_max_force", "yield_strain", "total_failure_strain",
                 "n_breaks", "absorbed_energy_nJ", "max_kinetic_to_internal_energy",
@@ -316,7 +317,7 @@ def test_files_of_earlier_versions_are_read_with_current_names(tmp_path):
     b = case_mod.read_breaks(tmp_path / "breaks.csv")
     assert list(b.columns) == list(case_mod.BREAK_COLUMNS)
     assert b["x_um"].iloc[0] == 1.5
-    summary, counters = case_mod._summary_record(
+    summary, counters = summary_record(
         {"max_force_mN": 0.1, "n_contacts": 3, "n_contacts_deposited": 3, "n_contact_pairs": 5,
          "n_steps": 10})
     assert summary == {"max_force_mN": 0.1, "n_contacts": 3}

@@ -76,12 +76,10 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import platform
 import re
-import sys
 import time
 import warnings
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -89,11 +87,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fibredyn import __version__, interrupt
 from fibredyn._files import now_iso as _now
 from fibredyn._files import write_atomic, write_json
 from fibredyn.config import CaseConfig, dumps_config, load_config
-from fibredyn.errors import ConfigError, InstabilityError
+from fibredyn.errors import ConfigError
 from fibredyn.io.network_file import (
     load_network,
     network_json_record,
@@ -101,6 +98,24 @@ from fibredyn.io.network_file import (
     save_network,
 )
 from fibredyn.network.types import Network
+from fibredyn.run_folder import (
+    BREAK_COLUMNS,
+    CHECKPOINT_NAME,
+    CURVE_COLUMNS,
+    DEPOSIT_CHECKPOINT_NAME,
+    NETWORK_FILES,
+    Manifest,
+    ResumeState,
+    RunFolder,
+    breaks_frame,
+    curve_frame,
+    machine_info,
+    read_breaks,
+    read_curve,
+    rows_frame,
+    summary_record,
+    write_csv,
+)
 
 __all__ = [
     "CaseResult",
@@ -119,27 +134,6 @@ __all__ = [
     "machine_info",
 ]
 
-#: leading columns of curve.csv (further curve columns, e.g. biaxial ones, follow);
-#: every name and unit in docs/outputs.md
-CURVE_COLUMNS = ("strain", "force_mN", "breaks", "kinetic_nJ", "strain_energy_nJ",
-                 "plastic_work_nJ", "external_work_nJ", "contact_energy_nJ",
-                 "friction_work_nJ", "hermans_x", "n_active_contact_pairs", "time_us",
-                 "energy_error")
-#: the test's curve keys → their curve.csv names (also applied to files of earlier
-#: versions when they are read back)
-CURVE_NAMES = {"hermans": "hermans_x", "n_contacts": "n_active_contact_pairs"}
-#: leading columns of breaks.csv
-BREAK_COLUMNS = ("strain", "time_us", "fibre", "element", "x_um", "y_um", "z_um")
-#: break-event keys → their breaks.csv names (earlier versions wrote x, y, z)
-BREAK_NAMES = {"time": "time_us", "x": "x_um", "y": "y_um", "z": "z_um"}
-#: the test summary's internal counters: written to manifest.json ("counters"), not to
-#: summary.json (key in the test's summary → name in the manifest)
-COUNTER_NAMES = {"n_steps": "n_steps",
-                 "n_contact_pairs": "n_active_contact_pairs_at_start",
-                 "contact_list_builds": "contact_list_builds",
-                 "contact_list_partial_updates": "contact_list_partial_updates"}
-#: summary keys of earlier versions that were second names of a quantity
-_SUMMARY_DUPLICATES = ("n_contacts_deposited",)
 #: a running test rewrites curve.csv at least this often (wall-clock seconds), so that
 #: ``fibredyn plot DIR`` can draw a run that is still going
 CURVE_FLUSH_WALL_S = 10.0
@@ -147,8 +141,6 @@ CURVE_FLUSH_WALL_S = 10.0
 QUASI_STATIC_LIMIT = 0.05
 #: contact gap tolerance of the network statistics, as a fraction of the mean diameter
 CONTACT_GAP_FRACTION = 0.05
-#: the mechanical test's checkpoint in the output folder (removed when the run finishes)
-CHECKPOINT_NAME = "test_checkpoint.npz"
 
 
 class QuasiStaticWarning(UserWarning):
@@ -209,73 +201,7 @@ class CaseResult:
     counters: dict = field(default_factory=dict)
 
 
-# ============================================================================ writing
-def _write_csv(path: Path, df: pd.DataFrame) -> Path:
-    return write_atomic(path, lambda fh: df.to_csv(fh, index=False, lineterminator="\n"))
-
-
-def machine_info() -> dict[str, Any]:
-    """Platform, CPU count and the versions that matter for reproducing a run."""
-    info: dict[str, Any] = {
-        "platform": platform.platform(),
-        "machine": platform.machine(),
-        "processor": platform.processor() or None,
-        "cpu_count": os.cpu_count(),
-        "python": sys.version.split()[0],
-        "numpy": np.__version__,
-        "pandas": pd.__version__,
-    }
-    try:
-        import numba
-
-        info["numba"] = numba.__version__
-        info["numba_threads"] = int(numba.get_num_threads())
-    except Exception:  # noqa: BLE001 - informational only
-        info["numba"] = None
-    try:
-        import scipy
-
-        info["scipy"] = scipy.__version__
-    except Exception:  # noqa: BLE001
-        info["scipy"] = None
-    return info
-
-
-class _Manifest:
-    """manifest.json, rewritten atomically after every change."""
-
-    def __init__(self, out: Path | None, cfg: CaseConfig, kind: str) -> None:
-        self.path = None if out is None else out / "manifest.json"
-        self.data: dict[str, Any] = {
-            "fibredyn_version": __version__,
-            "kind": kind,
-            "case": cfg.name,
-            "seed": cfg.network.seed,
-            "config": "config.toml",
-            "started": _now(),
-            "ended": None,
-            "finished": False,
-            "status": "running",
-            "error": None,
-            "stages": {},
-            "timings_s": {},
-            "machine": machine_info(),
-            "warnings": [],
-            "counters": {},
-            "files": [],
-        }
-
-    def stage(self, name: str, seconds: float, **extra: Any) -> None:
-        self.data["stages"][name] = {"done": True, "wall_s": seconds, **extra}
-        self.data["timings_s"][name] = seconds
-        self.write()
-        interrupt.check()  # the stage is kept; a swallowed Ctrl-C stops before the next
-
-    def write(self) -> None:
-        if self.path is not None:
-            write_json(self.path, self.data)
-
-
+# ============================================================================ pieces
 @contextlib.contextmanager
 def _timed(timings: dict[str, float], name: str) -> Iterator[None]:
     t0 = time.perf_counter()
@@ -283,77 +209,6 @@ def _timed(timings: dict[str, float], name: str) -> Iterator[None]:
         yield
     finally:
         timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
-
-
-# ============================================================================ pieces
-def _curve_frame(curve: Mapping[str, Any]) -> pd.DataFrame:
-    """curve.csv's table from the test's curve (or rows of an earlier file): names
-    of :data:`CURVE_NAMES`, :data:`CURVE_COLUMNS` first."""
-    named = {CURVE_NAMES.get(k, k): v for k, v in curve.items()}
-    cols = [c for c in CURVE_COLUMNS if c in named] + \
-        [c for c in named if c not in CURVE_COLUMNS]
-    df = pd.DataFrame({c: np.asarray(named[c]) for c in cols})
-    for c in ("breaks", "n_active_contact_pairs", "eroded_elements", "break_sites",
-              "grip_breaks"):
-        if c in df:
-            df[c] = df[c].astype(np.int64)
-    return df
-
-
-def _breaks_frame(breaks: list[dict]) -> pd.DataFrame:
-    """breaks.csv's table from the break events: names of :data:`BREAK_NAMES`,
-    :data:`BREAK_COLUMNS` first."""
-    rows = []
-    for b in breaks:
-        named = {BREAK_NAMES.get(k, k): v for k, v in b.items()}
-        r = {c: named.get(c) for c in BREAK_COLUMNS}
-        r.update((k, v) for k, v in named.items() if k not in r)
-        rows.append(r)
-    df = pd.DataFrame(rows, columns=None if rows else list(BREAK_COLUMNS))
-    return df
-
-
-def _read_table(path: Path) -> pd.DataFrame:
-    """A CSV written by a run, also one cut short (a copy taken while it was written):
-    unreadable lines are skipped and a last row with missing values is dropped."""
-    try:
-        df = pd.read_csv(path, on_bad_lines="skip")
-    except pd.errors.EmptyDataError:
-        return pd.DataFrame()
-    if len(df) and df.iloc[-1].isna().any():
-        df = df.iloc[:-1]
-    return df
-
-
-def read_curve(path: str | os.PathLike) -> pd.DataFrame:
-    """A run's ``curve.csv`` with the current column names (files of earlier versions,
-    and files of a run still going or killed, included)."""
-    df = _read_table(Path(path))
-    df = df.rename(columns={k: v for k, v in CURVE_NAMES.items() if v not in df.columns})
-    for c in ("strain", "force_mN"):
-        if c in df:
-            df[c] = pd.to_numeric(df[c], errors="coerce")
-    if "strain" in df:
-        df = df[np.isfinite(df["strain"].to_numpy(dtype=np.float64))]
-    return df.reset_index(drop=True)
-
-
-def read_breaks(path: str | os.PathLike) -> pd.DataFrame:
-    """A run's ``breaks.csv`` with the current column names (``x, y, z`` of earlier
-    versions become ``x_um, y_um, z_um``)."""
-    df = _read_table(Path(path))
-    if not len(df.columns):
-        return pd.DataFrame(columns=list(BREAK_COLUMNS))
-    return df.rename(columns={k: v for k, v in BREAK_NAMES.items() if v not in df.columns})
-
-
-def _summary_record(test_summary: Mapping[str, Any]) -> tuple[dict, dict]:
-    """(summary.json, manifest counters) from the test's summary: each quantity once,
-    the solver's counters (:data:`COUNTER_NAMES`) apart."""
-    summary = {k: v for k, v in test_summary.items()
-               if k not in COUNTER_NAMES and k not in _SUMMARY_DUPLICATES}
-    counters = {COUNTER_NAMES[k]: v for k, v in test_summary.items() if k in COUNTER_NAMES}
-    return summary, counters
 
 
 def _contact_pairs(network: Network) -> np.ndarray:
@@ -393,7 +248,7 @@ def _network_views(cfg: CaseConfig, out: Path, paths: dict[str, Path], network: 
     from fibredyn.network.plots import plot_network_views
     from fibredyn.plots import RunInfo
 
-    p = out / f"network_views_{which}.png"
+    p = RunFolder(out).views(which)
     plot_network_views(network, p, title=RunInfo.from_config(cfg, network.n_fibres)
                        .title(caption))
     paths[f"network_views_{which}"] = p
@@ -403,16 +258,17 @@ def _network_outputs(cfg: CaseConfig, out: Path, deposited: Network, stats: dict
                      paths: dict[str, Path], warn: Callable[[str], None]) -> None:
     from fibredyn.io.vtk import write_network_vtu
 
-    p = out / "network.npz"
+    folder = RunFolder(out)
+    p = folder.file("network")
     save_network(p, deposited)
     paths["network"] = p
-    p = out / "network.vtu"
+    p = folder.file("network_vtu")
     write_network_vtu(p, deposited)
     paths["network_vtu"] = p
     if cfg.output.lsdyna:
         from fibredyn.io.lsdyna import write_keyword
 
-        p = out / "network.k"
+        p = folder.file("network_k")
         try:
             write_keyword(p, deposited, cfg.to_materials(),
                           contact={"fs": cfg.contact.fs, "fd": cfg.contact.fd,
@@ -425,129 +281,40 @@ def _network_outputs(cfg: CaseConfig, out: Path, deposited: Network, stats: dict
         from fibredyn.io.lsdyna import write_tensile_deck
 
         try:
-            write_tensile_deck(out / "tensile_test.k", deposited, cfg.to_materials(),
-                               cfg.to_tensile_options(), title=f"fibredyn {cfg.name}")
-            paths["tensile_test_k"] = out / "tensile_test.k"
+            p = folder.file("tensile_test_k")
+            write_tensile_deck(p, deposited, cfg.to_materials(), cfg.to_tensile_options(),
+                               title=f"fibredyn {cfg.name}")
+            paths["tensile_test_k"] = p
         except ValueError as exc:  # e.g. bonded contact, a hardening table
             warn(f"tensile_test.k not written: {exc}")
-    p = out / "network.json"
-    write_json(p, stats)
-    paths["network_json"] = p
+    paths["network_json"] = write_json(folder.file("network_json"), stats)
     _network_views(cfg, out, paths, deposited, "deposited", "deposited network")
 
 
-def _same_sections(a: CaseConfig, b: CaseConfig, names: tuple[str, ...]) -> list[str]:
-    """Dotted keys that differ between ``a`` and ``b`` in the given sections."""
-    diff = []
-    for n in names:
-        da, db = getattr(a, n).model_dump(), getattr(b, n).model_dump()
-        for k in sorted(set(da) | set(db)):
-            if da.get(k) != db.get(k):
-                diff.append(f"{n}.{k}")
-    return diff
-
-
-_DEPOSITION_SECTIONS = ("network", "material", "contact", "deposition")
-
-
-def _resume_state(cfg: CaseConfig, out: Path) -> tuple[str, dict]:
-    """('none' | 'finished' | 'deposited', old manifest). With 'deposited' the old
-    manifest gets ``_same_test`` (the test options are identical, so the test's
-    checkpoint may be continued)."""
-    mpath = out / "manifest.json"
-    if not mpath.is_file():
-        return "none", {}
-    try:
-        old = json.loads(mpath.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"resume: {str(mpath)!r} cannot be read ({exc}); start a new "
-                          "run without --resume") from None
-    if not isinstance(old, dict):
-        raise ConfigError(f"resume: {str(mpath)!r} is not a manifest")
-    try:
-        old_cfg = load_config(out / "config.toml")
-    except ConfigError as exc:
-        raise ConfigError(f"resume: the folder's config.toml is not usable: {exc}") from None
-    diff = _same_sections(cfg, old_cfg, _DEPOSITION_SECTIONS)
-    if diff:
-        raise ConfigError(
-            f"resume: {str(out)!r} holds a run of another configuration (differs in "
-            f"{', '.join(diff)}); to continue that run give no CONFIG and no --set "
-            "(fibredyn run -o DIR --resume uses DIR/config.toml), or use a new output "
-            "folder")
-    full = _same_sections(cfg, old_cfg, ("section", "test", "output"))
-    needed = ["curve.csv", "breaks.csv", "summary.json", "network.npz",
-              "network_initial.npz"]
-    if old.get("finished") is True and not full and old.get("kind") == "run" \
-            and all((out / n).is_file() for n in needed):
-        return "finished", old
-    stages = old.get("stages") or {}
-    if isinstance(stages, dict) and isinstance(stages.get("deposit"), dict) \
-            and stages["deposit"].get("done") \
-            and (out / "network.npz").is_file() and (out / "network_initial.npz").is_file():
-        try:
-            same = cfg.to_tensile_options() == old_cfg.to_tensile_options()
-        except ConfigError:
-            same = False
-        old["_same_test"] = bool(same)
-        return "deposited", old
-    return "none", old
-
-
-def _load_finished(cfg: CaseConfig, out: Path, old: dict) -> CaseResult:
-    curve = read_curve(out / "curve.csv")
-    breaks = read_breaks(out / "breaks.csv")
-    summary, counters = _summary_record(
-        json.loads((out / "summary.json").read_text(encoding="utf-8")))
-    counters.update(old.get("counters") or {})
-    stats = {}
-    if (out / "network.json").is_file():
-        stats = read_network_json(out / "network.json")
-    names = {"config": "config.toml", "manifest": "manifest.json",
-             "network_initial": "network_initial.npz", "network": "network.npz",
-             "network_vtu": "network.vtu", "network_k": "network.k",
-             "tensile_test_k": "tensile_test.k",
-             "network_json": "network.json", "curve": "curve.csv", "breaks": "breaks.csv",
-             "summary": "summary.json", "force_strain": "force_strain.png",
-             "snapshots": "snapshots.png", "orientation": "orientation.png",
-             "energies": "energies.png", "fields_pvd": "fields.pvd",
-             "network_views_initial": "network_views_initial.png",
-             "network_views_deposited": "network_views_deposited.png"}
-    paths = {k: out / v for k, v in names.items() if (out / v).is_file()}
-    for f in sorted(out.glob("fields_*.vtu")):
-        paths[f.stem] = f
-    timings = {k: float(v) for k, v in (old.get("timings_s") or {}).items()
-               if isinstance(v, (int, float))}
-    return CaseResult(cfg, load_network(out / "network_initial.npz"),
-                      load_network(out / "network.npz"), curve, breaks, summary, paths,
-                      timings, stats=stats, warnings=list(old.get("warnings") or []),
-                      counters=counters)
+def _load_finished(cfg: CaseConfig, folder: RunFolder, old: dict) -> CaseResult:
+    run = folder.stored_run(old)
+    return CaseResult(cfg, run.network, run.deposited, run.curve, run.breaks, run.summary,
+                      run.paths, run.timings, stats=run.stats, warnings=run.warnings,
+                      counters=run.counters)
 
 
 # ============================================================================ stages
-def _generate_and_deposit(cfg: CaseConfig, out: Path | None, progress: bool,
-                          timings: dict[str, float], manifest: _Manifest,
+def _generate_and_deposit(cfg: CaseConfig, folder: RunFolder | None, progress: bool,
+                          timings: dict[str, float], manifest: Manifest,
                           paths: dict[str, Path], warn: Callable[[str], None],
                           log: Callable[[str], None], reuse: bool,
                           resume_deposit: bool = False):
     """(network, deposited, stats, deposition result or None); ``resume_deposit``
     continues a killed deposition from its checkpoint (deposit_checkpoint.npz)."""
-    if reuse and out is not None:
+    if reuse and folder is not None:
         log("generate + deposit: reusing network_initial.npz and network.npz")
         with _timed(timings, "generate"):
-            network = load_network(out / "network_initial.npz")
+            network = load_network(folder.file("network_initial"))
         with _timed(timings, "deposit"):
-            deposited = load_network(out / "network.npz")
-        stats = read_network_json(out / "network.json") \
-            if (out / "network.json").is_file() else _network_stats(deposited, None)
-        for k, n in (("network_initial", "network_initial.npz"), ("network", "network.npz"),
-                     ("network_vtu", "network.vtu"), ("network_k", "network.k"),
-                     ("tensile_test_k", "tensile_test.k"),
-                     ("network_json", "network.json"),
-                     ("network_views_initial", "network_views_initial.png"),
-                     ("network_views_deposited", "network_views_deposited.png")):
-            if (out / n).is_file():
-                paths[k] = out / n
+            deposited = load_network(folder.file("network"))
+        stats = read_network_json(folder.file("network_json")) \
+            if folder.has("network_json") else _network_stats(deposited, None)
+        paths.update(folder.present(NETWORK_FILES))
         manifest.data["resumed"] = {"reused": ["generate", "deposit"], "at": _now()}
         manifest.stage("generate", timings["generate"], reused=True)
         manifest.stage("deposit", timings["deposit"], reused=True)
@@ -559,11 +326,11 @@ def _generate_and_deposit(cfg: CaseConfig, out: Path | None, progress: bool,
         f"{cfg.network.cell[0]:g} × {cfg.network.cell[1]:g} µm cell (seed {cfg.network.seed})")
     with _timed(timings, "generate"):
         network = cfg.generate_network()
-        if out is not None:
-            p = out / "network_initial.npz"
+        if folder is not None:
+            p = folder.file("network_initial")
             save_network(p, network)
             paths["network_initial"] = p
-            _network_views(cfg, out, paths, network, "initial", "before deposition")
+            _network_views(cfg, folder.path, paths, network, "initial", "before deposition")
     manifest.stage("generate", timings["generate"], n_fibres=network.n_fibres,
                    n_nodes=network.n_points)
     log(f"deposit: {network.n_fibres} fibres, {cfg.deposition.mode} "
@@ -571,29 +338,17 @@ def _generate_and_deposit(cfg: CaseConfig, out: Path | None, progress: bool,
     with _timed(timings, "deposit"):
         dep = deposit(network, cfg.to_materials(), cfg.to_deposition_options(),
                       progress=progress, resume=resume_deposit,
-                      checkpoint_path=None if out is None else out / "deposit_checkpoint.npz")
+                      checkpoint_path=None if folder is None
+                      else folder.file("deposit_checkpoint"))
     deposited = dep.network
     with _timed(timings, "deposit_outputs"):
         stats = _network_stats(deposited, dep)
         manifest.data["counters"].update(_deposition_counters(dep))
-        if out is not None:
-            _network_outputs(cfg, out, deposited, stats, paths, warn)
+        if folder is not None:
+            _network_outputs(cfg, folder.path, deposited, stats, paths, warn)
     manifest.stage("deposit", timings["deposit"], n_contacts=stats.get("n_contacts"),
                    n_steps=int(dep.n_steps))
     return network, deposited, stats, dep
-
-
-def _checkpoint_rows(path: Path) -> list[dict] | None:
-    """The curve rows stored in a test checkpoint (None if it cannot be read)."""
-    from fibredyn.io.checkpoint import CheckpointError, load_checkpoint
-
-    try:
-        _, meta = load_checkpoint(path)
-        curve = meta["tensile"]["curve"]
-        n = len(curve["strain"])
-        return [{k: v[i] for k, v in curve.items()} for i in range(n)]
-    except (CheckpointError, KeyError, TypeError, IndexError):
-        return None
 
 
 def _partial_breaks(sim: Any, rows: list[dict]) -> list[dict]:
@@ -616,7 +371,8 @@ def _vtk_series(cfg: CaseConfig, out: Path, deposited: Network, result: Any,
                 paths: dict[str, Path]) -> None:
     from fibredyn.io.vtk import write_network_vtu, write_pvd
 
-    for old in out.glob("fields_*.vtu"):
+    folder = RunFolder(out)
+    for old in folder.frames():
         with contextlib.suppress(OSError):
             old.unlink()
     wanted = cfg.frame_strains()
@@ -636,12 +392,12 @@ def _vtk_series(cfg: CaseConfig, out: Path, deposited: Network, result: Any,
               "broken": (~active).astype(np.int64)}
         if "axial_strain" in s:
             cd["axial_strain"] = np.asarray(s["axial_strain"], dtype=np.float64)
-        name = f"fields_{k:04d}.vtu"
-        write_network_vtu(out / name, deposited.with_points(x), cell_data=cd,
+        p = folder.frame(k)
+        write_network_vtu(p, deposited.with_points(x), cell_data=cd,
                           point_data={"displacement": x - x0})
-        entries.append((float(s["strain"]), name))
-        paths[f"fields_{k:04d}"] = out / name
-    p = out / "fields.pvd"
+        entries.append((float(s["strain"]), p.name))
+        paths[p.stem] = p
+    p = folder.file("fields_pvd")
     write_pvd(p, entries)
     paths["fields_pvd"] = p
 
@@ -734,13 +490,14 @@ def _plots(cfg: CaseConfig, out: Path, curve: pd.DataFrame, breaks: pd.DataFrame
     info = plots.RunInfo.from_config(cfg, n_fib, warning=plots.name_warning(cfg, n_fib))
     if title:
         info = dataclasses.replace(info, name=title)
-    p = out / "force_strain.png"
+    folder = RunFolder(out)
+    p = folder.file("force_strain")
     plots.save_figure(plots.force_strain_figure(curve, breaks, summary, info=info), p)
     paths["force_strain"] = p
-    p = out / "orientation.png"
+    p = folder.file("orientation")
     plots.save_figure(plots.orientation_figure(curve, info=info), p)
     paths["orientation"] = p
-    p = out / "energies.png"
+    p = folder.file("energies")
     plots.save_figure(plots.energies_figure(curve, warn_ratio=QUASI_STATIC_LIMIT, info=info),
                       p)
     paths["energies"] = p
@@ -751,13 +508,13 @@ def _plots(cfg: CaseConfig, out: Path, curve: pd.DataFrame, breaks: pd.DataFrame
     wanted = [float(s) for s in cfg.test.snapshot_strains if s <= cfg.test.max_strain]
     snaps = panels.pick(wanted, info)
     if snaps:
-        p = out / "snapshots.png"
+        p = folder.file("snapshots")
         plots.save_figure(plots.snapshots_figure(snaps, conn, radius, deposited.cell,
                                                  frame=frame, scale=scale, info=info), p)
         paths["snapshots"] = p
     snaps = panels.pick(plots.paper_figure_strains(cfg.test.failure), info)
     if snaps:
-        p = out / "paper_figure.png"
+        p = folder.file("paper_figure")
         plots.save_figure(plots.paper_figure(curve, breaks, summary, snaps, conn, radius,
                                              deposited.cell, info=info, frame=frame,
                                              scale=scale), p)
@@ -774,7 +531,7 @@ def _stored_frames(out: Path, deposited: Network, end_strain: float,
     structure panels (None if there are none); the last frame stands for the final
     state (labelled "last stored frame" when the curve goes on to ``end_strain``).
     (panels, conn (E, 2), element radius (E,) µm)."""
-    pvd = out / "fields.pvd"
+    pvd = RunFolder(out).file("fields_pvd")
     if not pvd.is_file():
         return None
     try:
@@ -837,44 +594,38 @@ def replot_run(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = N
     folder). A run that is still going, or was killed, is drawn up to its last curve
     point and marked "partial" in the titles. Returns (name → path written, notes).
     """
-    run = Path(run_dir)
-    if not run.is_dir():
-        raise ConfigError(f"run folder {str(run)!r} does not exist or is not a folder")
-    if not (run / "config.toml").is_file():
-        raise ConfigError(f"{str(run)!r} holds no config.toml: not the folder of a "
+    run = RunFolder(run_dir)
+    if not run.path.is_dir():
+        raise ConfigError(f"run folder {str(run.path)!r} does not exist or is not a folder")
+    if not run.has("config"):
+        raise ConfigError(f"{str(run.path)!r} holds no config.toml: not the folder of a "
                           "fibredyn run (for a study folder use fibredyn report)")
-    cfg = load_config(run / "config.toml")
-    out = run if out_dir is None else _prepare_out(out_dir)
-    assert out is not None
+    cfg = load_config(run.file("config"))
+    out = run.path if out_dir is None else RunFolder.prepare(out_dir).path
     notes: list[str] = []
-    man: dict[str, Any] = {}
-    with contextlib.suppress(OSError, ValueError):
-        loaded = json.loads((run / "manifest.json").read_text(encoding="utf-8"))
-        man = loaded if isinstance(loaded, dict) else {}
+    man = run.manifest()
     status = str(man.get("status") or "unknown")
     paths: dict[str, Path] = {}
     networks: dict[str, Network] = {}
-    for which, name, caption in (("initial", "network_initial.npz", "before deposition"),
-                                 ("deposited", "network.npz", "deposited network")):
-        if (run / name).is_file():
-            networks[which] = load_network(run / name)
+    for which, key, caption in (("initial", "network_initial", "before deposition"),
+                                ("deposited", "network", "deposited network")):
+        if run.has(key):
+            networks[which] = load_network(run.file(key))
             _network_views(cfg, out, paths, networks[which], which, caption, force=True)
-    if (run / "curve.csv").is_file():
-        curve = read_curve(run / "curve.csv")
+    if run.has("curve"):
+        curve = read_curve(run.file("curve"))
     else:
-        rows = _checkpoint_rows(run / CHECKPOINT_NAME) if (run / CHECKPOINT_NAME).is_file() \
-            else None
-        curve = _curve_frame({k: [r[k] for r in rows] for k in rows[0]}) if rows \
-            else pd.DataFrame()
+        rows = run.checkpoint_rows()
+        curve = rows_frame(rows) if rows else pd.DataFrame()
     if not len(curve) or "strain" not in curve or "force_mN" not in curve:
         notes.append("no curve yet (curve.csv missing or empty): only the network pictures")
         return paths, notes
     finished = status == "finished" and man.get("finished") is True
     summary = None
-    if finished and (run / "summary.json").is_file():
-        summary, _ = _summary_record(json.loads((run / "summary.json").read_text(
+    if finished and run.has("summary"):
+        summary, _ = summary_record(json.loads(run.file("summary").read_text(
             encoding="utf-8")))
-    breaks = read_breaks(run / "breaks.csv") if (run / "breaks.csv").is_file() and \
+    breaks = read_breaks(run.file("breaks")) if run.has("breaks") and \
         status != "running" else _breaks_from_curve(curve)
     eps_end = float(curve["strain"].iloc[-1])
     title = cfg.name
@@ -882,7 +633,7 @@ def replot_run(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = N
         title += f" (partial, {status}: ε ≤ {eps_end:.3g})"
         notes.append(f"the run is {status}: drawn from {len(curve)} curve points up to "
                      f"strain {eps_end:.4g} of {cfg.test.max_strain:g}")
-    frames = _stored_frames(run, networks["deposited"], eps_end) \
+    frames = _stored_frames(run.path, networks["deposited"], eps_end) \
         if "deposited" in networks else None
     if frames is None:
         notes.append("no ParaView frames (fields.pvd) stored: snapshots.png and "
@@ -894,18 +645,19 @@ def replot_run(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = N
 
 
 # ============================================================================ public API
-def _prepare_out(out_dir: str | os.PathLike | None) -> Path | None:
-    if out_dir is None:
-        return None
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"output folder {str(out)!r} exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"output folder {str(out)!r} cannot be created: "
-                          f"{exc.strerror or exc}") from None
-    return out
+def _prepare_out(out_dir: str | os.PathLike | None) -> RunFolder | None:
+    return None if out_dir is None else RunFolder.prepare(out_dir)
+
+
+def _write_config(cfg: CaseConfig, folder: RunFolder | None, manifest: Manifest,
+                  paths: dict[str, Path]) -> None:
+    """config.toml and the first manifest.json."""
+    if folder is None:
+        return
+    paths["config"] = write_atomic(folder.file("config"),
+                                   lambda fh: fh.write(dumps_config(cfg)))
+    manifest.write()
+    paths["manifest"] = folder.file("manifest")
 
 
 def _logger(log: Callable[[str], None] | None) -> Callable[[str], None]:
@@ -922,11 +674,11 @@ def generate_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
     ``network_views_*.png`` (if ``output.plots``) into ``out_dir`` when given."""
     if not isinstance(cfg, CaseConfig):
         raise ConfigError(f"cfg: a CaseConfig is required, got {type(cfg).__name__}")
-    out = _prepare_out(out_dir)
+    folder = _prepare_out(out_dir)
     logf = _logger(log)
     timings: dict[str, float] = {}
     paths: dict[str, Path] = {}
-    manifest = _Manifest(out, cfg, "generate")
+    manifest = Manifest(folder, cfg, "generate")
     warn_list: list[str] = []
 
     def warn(msg: str) -> None:
@@ -936,46 +688,16 @@ def generate_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
 
     t0 = time.perf_counter()
     try:
-        if out is not None:
-            write_atomic(out / "config.toml", lambda fh: fh.write(dumps_config(cfg)))
-            paths["config"] = out / "config.toml"
-            manifest.write()
-            paths["manifest"] = out / "manifest.json"
+        _write_config(cfg, folder, manifest, paths)
         network, deposited, stats, dep = _generate_and_deposit(
-            cfg, out, progress, timings, manifest, paths, warn, logf, reuse=False)
+            cfg, folder, progress, timings, manifest, paths, warn, logf, reuse=False)
     except BaseException as exc:
-        _fail(manifest, exc, timings, t0, paths)
+        timings["total"] = time.perf_counter() - t0
+        manifest.fail(exc, timings, paths)
         raise
     timings["total"] = time.perf_counter() - t0
-    _finish(manifest, timings, paths)
+    manifest.finish(timings, paths)
     return NetworkResult(cfg, network, deposited, stats, paths, timings, dep)
-
-
-def _fail(manifest: _Manifest, exc: BaseException, timings: dict[str, float], t0: float,
-          paths: dict[str, Path]) -> None:
-    timings["total"] = time.perf_counter() - t0
-    d = manifest.data
-    d["finished"] = False
-    d["ended"] = _now()
-    d["status"] = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
-    d["error"] = "interrupted (KeyboardInterrupt)" if isinstance(exc, KeyboardInterrupt) \
-        else f"{type(exc).__name__}: {exc}"
-    if isinstance(exc, InstabilityError):
-        d["diagnosis"] = exc.diagnosis
-    d["timings_s"] = dict(timings)
-    d["files"] = sorted(p.name for p in paths.values())
-    with contextlib.suppress(Exception):
-        manifest.write()
-
-
-def _finish(manifest: _Manifest, timings: dict[str, float], paths: dict[str, Path]) -> None:
-    d = manifest.data
-    d["timings_s"] = dict(timings)
-    d["ended"] = _now()
-    d["finished"] = True
-    d["status"] = "finished"
-    d["files"] = sorted({p.name for p in paths.values()} | {"manifest.json"})
-    manifest.write()
 
 
 def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
@@ -999,28 +721,27 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
     """
     if not isinstance(cfg, CaseConfig):
         raise ConfigError(f"cfg: a CaseConfig is required, got {type(cfg).__name__}")
-    out = _prepare_out(out_dir)
+    folder = _prepare_out(out_dir)
     logf = _logger(log)
-    state: str = "none"
-    old: dict[str, Any] = {}
+    state = ResumeState("none")
     if resume:
-        if out is None:
+        if folder is None:
             raise ConfigError("resume: needs an output folder (out_dir)")
-        state, old = _resume_state(cfg, out)
-        if state == "finished":
-            logf(f"resume: {str(out)!r} holds a finished run of this configuration; "
+        state = folder.resume_state(cfg)
+        if state.kind == "finished":
+            logf(f"resume: {str(folder.path)!r} holds a finished run of this configuration; "
                  "loading it")
-            return _load_finished(cfg, out, old)
-        if state == "none":
-            if (out / "deposit_checkpoint.npz").is_file():
+            return _load_finished(cfg, folder, state.manifest)
+        if state.kind == "none":
+            if folder.has("deposit_checkpoint"):
                 logf("resume: no finished stage to reuse; the deposition continues from "
-                     "its checkpoint (deposit_checkpoint.npz)")
+                     f"its checkpoint ({DEPOSIT_CHECKPOINT_NAME})")
             else:
                 logf("resume: nothing to reuse; starting from the beginning")
 
     timings: dict[str, float] = {}
     paths: dict[str, Path] = {}
-    manifest = _Manifest(out, cfg, "run")
+    manifest = Manifest(folder, cfg, "run")
     warn_list: list[str] = []
 
     def warn(msg: str, category: type[Warning] = UserWarning) -> None:
@@ -1032,14 +753,10 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
     result = None
     t0 = time.perf_counter()
     try:
-        if out is not None:
-            write_atomic(out / "config.toml", lambda fh: fh.write(dumps_config(cfg)))
-            paths["config"] = out / "config.toml"
-            manifest.write()
-            paths["manifest"] = out / "manifest.json"
+        _write_config(cfg, folder, manifest, paths)
         network, deposited, stats, dep = _generate_and_deposit(
-            cfg, out, progress, timings, manifest, paths, warn, logf,
-            reuse=state == "deposited", resume_deposit=resume)
+            cfg, folder, progress, timings, manifest, paths, warn, logf,
+            reuse=state.kind == "deposited", resume_deposit=resume)
 
         # ---------------------------------------------------------------- test
         from fibredyn.plots import name_warning, paper_figure_strains
@@ -1051,16 +768,15 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
         opts = cfg.to_tensile_options(paper_figure_strains(cfg.test.failure))
         every = cfg.output.checkpoint_every_us
         last_flush = [0.0]
-        ckpt = None if out is None else out / CHECKPOINT_NAME
-        continue_test = bool(ckpt is not None and state == "deposited"
-                             and old.get("_same_test") and ckpt.is_file())
-        saved = _checkpoint_rows(ckpt) if continue_test and ckpt is not None else None
+        ckpt = None if folder is None else folder.file("test_checkpoint")
+        continue_test = bool(ckpt is not None and state.kind == "deposited"
+                             and state.same_test and ckpt.is_file())
+        saved = folder.checkpoint_rows() if continue_test and folder is not None else None
         if continue_test and saved is None:
             logf(f"test: {CHECKPOINT_NAME} is unreadable; running the test from its start")
             continue_test = False
-        if ckpt is not None and not continue_test:
-            with contextlib.suppress(OSError):
-                ckpt.unlink()  # a stale checkpoint of another run
+        if folder is not None and not continue_test:
+            folder.remove_checkpoint()  # a stale checkpoint of another run
         if continue_test and saved is not None:
             rows.extend(saved)
             last_flush[0] = rows[-1]["time_us"] if rows else 0.0
@@ -1071,16 +787,14 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
 
         def on_output(sim: Any, row: dict) -> None:
             rows.append(dict(row))
-            if out is None:
+            if folder is None:
                 return
             due = every is not None and sim.state.t - last_flush[0] >= every
             if due or time.perf_counter() - last_wall[0] >= CURVE_FLUSH_WALL_S:
                 if due:
                     last_flush[0] = sim.state.t
                 last_wall[0] = time.perf_counter()
-                _write_csv(out / "curve.csv", _curve_frame(
-                    {k: [r[k] for r in rows] for k in rows[0]}))
-                paths["curve"] = out / "curve.csv"
+                paths["curve"] = write_csv(folder.file("curve"), rows_frame(rows))
 
         logf(f"test: {cfg.test.load} to strain {cfg.test.max_strain:g}"
              + (" with fibre breaks" if cfg.test.failure else " without fibre breaks"))
@@ -1111,10 +825,10 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
 
         # ---------------------------------------------------------------- analysis
         with _timed(timings, "analysis"):
-            curve = _curve_frame(result.curve)
-            breaks = _breaks_frame(sorted(result.breaks + result.junction_breaks,
+            curve = curve_frame(result.curve)
+            breaks = breaks_frame(sorted(result.breaks + result.junction_breaks,
                                           key=lambda b: b["time"]))
-            summary, counters = _summary_record(result.summary)
+            summary, counters = summary_record(result.summary)
             manifest.data["counters"].update(counters)
             summary.setdefault("n_fibres", int(deposited.n_fibres))
             summary.setdefault("n_contacts", int(stats.get("n_contacts", 0)))
@@ -1132,47 +846,41 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
 
         # ---------------------------------------------------------------- outputs
         with _timed(timings, "outputs"):
-            if out is not None:
-                _write_csv(out / "curve.csv", curve)
-                paths["curve"] = out / "curve.csv"
-                _write_csv(out / "breaks.csv", breaks)
-                paths["breaks"] = out / "breaks.csv"
-                write_json(out / "summary.json", summary)
-                paths["summary"] = out / "summary.json"
+            if folder is not None:
+                paths["curve"] = write_csv(folder.file("curve"), curve)
+                paths["breaks"] = write_csv(folder.file("breaks"), breaks)
+                paths["summary"] = write_json(folder.file("summary"), summary)
                 if cfg.output.plots:
-                    _plots(cfg, out, curve, breaks, summary, deposited, paths,
+                    _plots(cfg, folder.path, curve, breaks, summary, deposited, paths,
                            panels=_result_panels(result, final), conn=result.model.conn,
                            radius=result.model.radius, model=result.model)
                 if cfg.output.vtk_frames > 0:
-                    _vtk_series(cfg, out, deposited, result, paths)
+                    _vtk_series(cfg, folder.path, deposited, result, paths)
         manifest.stage("outputs", timings["outputs"])
     except BaseException as exc:
-        if out is not None:
-            _write_partial(out, rows, exc, paths)
-        _fail(manifest, exc, timings, t0, paths)
+        if folder is not None:
+            _write_partial(folder, rows, exc, paths)
+        timings["total"] = time.perf_counter() - t0
+        manifest.fail(exc, timings, paths)
         with contextlib.suppress(Exception):
             exc.paths = dict(paths)  # type: ignore[attr-defined]
         raise
-    if out is not None:
-        with contextlib.suppress(OSError):
-            (out / CHECKPOINT_NAME).unlink()
+    if folder is not None:
+        folder.remove_checkpoint()
     timings["total"] = time.perf_counter() - t0
-    _finish(manifest, timings, paths)
+    manifest.finish(timings, paths)
     return CaseResult(cfg, network, deposited, curve, breaks, summary, paths, timings,
                       snapshots=list(result.snapshots), stats=stats, tensile=result,
                       deposition=dep, warnings=warn_list,
                       counters=dict(manifest.data["counters"]))
 
 
-def _write_partial(out: Path, rows: list[dict], exc: BaseException,
+def _write_partial(folder: RunFolder, rows: list[dict], exc: BaseException,
                    paths: dict[str, Path]) -> None:
     """The curve and breaks so far, after a failed or interrupted test."""
     with contextlib.suppress(Exception):
         if rows:
-            _write_csv(out / "curve.csv", _curve_frame({k: [r[k] for r in rows]
-                                                        for k in rows[0]}))
-            paths["curve"] = out / "curve.csv"
+            paths["curve"] = write_csv(folder.file("curve"), rows_frame(rows))
             sim = getattr(exc, "result", None)
             br = _partial_breaks(sim, rows)
-            _write_csv(out / "breaks.csv", _breaks_frame(br))
-            paths["breaks"] = out / "breaks.csv"
+            paths["breaks"] = write_csv(folder.file("breaks"), breaks_frame(br))

@@ -20,7 +20,6 @@ empty unless ``--resume`` (``run``) or ``--overwrite`` is given.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import shlex
 import signal
@@ -133,7 +132,9 @@ def _resolve_config(args: argparse.Namespace):
     from fibredyn import config as cf
 
     if getattr(args, "resume", False) and not (args.config or args.overrides or args.smoke):
-        saved = Path(args.out) / "config.toml"
+        from fibredyn.run_folder import RunFolder
+
+        saved = RunFolder(args.out).file("config")
         if not saved.is_file():
             raise ConfigError(f"--resume: {str(saved)!r} does not exist, so there is no "
                               f"run to resume in {str(args.out)!r}; give CONFIG (or --smoke) "
@@ -149,16 +150,11 @@ def _resolve_config(args: argparse.Namespace):
     return cf.apply_overrides(cfg, over) if over else cfg
 
 
-#: files a run or generate writes besides those named in its manifest (``--overwrite``
-#: removes these and the manifest's; other files in the folder stay)
-_RUN_FILE_PATTERNS = ("config.toml", "manifest.json", "*checkpoint*.npz", "network*.npz",
-                      "network*.vtu", "network.k", "network.json", "*.png", "curve.csv",
-                      "breaks.csv", "summary.json", "fields.pvd", "fields_*.vtu")
-
-
 def _check_out_folder(args: argparse.Namespace) -> None:
     """Refuse a non-empty output folder unless --resume or --overwrite; with
-    --overwrite remove the earlier run's files."""
+    --overwrite remove the earlier run's files (:meth:`RunFolder.overwrite_names`)."""
+    from fibredyn.run_folder import RunFolder
+
     out = Path(args.out)
     if not out.is_dir() or getattr(args, "resume", False):
         return
@@ -166,20 +162,12 @@ def _check_out_folder(args: argparse.Namespace) -> None:
     if not entries:
         return
     if not args.overwrite:
-        what = "a fibredyn run" if (out / "manifest.json").is_file() else \
+        what = "a fibredyn run" if RunFolder(out).is_run() else \
             f"{len(entries)} entr{'y' if len(entries) == 1 else 'ies'}"
         resume = "--resume to continue or reuse it, " if args.command == "run" else ""
         raise ConfigError(f"output folder {str(out)!r} is not empty (it holds {what}); add "
                           f"{resume}--overwrite to replace it, or choose another -o DIR")
-    names: set[str] = set()
-    with contextlib.suppress(OSError, ValueError, TypeError):
-        import json
-
-        listed = json.loads((out / "manifest.json").read_text(encoding="utf-8")).get("files")
-        names |= {n for n in listed if isinstance(n, str) and Path(n).name == n}
-    for pattern in _RUN_FILE_PATTERNS:
-        names |= {p.name for p in out.glob(pattern)}
-    for name in sorted(names):
+    for name in sorted(RunFolder(out).overwrite_names()):
         p = out / name
         if p.is_file() and not p.is_symlink():
             p.unlink()
@@ -628,11 +616,14 @@ def _interrupted(args: argparse.Namespace, seconds: float) -> None:
                     f"finished run(s) kept in {out}; resume with: fibredyn sweep "
                     f"{shlex.quote(args.study)} -o {shlex.quote(str(out))}")
             return
-        if args.command == "run" and out and (Path(out) / "config.toml").is_file():
+        from fibredyn.run_folder import RunFolder
+
+        folder = RunFolder(str(out)) if out else None
+        if args.command == "run" and folder is not None and folder.has("config"):
             hint = f"; finished stages are kept, continue with: {_resume_command(args)}"
-        elif args.command in ("run", "generate") and out:
+        elif args.command in ("run", "generate") and folder is not None:
             hint = (f"; {out}/manifest.json records it; start again with --overwrite"
-                    if (Path(out) / "manifest.json").is_file() else "")
+                    if folder.has("manifest") else "")
         else:
             hint = ""
         _eprint(f"interrupted after {seconds:.1f} s{hint}")

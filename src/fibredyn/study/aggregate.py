@@ -16,6 +16,7 @@ import numpy as np
 
 from fibredyn._files import atomic_output, atomic_path, read_json
 from fibredyn.errors import ConfigError, FibredynError
+from fibredyn.run_folder import RunFolder
 
 from .folder import RUN_SPEC_FILE, RUN_STATUS_FILE, plan_of, run_status
 from .values import canon, cell_label, table_value
@@ -90,7 +91,7 @@ def collect(out_dir: str | os.PathLike, write: bool = True) -> Any:
                    warnings="; ".join(st.get("warnings") or []) or None
                    if status == "finished" else None)
         if status == "finished":
-            metrics = _flat_metrics(read_json(rd / "summary.json") or {})
+            metrics = _flat_metrics(read_json(RunFolder(rd).file("summary")) or {})
             for k in metrics:
                 if k not in metric_order:
                     metric_order.append(k)
@@ -136,7 +137,7 @@ def _derived(run_dir: Path, spec: Mapping[str, Any], summary: Mapping[str, Any])
 
     curve = None
     with contextlib.suppress(OSError, ValueError, KeyError):
-        curve = pd.read_csv(run_dir / "curve.csv", usecols=["strain", "force_mN"])
+        curve = pd.read_csv(RunFolder(run_dir).file("curve"), usecols=["strain", "force_mN"])
     cfg = spec.get("config")
     return derived_metrics(cfg if isinstance(cfg, Mapping) else {}, summary, curve)
 
@@ -219,7 +220,7 @@ def load_run_curves(out: Path, table: Any, point: str) -> list[tuple[Any, bool, 
     res = []
     sub = table[(table["point"] == point) & (table["status"] == "finished")]
     for _, r in sub.iterrows():
-        path = out / "runs" / r["run_id"] / "curve.csv"
+        path = RunFolder(out / "runs" / r["run_id"]).file("curve")
         try:
             c = Curve.from_csv(path, name=f"{r['run_id']} (seed {r['seed']})", kind="simulation")
         except FibredynError:

@@ -9,7 +9,9 @@
                                  its spec), study_status.json (RUN_STATUS_FILE), error.txt
                                  if it failed
 
-A run is *finished* when its manifest.json says so and its summary.json is readable.
+A run is *finished* when its manifest.json says so and its summary.json is readable
+(:meth:`fibredyn.run_folder.RunFolder.finished`); the names of a run's own files are
+:class:`~fibredyn.run_folder.RunFolder`'s.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from fibredyn._files import now_iso, read_json, write_json, write_text
 from fibredyn.errors import ConfigError
+from fibredyn.run_folder import RunFolder
 
 from .values import canon, label_value
 
@@ -35,9 +38,7 @@ LOCK_FILE = ".sweep.lock"
 
 
 def manifest_finished(run_dir: Path) -> bool:
-    man = read_json(run_dir / "manifest.json")
-    return (isinstance(man, dict) and man.get("finished") is True
-            and isinstance(read_json(run_dir / "summary.json"), dict))
+    return RunFolder(run_dir).finished()
 
 
 def run_status(run_dir: Path) -> tuple[str, str | None]:
@@ -50,7 +51,7 @@ def run_status(run_dir: Path) -> tuple[str, str | None]:
         except OSError:
             first = "failed (error.txt unreadable)"
         return "failed", first or "failed"
-    if (run_dir / "manifest.json").exists() or (run_dir / RUN_STATUS_FILE).exists():
+    if RunFolder(run_dir).is_run() or (run_dir / RUN_STATUS_FILE).exists():
         return "incomplete", None
     return "pending", None
 

@@ -20,6 +20,7 @@ from typing import Any
 
 from fibredyn._files import atomic_output, now_iso, write_json, write_text
 from fibredyn.errors import ConfigError, FibredynError
+from fibredyn.run_folder import RunFolder
 
 from .folder import RUN_STATUS_FILE, manifest_finished
 from .values import one_line
@@ -78,14 +79,15 @@ def limit_numba_threads(threads: int, import_it: bool) -> int | None:
 
 def _complete_outputs(run_dir: Path, result: Any) -> None:
     """Fill in what a run function returned but did not write (run_case writes all)."""
-    if not (run_dir / "summary.json").exists() and getattr(result, "summary", None) is not None:
-        write_json(run_dir / "summary.json", result.summary)
+    folder = RunFolder(run_dir)
+    if not folder.file("summary").exists() and getattr(result, "summary", None) is not None:
+        write_json(folder.file("summary"), result.summary)
     curve = getattr(result, "curve", None)
-    if not (run_dir / "curve.csv").exists() and curve is not None and hasattr(curve, "to_csv"):
-        with atomic_output(run_dir / "curve.csv", "w") as fh:
+    if not folder.file("curve").exists() and curve is not None and hasattr(curve, "to_csv"):
+        with atomic_output(folder.file("curve"), "w") as fh:
             curve.to_csv(fh, index=False)
-    if not (run_dir / "manifest.json").exists():
-        write_json(run_dir / "manifest.json", {"finished": True, "written_by": "fibredyn.study"})
+    if not folder.file("manifest").exists():
+        write_json(folder.file("manifest"), {"finished": True, "written_by": "fibredyn.study"})
 
 
 @contextlib.contextmanager
@@ -115,7 +117,7 @@ def _call_run_fn(run_fn: Callable[..., Any], config: Any, rd: Path) -> Any:
         accepts_resume = "resume" in inspect.signature(run_fn).parameters
     except (TypeError, ValueError):
         accepts_resume = False
-    if accepts_resume and (rd / "manifest.json").exists():
+    if accepts_resume and RunFolder(rd).is_run():
         try:
             return run_fn(config, rd, progress=False, resume=True)
         except ConfigError as exc:
