@@ -16,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .contact._block import CI_ALARM, CONTACT_OK, contact_step, plane_step
+from .contact._block import CI_ALARM, CONTACT_OK, contact_step
+from .contact._forces import plane_step
 from .elements._beam_kernel import beam_internal_forces, beam_internal_forces_serial
 from .rotations import rotvec_to_matrix, update_rotations
 
@@ -288,7 +289,7 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
     place.
     ``c_arr, c_cs, c_ci``: the beam-contact record (:mod:`fibredyn.contact._block`),
     used when ``has_contact``; ``p_arr, p_cs, p_ci``: a rigid plane's record
-    (:func:`fibredyn.contact._block.plane_step`), used when ``has_plane``, after the beam
+    (:func:`fibredyn.contact._forces.plane_step`), used when ``has_plane``, after the beam
     contact (the providers' order). Point loads: ``val_l[i]`` the magnitudes at the end
     of step ``i`` (mN, mN·µm), assembled into ``f_ext`` (:func:`assemble_loads`) when
     they differ from ``l_prev`` (updated; ``si[I_LOADS]`` = 1 once it holds the

@@ -6,45 +6,8 @@ networks, the force–strain curve and the breaks as pandas DataFrames, the summ
 the paths of everything written. :func:`generate_case` is ``fibredyn generate``
 (generation and deposition only).
 
-Output folder (one per run)
----------------------------
-=============================  ==========================================================
-``config.toml``                the resolved configuration (every value written out)
-``manifest.json``              fibredyn version, seed, stage timings, machine, start/end
-                               time, ``finished`` (false until the very end), ``status``
-                               (running / finished / failed / interrupted), ``error``
-``network_initial.npz``        generated network (before deposition)
-``network.npz``                deposited network (the test's stress-free reference)
-``network.vtu``                deposited network for ParaView
-``network.k``                  LS-DYNA keyword deck of the deposited network
-``tensile_test.k``             the whole test as a runnable LS-DYNA deck (docs/lsdyna.md)
-``network.json``               :func:`~fibredyn.network.stats.network_stats` of the
-                               deposited network (unit in each key, e.g.
-                               ``basis_weight_g_per_m2``), contacts counted per crossing
-``network_views_*.png``        planar (x–z) and vertical (x–y) views (paper Figs 2–3)
-``curve.csv``                  strain, force_mN, breaks (cumulative), energies (nJ),
-                               hermans_x, n_active_contact_pairs, time_us, energy_error,
-                               eroded_elements, break_sites, grip_breaks (cumulative
-                               counts), eroded_length_um (rewritten every 10 s while the
-                               test runs)
-``breaks.csv``                 strain, time_us, fibre, element, x_um, y_um, z_um, grip, ...
-``summary.json``               the test's metrics + n_fibres, n_contacts (fibre–fibre
-                               contacts of the deposited network), quasi_static_warning;
-                               the solver's counters (steps, neighbour-list builds) are
-                               in manifest.json ``counters``
-``force_strain.png``           the curve with the breaks marked
-``snapshots.png``              x–z structure at ``test.snapshot_strains`` and the final
-                               state, stress-coloured on a fixed range, with the frame
-``paper_figure.png``           the seed paper's Fig. 5 / Fig. 6 for this run (curve,
-                               structures at the paper's strains, reorientation)
-``orientation.png``            Hermans parameter vs strain
-``energies.png``               energies and the kinetic/internal energy ratio
-``fields.pvd``, ``fields_XXXX.vtu``  ParaView series; the pvd "time" is the engineering
-                               strain; cell data axial_stress_GPa, axial_force_mN,
-                               axial_strain, plastic_strain, broken; point data
-                               displacement (µm, from the deposited reference)
-=============================  ==========================================================
-
+Output folder (one per run): its files, their names and the manifest are
+:class:`~fibredyn.run_folder.RunFolder`'s (the table is in :mod:`fibredyn.run_folder`).
 Every name, with its unit, is listed in docs/outputs.md. ``fibredyn plot DIR``
 (:func:`replot_run`) redraws the pictures from these files, also of a run that is
 still going or was killed.

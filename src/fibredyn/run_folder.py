@@ -10,6 +10,50 @@ running / finished / failed / interrupted). :meth:`RunFolder.resume_state` says 
 finished run back (:class:`StoredRun`). :func:`read_curve` / :func:`read_breaks` read
 ``curve.csv`` / ``breaks.csv`` (also of earlier versions and of runs still going);
 :func:`curve_frame` / :func:`breaks_frame` build those tables from a test's results.
+
+The files (one folder per run)
+------------------------------
+=============================  ==========================================================
+``config.toml``                the resolved configuration (every value written out)
+``manifest.json``              fibredyn version, seed, stage timings, machine, start/end
+                               time, ``finished`` (false until the very end), ``status``
+                               (running / finished / failed / interrupted), ``error``
+``network_initial.npz``        generated network (before deposition)
+``network.npz``                deposited network (the test's stress-free reference)
+``network.vtu``                deposited network for ParaView
+``network.k``                  LS-DYNA keyword deck of the deposited network
+``tensile_test.k``             the whole test as a runnable LS-DYNA deck (docs/lsdyna.md)
+``network.json``               :func:`~fibredyn.network.stats.network_stats` of the
+                               deposited network (unit in each key, e.g.
+                               ``basis_weight_g_per_m2``), contacts counted per crossing
+``network_views_*.png``        planar (x–z) and vertical (x–y) views (paper Figs 2–3)
+``curve.csv``                  strain, force_mN, breaks (cumulative), energies (nJ),
+                               hermans_x, n_active_contact_pairs, time_us, energy_error,
+                               eroded_elements, break_sites, grip_breaks (cumulative
+                               counts), eroded_length_um (rewritten every 10 s while the
+                               test runs)
+``breaks.csv``                 strain, time_us, fibre, element, x_um, y_um, z_um, grip, ...
+``summary.json``               the test's metrics + n_fibres, n_contacts (fibre–fibre
+                               contacts of the deposited network), quasi_static_warning;
+                               the solver's counters (steps, neighbour-list builds) are
+                               in manifest.json ``counters``
+``force_strain.png``           the curve with the breaks marked
+``snapshots.png``              x–z structure at ``test.snapshot_strains`` and the final
+                               state, stress-coloured on a fixed range, with the frame
+``paper_figure.png``           the seed paper's Fig. 5 / Fig. 6 for this run (curve,
+                               structures at the paper's strains, reorientation)
+``orientation.png``            Hermans parameter vs strain
+``energies.png``               energies and the kinetic/internal energy ratio
+``fields.pvd``, ``fields_XXXX.vtu``  ParaView series; the pvd "time" is the engineering
+                               strain; cell data axial_stress_GPa, axial_force_mN,
+                               axial_strain, plastic_strain, broken; point data
+                               displacement (µm, from the deposited reference)
+=============================  ==========================================================
+
+Besides them, while a run goes: ``test_checkpoint.npz`` (the test's state, every
+``output.checkpoint_every_us``) and ``deposit_checkpoint.npz`` (the active-set
+deposition's), both removed when their stage finishes.
+
 Used by :mod:`fibredyn.case` (the pipeline), :mod:`fibredyn.cli` and the study
 (:mod:`fibredyn.study.folder`, :mod:`fibredyn.study.worker`).
 """
@@ -82,9 +126,8 @@ CHECKPOINT_NAME = FILES["test_checkpoint"]
 DEPOSIT_CHECKPOINT_NAME = FILES["deposit_checkpoint"]
 #: files a run or generate writes besides those named in its manifest (``fibredyn run
 #: --overwrite`` removes these and the manifest's; other files in the folder stay)
-OVERWRITE_PATTERNS = ("config.toml", "manifest.json", "*checkpoint*.npz", "network*.npz",
-                      "network*.vtu", "network.k", "network.json", "*.png", "curve.csv",
-                      "breaks.csv", "summary.json", "fields.pvd", "fields_*.vtu")
+OVERWRITE_PATTERNS = (*FILES.values(), "*checkpoint*.npz", "network*.npz", "network*.vtu",
+                      "*.png", "fields_*.vtu")
 
 #: leading columns of curve.csv (further curve columns, e.g. biaxial ones, follow);
 #: every name and unit in docs/outputs.md

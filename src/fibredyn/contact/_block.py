@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 
 from . import broadphase as _bp
-from ._forces import WORK_COLUMNS, beam_contact_step, plane_contact_forces
+from ._forces import PCI_N_ACTIVE, WORK_COLUMNS, beam_contact_step
 
 # float scalars
 CS_MIN_STRETCH, CS_GAP_CORR, CS_SHRINK, CS_MAX_DISP = 0, 1, 2, 3
@@ -221,22 +221,6 @@ class BeamContactStepper:
                        worst)
 
 
-#: plane record scalars: ``pcs`` = (k_scale, kt_ratio, damping ratio, fs, fd, dc),
-#: ``pci`` = (frictional, active nodes)
-PCI_FRICTIONAL, PCI_N_ACTIVE = 0, 1
-
-
-@njit(cache=True)
-def plane_step(x, v, m, dt, f_con, parr, pcs, pci):
-    """One step of :meth:`RigidPlane.compute`: ``parr`` = (node_radius (N,), point (3,),
-    normal (3,), spring (N, 3)); returns (stored, friction work, damping work), nJ."""
-    nc, stored, dissip, damp, _, _ = plane_contact_forces(
-        x, v, parr[0], m, parr[1], parr[2], dt, pcs[0], pcs[1], pcs[2], pcs[3], pcs[4],
-        pcs[5], pci[PCI_FRICTIONAL] != 0, parr[3], f_con)
-    pci[PCI_N_ACTIVE] = nc
-    return stored, dissip, damp
-
-
 def empty_plane_record() -> tuple:
     """A plane record of the kernel's types for a simulation without a plane."""
     return ((np.zeros(0), np.zeros(3), np.zeros(3), np.zeros((0, 3))), np.zeros(6),
@@ -250,17 +234,9 @@ class PlaneStepper:
         self.p = provider
 
     def record(self, sim) -> tuple | None:
-        from .beam_contact import PENALTY_BASE
-
-        p = self.p
-        if not p.ready:
-            return None
-        fr = p.friction
-        fs, fd, dc = (fr.fs, fr.fd, fr.dc) if fr is not None else (0.0, 0.0, 0.0)
-        pcs = np.array([PENALTY_BASE * p.penalty_scale, p.tangential_ratio, p.damping_ratio,
-                        fs, fd, dc])
-        pci = np.array([int(fr is not None), p.n_active], dtype=np.int64)
-        return (p.node_radius, p.point, p.normal, p.spring), pcs, pci
+        """The plane's record (:meth:`RigidPlane.kernel_inputs`), None before its first
+        step."""
+        return self.p.kernel_inputs() if self.p.ready else None
 
     def finish(self, rec: tuple, steps: int) -> None:
         if steps > 0:

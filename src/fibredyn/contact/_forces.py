@@ -749,3 +749,20 @@ def sphere_contact_forces(x, v, node_radius, m, centre, velocity, radius, dt, k_
             f_con[p, q] += fq
             f_body[q] -= fq
     return n_c, stored, dissip, damp, max_pen
+
+
+#: plane record scalars: ``pcs`` = (k_scale, kt_ratio, damping ratio, fs, fd, dc),
+#: ``pci`` = (frictional, active nodes)
+PCI_FRICTIONAL, PCI_N_ACTIVE = 0, 1
+
+
+@njit(cache=True)
+def plane_step(x, v, m, dt, f_con, parr, pcs, pci):
+    """One step of :meth:`RigidPlane.compute` (and of a rigid plane inside compiled
+    blocks, :mod:`._block`): ``parr`` = (node_radius (N,), point (3,),
+    normal (3,), spring (N, 3)); returns (stored, friction work, damping work), nJ."""
+    nc, stored, dissip, damp, _, _ = plane_contact_forces(
+        x, v, parr[0], m, parr[1], parr[2], dt, pcs[0], pcs[1], pcs[2], pcs[3], pcs[4],
+        pcs[5], pci[PCI_FRICTIONAL] != 0, parr[3], f_con)
+    pci[PCI_N_ACTIVE] = nc
+    return stored, dissip, damp

@@ -17,9 +17,10 @@ from ._forces import (
     MODE_BONDED,
     MODE_FRICTIONAL,
     MODE_FRICTIONLESS,
+    PCI_N_ACTIVE,
     WORK_COLUMNS,
     beam_contact_step,
-    plane_contact_forces,
+    plane_step,
     sphere_contact_forces,
 )
 from .bonds import BondLaw
@@ -695,14 +696,23 @@ class RigidPlane:
         s = sim.state
         if not self._ready:
             self._init(sim)
+        rec = self.kernel_inputs()
+        stored, dissip, damp = plane_step(s.x, s.v, sim.m, sim.dt, s.f_con, *rec)
+        self.n_active = int(rec[2][PCI_N_ACTIVE])
+        return stored, dissip, damp
+
+    def kernel_inputs(self) -> tuple:
+        """The plane's record for :func:`._forces.plane_step` (called by :meth:`compute`
+        and inside compiled blocks): ``(arrays, pcs, pci)`` with arrays = (node contact
+        radius (N,) µm, point (3,) µm, unit normal (3,), tangential springs (N, 3) mN,
+        updated in place), ``pcs`` float64 = (penalty factor, k_t/k_n, ξ, fs, fd, dc µm),
+        ``pci`` int64 = (frictional, active nodes: written by the kernel)."""
         fr = self.friction
         fs, fd, dc = (fr.fs, fr.fd, fr.dc) if fr is not None else (0.0, 0.0, 0.0)
-        nc, stored, dissip, damp, max_pen, worst = plane_contact_forces(
-            s.x, s.v, self.node_radius, sim.m, self.point, self.normal, sim.dt,
-            PENALTY_BASE * self.penalty_scale, self.tangential_ratio, self.damping_ratio,
-            fs, fd, dc, fr is not None, self.spring, s.f_con)
-        self.n_active = nc
-        return stored, dissip, damp
+        pcs = np.array([PENALTY_BASE * self.penalty_scale, self.tangential_ratio,
+                        self.damping_ratio, fs, fd, dc])
+        pci = np.array([int(fr is not None), self.n_active], dtype=np.int64)
+        return (self.node_radius, self.point, self.normal, self.spring), pcs, pci
 
 
 class RigidSphere:
