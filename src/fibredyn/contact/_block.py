@@ -157,7 +157,7 @@ def empty_record() -> tuple:
     arrays = (i2, f1, i1, f1, i1, np.zeros((0, 3)), i1, np.zeros((0, 3)), np.zeros((0, 8)),
               i1, np.zeros((0, 4), dtype=np.int64), np.zeros((0, 5)),
               np.zeros((0, WORK_COLUMNS)))
-    inputs = (arrays, np.zeros(8), 0)
+    inputs = (arrays, (0.0,) * 8, 0)
     lst = (i2, f1, np.zeros((0, 3)), np.eye(3), np.zeros(3), np.eye(3), b1, i1, f1, b1, f1, f1)
     return ((inputs, lst, (np.eye(3), np.zeros(3), np.eye(3))),
             np.zeros(CS_SIZE), np.zeros(CI_SIZE, dtype=np.int64))

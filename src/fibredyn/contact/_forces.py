@@ -549,7 +549,7 @@ def beam_contact_forces(
 #: (:meth:`~fibredyn.contact.beam_contact.BeamContact.kernel_inputs`), in this order
 KERNEL_ARRAYS = ("conn", "radius", "fibre", "m_el", "keys", "springs", "new_keys",
                  "new_springs", "info", "rows", "cnod", "cdat", "work")
-#: its parameters (float64 array), in this order
+#: its parameters (a tuple of floats), in this order
 KERNEL_PARAMS = ("k_scale", "kt_ratio", "damp_ratio", "fs", "fd", "dc", "w_adh", "adh_range")
 
 
@@ -566,7 +566,7 @@ def beam_contact_step(x, v, w, active, dt, n_threads, f_con, inputs, n_keys, swa
     :data:`KERNEL_ARRAYS` (conn (E, 2), radius (E,) µm, fibre (E,), m_el (E,) µg, the
     two history buffers keys (K,) / springs (K, 3) mN and new_keys / new_springs, info
     (P, 8), scratch rows (P,), cnod (P, 4), cdat (P, 5), work (P, WORK_COLUMNS)),
-    params (8,) named by :data:`KERNEL_PARAMS` (penalty factor, k_t/k_n, ξ, fs, fd, dc
+    params (8 floats) named by :data:`KERNEL_PARAMS` (penalty factor, k_t/k_n, ξ, fs, fd, dc
     µm, W mN/µm, adhesion reach µm), mode (MODE_*). ``swapped`` = 0: the previous
     step's history is in keys/springs (``n_keys`` entries) and this step's goes to
     new_keys/new_springs; 1: the other way round. pairs (P, 2), n_pairs, gap0 (P,) µm,

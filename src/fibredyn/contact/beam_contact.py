@@ -275,17 +275,17 @@ class BeamContact:
         conn (E, 2), radius (E,) µm, fibre (E,), half element masses m_el (E,) µg; the
         history buffers keys (K,) / springs (K, 3) mN holding the previous step's
         :attr:`n_keys` entries and new_keys / new_springs for this step's; info (P, 8)
-        and the kernel's scratch), grown first to hold ``n_pairs``; params (8,) float64
-        named by :data:`._forces.KERNEL_PARAMS`; mode (``MODES[self.mode]``). Valid until
+        and the kernel's scratch), grown first to hold ``n_pairs``; params a tuple of 8
+        floats named by :data:`._forces.KERNEL_PARAMS`; mode (``MODES[self.mode]``). Valid until
         the next step of this provider (buffers may be replaced)."""
         self._buffers(n_pairs)
         fr = self.friction
         arrays = (self.conn, self.radius, self.fibre, self.m_el, self.keys, self.springs,
                   self.new_keys, self.new_springs, self.info, self._rows, self._cnod,
                   self._cdat, self._work)
-        params = np.array([PENALTY_BASE * self.penalty_scale, self.tangential_ratio,
-                           self.damping_ratio, fr.fs, fr.fd, fr.dc, self.work_of_adhesion,
-                           self._adhesion_reach()])
+        params = (float(PENALTY_BASE * self.penalty_scale), float(self.tangential_ratio),
+                  float(self.damping_ratio), float(fr.fs), float(fr.fd), float(fr.dc),
+                  float(self.work_of_adhesion), float(self._adhesion_reach()))
         return arrays, params, MODES[self.mode]
 
     def commit_steps(self, swapped: bool, n_keys: int, last_relative: float,
