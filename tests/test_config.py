@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import string
 
@@ -43,28 +42,31 @@ def test_defaults_are_the_papers_case_2():
     assert c.deposition.mode == "sequential"
 
 
-def test_defaults_follow_the_procedures_dataclasses():
+def test_defaults_follow_the_procedures_records():
     c = CaseConfig()
     dep = c.to_deposition_options()
     assert dep == DepositionOptions()
     ten = c.to_tensile_options()
     ref = TensileOptions()
-    for f in dataclasses.fields(TensileOptions):
-        if f.name == "snapshot_strains":
+    for name in TensileOptions.model_fields:
+        if name == "snapshot_strains":
             assert set(ref.snapshot_strains) <= set(ten.snapshot_strains)
         else:
-            assert getattr(ten, f.name) == getattr(ref, f.name), f.name
+            assert getattr(ten, name) == getattr(ref, name), name
 
 
-def test_every_procedure_option_is_configurable():
-    """Guards against drift: a new scalar option in the procedures must get a config key."""
-    handled = {"friction", "contact", "penalty_scale", "section",  # from [contact]/[section]
-               "contact_settings", "bonds"}  # bonds: from [junctions]
-    dep_keys = set(cf.DepositionConfig.model_fields)
-    test_keys = set(cf.TestConfig.model_fields)
-    missing_dep = {f.name for f in dataclasses.fields(DepositionOptions)} - dep_keys - handled
-    missing_test = {f.name for f in dataclasses.fields(TensileOptions)} - test_keys - handled
-    assert not missing_dep and not missing_test, (missing_dep, missing_test)
+def test_the_option_records_are_the_configuration_sections():
+    """One definition per value: the procedures' records extend the configuration's
+    sections and add only the other sections they need (no field of their own)."""
+    assert issubclass(DepositionOptions, cf.DepositionConfig)
+    assert issubclass(TensileOptions, cf.TestConfig)
+    assert set(DepositionOptions.model_fields) - set(cf.DepositionConfig.model_fields) \
+        == {"contact"}
+    assert set(TensileOptions.model_fields) - set(cf.TestConfig.model_fields) \
+        == {"contact", "bonds", "section"}
+    for rec, sec in ((DepositionOptions, cf.DepositionConfig), (TensileOptions, cf.TestConfig)):
+        for name, info in sec.model_fields.items():
+            assert rec.model_fields[name].default == info.default, name
 
 
 def test_config_is_frozen():
@@ -122,10 +124,10 @@ def test_all_problems_reported_one_line_each():
     ({"network.diameter": -0.6}, "network.diameter = -0.6: must be > 0"),
     ({"network.diameter": {"dist": "lognormal", "mean": -1.0, "std": 0.1}},
      "network.diameter.mean = -1"),
-    ({"material.tangent_modulus": 25.0}, "material.tangent_modulus = 25: must be < youngs_modulus"),
+    ({"material.tangent_modulus": 25.0}, "material.tangent_modulus = 25: must be >= 0 and < youngs_modulus"),
     ({"material.failure_strain": 0.01}, "material.failure_strain = 0.01: must be > the yield strain"),
     ({"material.youngs_modulus": 0}, "material.youngs_modulus = 0: must be > 0"),
-    ({"material.poisson": 0.5}, "material.poisson = 0.5: must be < 0.5"),
+    ({"material.poisson": 0.5}, "material.poisson = 0.5: must be >= 0 and < 0.5"),
     ({"material.hardening_table": [[0.1, 0.46307], [0.5, 0.6]]},
      "material.hardening_table"),
     ({"network.element_length": 60.0}, "network.element_length = 60: must be < min(cell)/2"),
@@ -277,7 +279,7 @@ def test_table_orientation_round_trip():
         "dist": "table", "angles_deg": [0.0, 90.0], "weights": [3.0, 1.0], "mode": "histogram"}})
     assert cf.loads_config(cf.dumps_config(cfg)) == cfg
     kw = cfg.network.generator_kwargs(1.18e-6)
-    assert kw["orientation"]["angles"] == [0.0, math.pi / 2]
+    assert kw["orientation"].angles == (0.0, math.pi / 2)
 
 
 def test_default_template_is_commented_and_loads_to_defaults():
@@ -321,15 +323,15 @@ def test_conversions():
     c = apply_overrides(CaseConfig.smoke(), {
         "network.orientation": {"dist": "von_mises", "angle_deg": 90.0, "kappa": 50.0}})
     kw = c.network.generator_kwargs(c.material.density)
-    assert kw["orientation"]["mean_angle"] == pytest.approx(math.pi / 2)
+    assert kw["orientation"].mean_angle == pytest.approx(math.pi / 2)
     net = c.generate_network()
     assert net.n_fibres == 4 and tuple(net.cell) == (40.0, 40.0)
     assert np.all(np.abs(np.diff(net.points[net.fibre_ptr[0]:net.fibre_ptr[1], 0])) < 2.1)
     t = c.to_tensile_options()
     assert set(c.test.snapshot_strains) <= set(t.snapshot_strains)
     assert len(t.snapshot_strains) >= c.output.vtk_frames
-    assert t.friction.fs == c.contact.fs and t.section.n_rings == c.section.n_rings
-    assert c.to_deposition_options().friction.dc == c.contact.dc
+    assert t.contact.fs == c.contact.fs and t.section.n_rings == c.section.n_rings
+    assert c.to_deposition_options().contact.dc == c.contact.dc
     frames = c.frame_strains()
     assert len(frames) == c.output.vtk_frames and frames[0] == 0.0
     assert frames[-1] < c.test.max_strain
