@@ -176,9 +176,9 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
     def kernel():
         f_con[:] = 0.0
         beam_contact_forces(s.x, s.v, s.w, bc.conn, bc.radius, active, bc.fibre, bc.m_el,
-                            pairs, n_pairs, sim.dt, base * bc.penalty_scale,
-                            bc.tangential_ratio, bc.damping_ratio, fr.fs, fr.fd, fr.dc,
-                            MODE_FRICTIONAL, 0.0, 0.0, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
+                            pairs, n_pairs, sim.dt,
+                            (base * bc.penalty_scale, bc.tangential_ratio, bc.damping_ratio,
+                             fr.fs, fr.fd, fr.dc, 0.0, 0.0), MODE_FRICTIONAL, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
                             bc.new_springs, bc.info, bc._rows, bc._cnod, bc._cdat, bc._work,
                             gap_all, 1.0, 0.0,
                             np.inf, np.full(E, np.inf),

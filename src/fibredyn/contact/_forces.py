@@ -375,14 +375,17 @@ def _pair_contact(k, row, x, v, w, conn, radius, active, fibre, m_el, pairs, par
 
 @njit(cache=True, parallel=True)
 def beam_contact_forces(
-    x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
-    k_scale, kt_ratio, damp_ratio, fs, fd, dc, mode, w_adh, adh_range,
+    x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt, law, mode,
     prev_keys, prev_spring, n_prev, new_keys, new_spring, info, rows, cnod, cdat, work,
     gap0, stretch, gap_shift, reach, edisp2, n_threads, f_con,
 ):
     """Add contact forces of the candidate pairs into ``f_con`` (N, 6).
 
-    m_el : (E,) half element mass (µg) used for the penalty stiffness
+    law : the contact law, a tuple of 8 floats named by :data:`KERNEL_PARAMS`:
+    ``(k_scale, kt_ratio, damp_ratio, fs, fd, dc, w_adh, adh_range)`` — penalty factor,
+    k_t/k_n, normal damping ξ, friction FS, FD, DC µs/µm (seed paper eq. 1), work of
+    adhesion mN/µm and its range µm; mode : MODE_FRICTIONAL / MODE_FRICTIONLESS /
+    MODE_BONDED. m_el : (E,) half element mass (µg) used for the penalty stiffness
     ``k = k_scale·m_i m_j/(m_i + m_j)/dt²``. prev_keys/prev_spring : sorted pair keys
     ``i·E + j`` and tangential springs (mN) of the previous step. new_keys/new_spring
     receive this step's, in candidate order (sorted when the candidates are sorted by
@@ -424,6 +427,7 @@ def beam_contact_forces(
     penetrations in µm and as a fraction of r_i + r_j; worst_contact indexes ``info``.
     """
     n_el = conn.shape[0]
+    k_scale, kt_ratio, damp_ratio, fs, fd, dc, w_adh, adh_range = law
     par = np.array([dt, k_scale, kt_ratio, damp_ratio, fs, fd, dc, w_adh, adh_range])
     n_chunks = min(max(1, n_pairs // 512), 256)
     c_hits = np.zeros(n_chunks + 1, dtype=np.int64)
@@ -584,8 +588,7 @@ def beam_contact_step(x, v, w, active, dt, n_threads, f_con, inputs, n_keys, swa
     else:
         keys, springs, new_keys, new_springs = k1, s1, k0, s0
     n_act, stored, dissip, damp, _, _, rel, k_rel, keys_sorted, adh = beam_contact_forces(
-        x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt,
-        par[0], par[1], par[2], par[3], par[4], par[5], mode, par[6], par[7],
+        x, v, w, conn, radius, active, fibre, m_el, pairs, n_pairs, dt, par, mode,
         keys, springs, n_keys, new_keys, new_springs, info, rows, cnod, cdat, work,
         gap0, stretch, gap_shift, 2.0 * max_displacement * (1.0 + 1e-9) + 1e-12, edisp2,
         n_threads, f_con)
