@@ -20,7 +20,6 @@ import sys
 from pathlib import Path
 
 from fibredyn import verify
-from fibredyn.verify_common import format_table
 
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- verification:begin -->", "<!-- verification:end -->"
@@ -78,7 +77,7 @@ def main(argv=None) -> int:
     table = "\n".join([BEGIN, f"Output of `fibredyn verify` ({_machine()}), written by "
                        "`docs/make_verification.py`; `fibredyn verify --notes` explains "
                        "each case. Exit code 1 if any case fails.", "", "```",
-                       format_table(results), "```", END])
+                       verify.format_table(results), "```", END])
     for path, block in ((ROOT / "docs" / "verification.md", table),
                         (ROOT / "README.md", readme_table(results, labels))):
         text = path.read_text(encoding="utf-8")

@@ -1,6 +1,6 @@
 """Adhesion between fibres (issue 17, item 2): the cohesive law of
 :mod:`fibredyn.contact._adhesion`, the DMT pull-off of crossed fibres
-(:mod:`fibredyn.verify_contact` cases), its independence of the penalty, adhesive
+(:mod:`fibredyn.verify.adhesion` cases), its independence of the penalty, adhesive
 friction (stuck fibres), the configuration, and W = 0 giving today's forces bit for
 bit (the stored pre-adhesion runs of tests/test_stepping_reference.py check the same
 against older code)."""
@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fibredyn import BeamContact, CentralDifference, Model, Simulation
-from fibredyn import verify_contact as vc
+from fibredyn import BeamContact, CentralDifference, Model, Simulation, verify
 from fibredyn.bc import Fixed, NodalMotion, PointLoad, RigidBody
 from fibredyn.contact._adhesion import (
     SIN_MIN,
@@ -25,7 +24,10 @@ from fibredyn.contact._adhesion import (
 )
 from fibredyn.units import J_PER_M2
 from fibredyn.verify import CaseResult, single_thread
-from fibredyn.verify_refs import dmt_pull_off_crossed
+from fibredyn.verify import adhesion as va
+from fibredyn.verify import harness as vh
+from fibredyn.verify import setups as su
+from fibredyn.verify.references import dmt_pull_off_crossed
 
 W = 0.1 * J_PER_M2  # 0.1 J/m² in mN/µm
 
@@ -33,10 +35,10 @@ W = 0.1 * J_PER_M2  # 0.1 J/m² in mN/µm
 @pytest.fixture(scope="module", autouse=True)
 def _serial_and_fresh():
     """One Numba thread (as ``fibredyn verify``), the case cache emptied around."""
-    vc.clear_cache()
+    verify.clear_cache()
     with single_thread():
         yield
-    vc.clear_cache()
+    verify.clear_cache()
 
 
 # ---------------------------------------------------------------------------- the law
@@ -82,7 +84,7 @@ def test_crossed_cylinder_radius_is_held_below_10_degrees():
 # ---------------------------------------------------------------------------- pull-off
 @pytest.mark.parametrize("name", ["contact_adhesion_pull_off_90", "contact_adhesion_pull_off_45"])
 def test_pull_off_force_is_dmt_of_crossed_cylinders(name):
-    r: CaseResult = vc.run_case(name, quick=True)
+    r: CaseResult = verify.run_case(name, quick=True)
     assert r.passed, f"{r.name}: {r.note}"
     # the contact itself carried exactly the pull-off force at g = 0 (sampled)
     assert r.details["peak_contact_tension"] == pytest.approx(r.reference, rel=1e-3)
@@ -91,8 +93,8 @@ def test_pull_off_force_is_dmt_of_crossed_cylinders(name):
 
 
 def test_pull_off_does_not_depend_on_the_penalty():
-    soft = vc._adhesion_run(90.0, quick=True, penalty_scale=0.5)
-    stiff = vc._cached(("adhesion", 90.0, True), lambda: vc._adhesion_run(90.0, True))
+    soft = va._adhesion_run(90.0, quick=True, penalty_scale=0.5)
+    stiff = vh.cached(("adhesion", 90.0, True), lambda: va._adhesion_run(90.0, True))
     assert soft["peak_contact_tension"] == pytest.approx(stiff["peak_contact_tension"], rel=1e-3)
     assert soft["peak_support_force"] == pytest.approx(stiff["peak_support_force"], rel=0.01)
     assert soft["contacts_at_end"] == 0 and soft["energy_error"] < 0.01
@@ -103,16 +105,16 @@ def _rest_and_push(work: float, push: float) -> float:
     """B (a rigid body free in x and y) rests on a fixed A under no normal load except
     the adhesion; a tangential force ``push`` (mN) along A is ramped on. Returns B's
     x displacement (µm) after 0.6 µs."""
-    model = vc.crossed_pair(gap=0.0, length_b=3.0)
-    a = vc._fibre_nodes(model, 0)
-    b = vc._fibre_nodes(model, 1)
+    model = su.crossed_pair(gap=0.0, length_b=3.0)
+    a = su.fibre_nodes(model, 0)
+    b = su.fibre_nodes(model, 1)
     contact = BeamContact(work_of_adhesion=work)
     sim = Simulation(model, CentralDifference(damping=20.0), contact=[contact],
                      constraints=[Fixed(a, name="A"),
                                   RigidBody(b, {"z": 0.0, "rx": 0.0, "ry": 0.0, "rz": 0.0},
                                             name="B")],
                      loads=[PointLoad(b, "x", push / len(b),
-                                      history=lambda t: vc._smooth(t, 0.1, 0.3))],
+                                      history=lambda t: su.smooth(t, 0.1, 0.3))],
                      failure=False, history_every=50)
     sim.run(t_end=0.6)
     return float(sim.histories()["B.ux"][-1])
@@ -172,11 +174,11 @@ def test_adhesion_range_is_in_the_neighbour_list():
     """A pair 0.8 δ_a apart attracts (it is listed and evaluated); 1.2 δ_a apart it
     does not."""
     for frac, attracts in ((0.8, True), (1.2, False)):
-        m = vc.crossed_pair(gap=frac * 0.01)
+        m = su.crossed_pair(gap=frac * 0.01)
         c = BeamContact(work_of_adhesion=W, adhesion_range=0.01)
-        f, c = vc._contact_forces(m, c)
+        f, c = su.contact_forces(m, c)
         assert c.nlist.cutoff == 0.01
-        b = vc._fibre_nodes(m, 1)
+        b = su.fibre_nodes(m, 1)
         fy = float(f[b, 1].sum())
         if attracts:
             fp = dmt_pull_off_crossed(W, 0.3, 0.3)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from fibredyn import verify_contact as vc
+from fibredyn import verify
 from fibredyn.bc import Fixed, NodalMotion
 from fibredyn.config import CaseConfig, ConfigError, apply_overrides, default_config_text
 from fibredyn.contact import beam_contact as bc_mod
@@ -20,6 +20,8 @@ from fibredyn.materials import ElastoPlastic
 from fibredyn.model import Model
 from fibredyn.rotations import rotvec_to_matrix
 from fibredyn.solver import CentralDifference, Simulation
+from fibredyn.verify import bonds as vb
+from fibredyn.verify import setups as su
 
 
 # ---------------------------------------------------------------------------- the law
@@ -80,7 +82,7 @@ def test_bond_law_validation_names_the_field():
 @pytest.mark.parametrize("name", ["contact_bond_normal_peak", "contact_bond_normal_energy",
                                   "contact_bond_shear_peak", "contact_bond_shear_energy"])
 def test_bond_pull_quick(name):
-    r = vc.run_case(name, quick=True)
+    r = verify.run_case(name, quick=True)
     assert r.passed, r
 
 
@@ -88,7 +90,7 @@ def test_bond_pull_quick(name):
 @pytest.mark.parametrize("name", ["contact_bond_normal_peak", "contact_bond_normal_energy",
                                   "contact_bond_shear_peak", "contact_bond_shear_energy"])
 def test_bond_pull_independent_of_dt_and_mesh(name):
-    r = vc.run_case(name, quick=False)
+    r = verify.run_case(name, quick=False)
     assert r.passed, r
     assert len(r.details["runs"]) == 4
 
@@ -96,11 +98,11 @@ def test_bond_pull_independent_of_dt_and_mesh(name):
 def test_bond_pull_balances_energy_and_falls_back_to_friction():
     """Work put in by the pull = bond damage work (+ friction after the break); the
     solver's energy balance closes; the broken pair is frictional afterwards."""
-    sim, contact, t_end = vc.bond_pull_simulation("x")
+    sim, contact, t_end = vb.bond_pull_simulation("x")
     sim.run(t_end=t_end)
     h = sim.histories()
     assert len(contact.bond_breaks) == 1 and contact.bond_breaks[0]["mode_mixity"] > 0.9
-    assert h["bond_damage_work"][-1] == pytest.approx(vc.BOND_LAW["shear_energy"], rel=0.05)
+    assert h["bond_damage_work"][-1] == pytest.approx(vb.BOND_LAW["shear_energy"], rel=0.05)
     assert h["energy_error"][-1] < 0.02
     assert contact.bond_counts()["n_bonds_broken"] == 1
     # the crossing still touches (1 pm overlap): a frictional contact now
@@ -108,12 +110,12 @@ def test_bond_pull_balances_energy_and_falls_back_to_friction():
 
 
 def test_bond_checkpoint_resumes_bit_for_bit():
-    ref, _, t_end = vc.bond_pull_simulation("y")
+    ref, _, t_end = vb.bond_pull_simulation("y")
     ref.run(t_end=t_end)
-    sim, contact, _ = vc.bond_pull_simulation("y")
+    sim, contact, _ = vb.bond_pull_simulation("y")
     sim.run(t_end=0.5 * t_end)
     arr, meta = sim.get_checkpoint()
-    sim2, contact2, _ = vc.bond_pull_simulation("y")
+    sim2, contact2, _ = vb.bond_pull_simulation("y")
     sim2.restore_checkpoint(arr, meta)
     sim2.run(t_end=t_end)
     assert np.array_equal(sim2.state.x, ref.state.x)
@@ -197,8 +199,8 @@ def _network_sim() -> tuple[Simulation, BeamContact]:
     """A small bonded network: two fibres along x, three along z over them (six
     crossings, 10 pm overlaps), the x fibres' ends pulled apart at 2 m/s in x and the
     z fibres' ends pushed down, so the bonds open, shear and new contacts form."""
-    mat = ElastoPlastic.elastic(vc.E_PAN, poisson=vc.NU, density=vc.RHO_PAN)
-    D = vc.D
+    mat = ElastoPlastic.elastic(su.E_PAN, poisson=su.NU, density=su.RHO_PAN)
+    D = su.D
     m = Model()
     for z in (-1.6, 1.4):
         m.add_fibre(np.array([[-4.0, 0.0, z], [4.0, 0.0, z]]), D, mat, element_length=1.0)
@@ -247,14 +249,14 @@ def test_unbreakable_bonds_reproduce_the_welds_bit_for_bit(monkeypatch):
 @pytest.mark.parametrize(("gap", "bond_gap", "n"), [(0.02, 0.05, 1), (0.02, 0.0, 0),
                                                      (0.08, 0.05, 0)])
 def test_initial_rule_bonds_crossings_within_the_gap(gap, bond_gap, n):
-    model = vc.crossed_pair(gap=gap)
+    model = su.crossed_pair(gap=gap)
     law = BondLaw(bonding="initial", bond_gap=bond_gap)
     contact = BeamContact(mode="bonded", bonds=law)
     sim = Simulation(model, CentralDifference(), contact=[contact], failure=False)
     sim.run(n_steps=5)
     assert contact.bonds_i.size == n
     if n:  # rest length: the axis distance at the start
-        assert contact.bonds_rest[0] == pytest.approx(vc.D + gap, abs=1e-9)
+        assert contact.bonds_rest[0] == pytest.approx(su.D + gap, abs=1e-9)
 
 
 # ---------------------------------------------------------------------------- configuration
@@ -446,7 +448,7 @@ def test_bond_pair_forces_and_moments_balance():
 @pytest.mark.parametrize("name", ["contact_bond_bending_peak", "contact_bond_bending_energy",
                                   "contact_bond_twisting_peak", "contact_bond_twisting_energy"])
 def test_bond_moment_quick(name):
-    r = vc.run_case(name, quick=True)
+    r = verify.run_case(name, quick=True)
     assert r.passed, r
 
 
@@ -455,20 +457,20 @@ def test_bond_moment_quick(name):
                                   "contact_bond_twisting_peak", "contact_bond_twisting_energy",
                                   "contact_bond_mixed_onset", "contact_bond_mixed_energy"])
 def test_bond_moment_independent_of_dt_and_mesh(name):
-    r = vc.run_case(name, quick=False)
+    r = verify.run_case(name, quick=False)
     assert r.passed, r
     if "mixed" not in name:
         assert len(r.details["runs"]) == 4
 
 
 def test_moment_bond_checkpoint_resumes_bit_for_bit():
-    ref, _, t_end = vc.bond_rotate_simulation("twisting")
+    ref, _, t_end = vb.bond_rotate_simulation("twisting")
     ref.run(t_end=t_end)
-    sim, contact, _ = vc.bond_rotate_simulation("twisting")
+    sim, contact, _ = vb.bond_rotate_simulation("twisting")
     sim.run(t_end=0.4 * t_end)
     assert 0.0 < contact.bonds_damage[0] < 1.0 or np.abs(contact.bond_moments(sim.dt)).max() > 0
     arr, meta = sim.get_checkpoint()
-    sim2, contact2, _ = vc.bond_rotate_simulation("twisting")
+    sim2, contact2, _ = vb.bond_rotate_simulation("twisting")
     sim2.restore_checkpoint(arr, meta)
     sim2.run(t_end=t_end)
     assert np.array_equal(sim2.state.x, ref.state.x)
@@ -518,6 +520,6 @@ def test_moment_fields_validated_and_in_template():
                          "junctions.twisting_energy": 1e-4}, "junctions.bending_energy")]:
         with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
             apply_overrides(cfg, bad)
-    law = BondLaw(**{k: v for k, v in vc.MOMENT_LAW.items()})
+    law = BondLaw(**{k: v for k, v in vb.MOMENT_LAW.items()})
     with pytest.raises(ValueError, match=r"junctions\.bending_energy = 0\.00015: must exceed"):
         law.check_stiffness(np.array([10.0]), np.array([10.0]), np.array([0.01]))

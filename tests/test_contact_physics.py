@@ -1,5 +1,5 @@
 """Physics tests of beam contact (issue 3): the verification cases of
-:mod:`fibredyn.verify_contact` plus finer checks of the same runs.
+:mod:`fibredyn.verify` (contact, friction, bonds) plus finer checks of the same runs.
 
 Loads are 0.01 mN (a typical fibre–fibre contact force in the paper's networks),
 fibres PAN, D = 0.6 µm, 1 µm elements unless stated.
@@ -12,9 +12,13 @@ import math
 import numpy as np
 import pytest
 
-from fibredyn import BeamContact, CentralDifference, Model, Simulation
-from fibredyn import verify_contact as vc
+from fibredyn import BeamContact, CentralDifference, Model, Simulation, verify
 from fibredyn.verify import CaseResult, single_thread
+from fibredyn.verify import bonds as vb
+from fibredyn.verify import contact as vc
+from fibredyn.verify import friction as vf
+from fibredyn.verify import harness as vh
+from fibredyn.verify import setups as su
 
 ENDPOINT_BUG = (
     "contact/_forces.py beam_contact_forces: a closest point clamped to an element's "
@@ -32,10 +36,10 @@ LINE_CONTACT_BUG = (
 
 @pytest.fixture(scope="module", autouse=True)
 def _one_thread():
-    vc.clear_cache()
+    verify.clear_cache()
     with single_thread():
         yield
-    vc.clear_cache()
+    verify.clear_cache()
 
 
 def _ok(r: CaseResult) -> None:
@@ -61,31 +65,31 @@ def test_press_penetration_below_5pct_of_diameter():
 
 # ---------------------------------------------------------------------------- 2. friction
 def test_dynamic_friction_plateau_is_fd_n():
-    _ok(vc.case_friction_dynamic(quick=True))
+    _ok(vf.case_friction_dynamic(quick=True))
 
 
 def test_dynamic_friction_has_no_spikes_at_element_boundaries():
-    r = vc.case_friction_dynamic(quick=True)
+    r = vf.case_friction_dynamic(quick=True)
     assert r.details["max_interval_deviation"] < 0.03, r.note
 
 
 def test_static_friction_peak_is_fs_n_at_small_dc_v():
-    _ok(vc.case_friction_static(quick=True))
+    _ok(vf.case_friction_static(quick=True))
 
 
 def test_friction_with_dc_zero_is_fs_n():
     """DC = 0: μ = FS at any speed; the sliding force is FS·N."""
-    r = vc._slide_run(dc=0.0, v=0.2, slide=0.4)
+    r = vf._slide_run(dc=0.0, v=0.2, slide=0.4)
     steady = r["ux"] > 0.1
     assert steady.sum() > 50
     f = r["fx"][steady].mean()
-    assert f == pytest.approx(1.0 * vc.LOAD, rel=0.03)
+    assert f == pytest.approx(1.0 * su.LOAD, rel=0.03)
 
 
 def test_friction_and_contact_energy_close_the_balance():
-    r = vc.case_sliding_energy(quick=True)
+    r = vf.case_sliding_energy(quick=True)
     _ok(r)
-    d = vc._CACHE[("slide_dyn", True)]
+    d = vh.CACHE[("slide_dyn", True)]
     # the friction dissipation is the work the pulling reaction put in (to 2 %)
     assert d["friction_work"] > 0
     assert d["friction_work"] == pytest.approx(-d["contact_work"], rel=0.02)
@@ -107,13 +111,13 @@ def test_fold_geometry_gives_repulsive_self_contact():
     """A hairpin whose arms overlap by 0.02 µm: self contacts between the arms, pushing
     the upper arm up and the lower arm down."""
     m = Model()
-    R = 0.5 * (vc.D - 0.02)
+    R = 0.5 * (su.D - 0.02)
     th = np.linspace(-0.5 * np.pi, -1.5 * np.pi, 60)
     pts = np.vstack([[[4.0, 0.0, 0.0]],
                      np.stack([R * np.cos(th), R + R * np.sin(th), 0 * th], 1),
                      [[4.0, 2 * R, 0.0]]])
-    m.add_fibre(pts, vc.D, vc._material(), element_length=0.2)
-    f, c = vc._contact_forces(m, BeamContact())
+    m.add_fibre(pts, su.D, su.pan_elastic(), element_length=0.2)
+    f, c = su.contact_forces(m, BeamContact())
     con = c.contacts()
     assert con["fn"].size > 0
     assert np.all(con["fn"] > 0)
@@ -145,9 +149,9 @@ def test_end_to_end_push_reaction():
 
 def _pair_forces(p, q, el_p=1.0, el_q=1.0):
     m = Model()
-    m.add_fibre(np.asarray(p, float), vc.D, vc._material(), element_length=el_p)
-    m.add_fibre(np.asarray(q, float), vc.D, vc._material(), element_length=el_q)
-    f, c = vc._contact_forces(m, BeamContact(mode="frictionless"))
+    m.add_fibre(np.asarray(p, float), su.D, su.pan_elastic(), element_length=el_p)
+    m.add_fibre(np.asarray(q, float), su.D, su.pan_elastic(), element_length=el_q)
+    f, c = su.contact_forces(m, BeamContact(mode="frictionless"))
     return f, c, m
 
 
@@ -169,8 +173,8 @@ def test_degenerate_pairs_give_finite_bounded_forces(q):
     assert np.all(np.isfinite(con["gap"])) and np.all(np.isfinite(con["fn"]))
     # bounded by the penalty force at full overlap of every pair
     sim = Simulation(m, CentralDifference(), failure=False)
-    kmax = vc.penalty_stiffness(c, sim, 0, m.n_elements - 1)
-    assert np.abs(f[:, :3]).sum() <= 2 * con["fn"].size * kmax * 2 * vc.D + 1e-30
+    kmax = su.penalty_stiffness(c, sim, 0, m.n_elements - 1)
+    assert np.abs(f[:, :3]).sum() <= 2 * con["fn"].size * kmax * 2 * su.D + 1e-30
     # action = reaction
     assert np.allclose(f[:, :3].sum(axis=0), 0.0, atol=1e-12)
 
@@ -181,7 +185,7 @@ def test_end_to_end_force_grows_continuously_with_overlap():
     fx = []
     for o in np.linspace(0.0, 0.2, 41):
         f, c, m = _pair_forces([[0, 0, 0], [3, 0, 0]], [[3.6 - o, 0, 0], [6.6 - o, 0, 0]])
-        b = vc._fibre_nodes(m, 1)
+        b = su.fibre_nodes(m, 1)
         fx.append(f[b, 0].sum())
         assert abs(f[b, 1].sum()) < 1e-15 and abs(f[b, 2].sum()) < 1e-15
     fx = np.array(fx)
@@ -197,7 +201,7 @@ def test_crossing_sweep_is_finite_and_repulsive():
 
 # ---------------------------------------------------------------------------- friction history
 def test_stick_survives_contact_moving_to_neighbour_element():
-    r = vc.case_stick_across_node(quick=True)
+    r = vf.case_stick_across_node(quick=True)
     _ok(r)
     assert r.details["elements"] == [3, 4]
     assert r.details["ft"] == pytest.approx(r.details["T"], rel=0.02)
@@ -205,7 +209,7 @@ def test_stick_survives_contact_moving_to_neighbour_element():
 
 
 def test_stick_has_no_jolt_when_contact_changes_element():
-    r = vc.case_stick_across_node(quick=True)
+    r = vf.case_stick_across_node(quick=True)
     assert r.details["ux_amplitude"] < 0.1 * r.details["u_el"], r.note
 
 
@@ -217,13 +221,13 @@ def test_rigid_plane_reaction_equals_load():
 def test_eroded_element_leaves_contact():
     r = vc.case_erosion(quick=True)
     _ok(r)
-    assert r.details["fn_before"] == pytest.approx(vc.LOAD, rel=0.01)
+    assert r.details["fn_before"] == pytest.approx(su.LOAD, rel=0.01)
 
 
 def test_eroded_element_leaves_contact_in_reference_geometry():
     """Static: the same overlapping crossing with and without its element active."""
-    m = vc.crossed_pair(gap=-0.01)
-    f, c = vc._contact_forces(m, BeamContact())
+    m = su.crossed_pair(gap=-0.01)
+    f, c = su.contact_forces(m, BeamContact())
     assert c.n_active == 1
     e = int(c.contacts()["i"][0])
     sim = Simulation(m, CentralDifference(), contact=[BeamContact()], failure=False)
@@ -235,7 +239,7 @@ def test_eroded_element_leaves_contact_in_reference_geometry():
 
 
 def test_bonded_crosslink_carries_tension():
-    r = vc.case_bonded_tension(quick=True)
+    r = vb.case_bonded_tension(quick=True)
     _ok(r)
     assert r.details["n_bonds"] >= 1
     # the fibres separated (tension), but only by the order of the penalty stretch
@@ -245,15 +249,15 @@ def test_bonded_crosslink_carries_tension():
 def test_frictional_contact_does_not_carry_tension():
     """Control for the bonded test: the same pull-off in the frictional mode lets B
     leave (no reaction at the end)."""
-    model = vc.crossed_pair(gap=-0.001, length_b=3.0)
-    a = vc._fibre_nodes(model, 0)
-    b = vc._fibre_nodes(model, 1)
+    model = su.crossed_pair(gap=-0.001, length_b=3.0)
+    a = su.fibre_nodes(model, 0)
+    b = su.fibre_nodes(model, 1)
     from fibredyn import Fixed, PointLoad, RigidBody
     sim = Simulation(model, CentralDifference(), contact=[BeamContact()],
                      constraints=[Fixed(a, name="A"),
                                   RigidBody(b, {"x": 0.0, "z": 0.0, "rx": 0.0, "ry": 0.0,
                                                 "rz": 0.0}, name="B")],
-                     loads=[PointLoad(b, "y", vc.LOAD / len(b))], failure=False,
+                     loads=[PointLoad(b, "y", su.LOAD / len(b))], failure=False,
                      history_every=100)
     sim.run(n_steps=2000)
     assert sim.contact[0].n_active == 0
@@ -262,10 +266,10 @@ def test_frictional_contact_does_not_carry_tension():
 
 # ---------------------------------------------------------------------------- suite plumbing
 def test_case_list_is_consistent():
-    assert len(set(vc.CASE_NAMES)) == len(vc.CASE_NAMES)
+    assert len(set(verify.CONTACT_CASE_NAMES)) == len(verify.CONTACT_CASE_NAMES)
     with pytest.raises(KeyError):
-        vc.run_case("no_such_case")
-    r = vc.run_case("contact_self_no_false")
+        verify.run_case("no_such_case")
+    r = verify.run_case("contact_self_no_false")
     assert r.passed and r.runtime_s >= 0 and math.isfinite(r.rel_error)
 
 
@@ -414,8 +418,8 @@ def test_contact_result_does_not_depend_on_thread_count(work):
 # ------------------------------------------------ capstan: sliding friction at the defaults
 # (issue 12) the verification cases use the pipeline's contact defaults (no damping or
 # tangential setting given); quick mode slides 0.4 µm in ~4500 steps of a 60-element fibre
-@pytest.mark.parametrize("case", [vc.case_capstan_fibre_half_pi, vc.case_capstan_fibre_pi,
-                                  vc.case_capstan_sphere])
+@pytest.mark.parametrize("case", [vf.case_capstan_fibre_half_pi, vf.case_capstan_fibre_pi,
+                                  vf.case_capstan_sphere])
 def test_capstan_law_in_steady_sliding_with_default_contact(case):
     r = case(quick=True)
     _ok(r)
@@ -425,11 +429,11 @@ def test_capstan_law_in_steady_sliding_with_default_contact(case):
 
 
 def test_capstan_reference_is_the_thick_fibre_capstan_law():
-    from fibredyn.verify_refs import capstan_ratio
+    from fibredyn.verify.references import capstan_ratio
 
     assert capstan_ratio(0.3, math.pi) == pytest.approx(math.exp(0.3 * math.pi), rel=1e-15)
     # friction at the drum surface R, tension on the fibre axis R + r
-    assert vc.capstan_reference(math.pi, "fibre") == pytest.approx(
+    assert vf.capstan_reference(math.pi, "fibre") == pytest.approx(
         math.exp(0.3 * math.pi / 1.025), rel=1e-12)
     with pytest.raises(ValueError, match="mu"):
         capstan_ratio(-0.1, 1.0)
@@ -440,7 +444,7 @@ def test_capstan_reference_is_the_thick_fibre_capstan_law():
 
 
 def test_capstan_sticks_below_the_static_limit():
-    r = vc.case_capstan_stick(quick=True)
+    r = vf.case_capstan_stick(quick=True)
     _ok(r)
     # the load came on with some micro-slip, then the wrap stopped
     assert r.details["travel"] > 10 * r.details["creep"]

@@ -17,8 +17,9 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-def _imports(path: Path, name: str) -> set[str]:
-    """fibredyn modules imported at module level (not inside functions)."""
+def _imports(path: Path, name: str, modules: set[str]) -> set[str]:
+    """fibredyn modules imported at module level (not inside functions); ``from p import
+    m`` of a submodule m depends on p.m only (p is the package being imported anyway)."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     out: set[str] = set()
@@ -34,8 +35,8 @@ def _imports(path: Path, name: str) -> set[str]:
                 mod = node.module or ""
             if not mod.startswith("fibredyn"):
                 continue
-            out.add(mod)
-            out |= {f"{mod}.{a.name}" for a in node.names}
+            subs = {f"{mod}.{a.name}" for a in node.names}
+            out |= subs if subs <= modules else subs | {mod}
     return out
 
 
@@ -43,7 +44,7 @@ def _graph() -> dict[str, set[str]]:
     files = {_module_name(p): p for p in SRC.rglob("*.py")}
     graph = {}
     for name, path in files.items():
-        graph[name] = {m for m in _imports(path, name) if m in files and m != name}
+        graph[name] = {m for m in _imports(path, name, set(files)) if m in files and m != name}
     return graph
 
 
@@ -68,10 +69,18 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 
 def test_no_import_circle_between_the_verification_modules():
+    """The case modules of the verify package use the harness, the set-ups and the
+    references, never each other or the package that lists them."""
     graph = _graph()
-    assert "fibredyn.verify" not in graph["fibredyn.verify_contact"]
-    assert "fibredyn.verify_contact" not in graph["fibredyn.verify"]
-    assert "fibredyn.verify_common" in graph["fibredyn.verify_contact"]
+    shared = {"fibredyn.verify.harness", "fibredyn.verify.setups", "fibredyn.verify.references"}
+    cases = {m for m in graph if m.startswith("fibredyn.verify.")} - shared
+    assert cases == {f"fibredyn.verify.{m}" for m in
+                     ("beams", "plasticity", "contact", "friction", "bonds", "adhesion")}
+    for m in cases | shared:
+        inside = {d for d in graph[m] if d.startswith("fibredyn.verify")}
+        assert inside <= shared, (m, inside)
+    assert "fibredyn.verify.harness" in graph["fibredyn.verify.contact"]
+    assert cases <= graph["fibredyn.verify"]
     cycles = [c for c in _cycles(graph) if any(m.startswith("fibredyn.verify") for m in c)]
     assert not cycles, cycles
 

@@ -272,8 +272,8 @@ def test_initial_velocity_enters_energy_reference():
 def _kinetic_damping_run(safety):
     """Cantilever L/D = 50 (10 elements) under a suddenly applied dead tip load
     PL²/EI = 1, settled by kinetic damping for 3 first-mode periods."""
-    from fibredyn import verify_refs as vr
     from fibredyn.bc import Fixed, PointLoad
+    from fibredyn.verify import references as vr
 
     L, D, n = 50.0, 1.0, 10
     EI = E * math.pi * D**4 / 64

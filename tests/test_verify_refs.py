@@ -1,4 +1,4 @@
-"""Tests for fibredyn.verify_refs (analytic references)."""
+"""Tests for fibredyn.verify.references (analytic references)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from fibredyn import verify_refs as vr
+from fibredyn.verify import references as vr
 
 
 def test_elastica_unit_load_matches_literature():

@@ -22,7 +22,7 @@ __all__ = ["Friction", "ContactConfig", "ContactSettings", "CONTACT_MODES",
 #: default fraction of critical damping of the normal contact dashpot (beam–beam and
 #: rigid bodies): it acts while a contact closes and while it opens (never pulling).
 #: Chosen so that sustained sliding of flexible fibres delivers Coulomb friction (the
-#: capstan cases of :mod:`fibredyn.verify_contact`, issue 12)
+#: capstan cases of :mod:`fibredyn.verify.friction`, issue 12)
 DEFAULT_DAMPING_RATIO = 0.3
 #: default ratio k_t/k_n of the tangential (stick) spring to the normal penalty
 DEFAULT_TANGENTIAL_RATIO = 1.0

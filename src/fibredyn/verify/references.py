@@ -1,4 +1,4 @@
-"""Analytic and semi-analytic reference solutions for verification (numpy/scipy only).
+"""Analytic and semi-analytic reference solutions of the verification cases (numpy/scipy only).
 
 Units: µm, µs, µg; E and stresses in GPa (= mN/µm²), EI in mN·µm², moments in
 mN·µm (= nJ), density in µg/µm³, frequencies in MHz (1/µs), speeds in µm/µs (= m/s).

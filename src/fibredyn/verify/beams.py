@@ -1,82 +1,29 @@
-"""Verification suite: the solver against analytic references.
-
-Every case builds a small model, runs the explicit solver through its public API
-(:class:`~fibredyn.model.Model`, :class:`~fibredyn.solver.Simulation`, boundary
-conditions of :mod:`fibredyn.bc`) and compares one number with a closed-form or
-semi-analytic reference of :mod:`fibredyn.verify_refs`. A case returns a
-:class:`CaseResult`; :func:`run_all` runs the list :data:`CASES`,
-:func:`format_table` prints them and :func:`main` is the ``fibredyn verify``
-command (exit code 1 if any case fails). Cases that read one simulation share it
-through a cache (:func:`clear_cache`); the kernels run on one thread
-(:func:`single_thread`). The whole suite takes ~10 s after the Numba compilation.
+"""Beam cases: axial waves, the cantilever's first frequency and energy balance in free
+vibration, the elastica, the roll-up into a circle, objectivity under rigid rotations,
+torsion and an irregular-mesh patch test of the co-rotational beams and the
+central-difference solver, against closed-form or semi-analytic references of
+:mod:`fibredyn.verify.references` (tolerances: :data:`TOLERANCES`).
 
 Initial conditions: a case that starts from a deformed shape writes
 ``sim.state.x`` / ``sim.state.R`` before the first step (the solver has no
 initial-condition API); the strain energy of that state is in the energy reference.
-
-Units: µm, µs, µg → mN, GPa, nJ; frequencies in MHz, speeds in µm/µs (= m/s).
-
-Cases (tolerances are requirements of the issue that asked for the suite):
-
-========================  ==========================================================  ======
-case                      what is compared                                            tol
-========================  ==========================================================  ======
-axial_wave_speed          c = 4 L f1 of a fixed–free bar vs √(E/ρ)                     2 %
-axial_wave_front          front speed between two stations (velocity step) vs √(E/ρ)   2 %
-cantilever_frequency      first bending frequency vs (1.8751²/2π)√(EI/ρAL⁴)            2 %
-elastica_1/3/10           tip u/L and w/L under a dead tip load vs the elastica        1.5 %
-circle_rollup             tip–root distance / L under M = 2πEI/L                       1 % L
-tension_curve             F/A vs ε of a PAN (Table 1) fibre vs bilinear law            1 %
-tension_break             strain at the break vs ε_f = 0.726                           1 %
-plastic_bending_curve     M(κ) of an elastic–perfectly plastic circle vs exact          3 %
-plastic_bending_yield     M at κ_y vs M_y = σ_y πD³/32                                 3 %
-plastic_bending_plastic   M at κ = 19 κ_y vs M_p = σ_y D³/6                             3 %
-energy_balance            max histories()['energy_error'], free vibration, 10 periods  1 %
-energy_conservation       max |KE_n + U(x_n) − E0| / E0 over the same run, every step  1 %
-objectivity_static        internal forces after a rigid rotation vs rotated forces     1e-9
-objectivity_spin          strain-energy drift under a prescribed rigid spin            1e-8
-torsion                   tip twist vs TL/GJ                                           1 %
-axial_patch               element strains of an irregular mesh vs F/EA                 0.1 %
-========================  ==========================================================  ======
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import asdict
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import verify_common as _common
-from . import verify_refs as vr
-from ._files import write_json
-from .bc import Fixed, NodalMotion, PointLoad
-from .elements.section import CircularSection
-from .materials import ElastoPlastic, pan_table1
-from .model import Model
-from .solver import CentralDifference, Simulation
-from .verify_common import CACHE as _CACHE  # noqa: F401 (the shared run cache)
-from .verify_common import (  # noqa: F401 (re-exported: the suite's API)
-    CaseResult,
-    Registry,
-    clear_cache,
-    format_table,
-    single_thread,
-)
-from .verify_common import Probe as _Probe
-from .verify_common import cached as _cached
-
-# PAN elastic constants (Table 1 of the seed paper; ν and ρ assumed, see pan_table1)
-E_PAN = 20.77
-RHO_PAN = 1.18e-6
-NU = 0.3
-SIGMA_Y_PAN = 0.46307
-
+from ..bc import Fixed, NodalMotion, PointLoad
+from ..materials import ElastoPlastic
+from ..solver import CentralDifference, Simulation
+from . import references as vr
+from .harness import CaseResult, Probe, cached, result
+from .setups import E_PAN, RHO_PAN, pan_elastic, straight_fibre
 
 #: Pass tolerances (relative errors; for reference-0 cases the normalised measure of
 #: the case's note). Those of the issue that asked for the suite are requirements.
@@ -88,11 +35,6 @@ TOLERANCES: dict[str, float] = {
     "elastica_3": 0.015,
     "elastica_10": 0.015,
     "circle_rollup": 0.01,
-    "tension_curve": 0.01,
-    "tension_break": 0.01,
-    "plastic_bending_curve": 0.03,
-    "plastic_bending_yield": 0.03,
-    "plastic_bending_plastic": 0.03,
     "energy_balance": 0.01,
     "energy_conservation": 0.01,
     "objectivity_static": 1e-9,
@@ -100,37 +42,6 @@ TOLERANCES: dict[str, float] = {
     "torsion": 0.01,
     "axial_patch": 1e-3,
 }
-
-
-# ---------------------------------------------------------------------------- results
-def _result(name: str, reference: float, computed: float, tolerance: float, note: str = "",
-            rel_error: float | None = None, **details) -> CaseResult:
-    if rel_error is None:
-        rel_error = abs(computed - reference) / abs(reference)
-    rel_error = float(rel_error)
-    passed = bool(np.isfinite(rel_error) and rel_error <= tolerance)
-    return CaseResult(name, float(reference), float(computed), rel_error, float(tolerance),
-                      passed, note, 0.0, details)
-
-
-# ---------------------------------------------------------------------------- helpers
-def _elastic(E: float = E_PAN, rho: float = RHO_PAN, nu: float = NU) -> ElastoPlastic:
-    return ElastoPlastic.elastic(E, poisson=nu, density=rho)
-
-
-def _straight_fibre(L: float, D: float, n: int, material: ElastoPlastic,
-                    spacing: np.ndarray | None = None) -> Model:
-    """A straight fibre along +x from the origin, ``n`` equal elements (or nodes at
-    the abscissae ``spacing``)."""
-    m = Model()
-    if spacing is None:
-        m.add_fibre(np.array([[0.0, 0.0, 0.0], [L, 0.0, 0.0]]), D, material,
-                    element_length=L / n)
-    else:
-        pts = np.zeros((len(spacing), 3))
-        pts[:, 0] = spacing
-        m.add_fibre(pts, D, material)
-    return m
 
 
 def _rot(axis: ArrayLike, angle: ArrayLike) -> np.ndarray:
@@ -234,11 +145,11 @@ def case_axial_wave_speed(quick: bool = False) -> CaseResult:
     the measured period T gives c = 4L/T (lumped-mass chain: exact
     (2c/L0) sin(π/4n), i.e. −0.03 % for n = 20)."""
     L, D, n = 100.0, 1.0, 20
-    mat = _elastic()
-    model = _straight_fibre(L, D, n, mat)
+    mat = pan_elastic()
+    model = straight_fibre(L, D, n, mat)
     tip = model.n_nodes - 1
     c_ref = vr.bar_wave_speed(E_PAN, RHO_PAN)
-    probe = _Probe(lambda s: s.state.x[tip, 0] - L)
+    probe = Probe(lambda s: s.state.x[tip, 0] - L)
     sim = Simulation(model, CentralDifference(), constraints=[Fixed([0], name="root")],
                      failure=False, outputs=[probe], history_every=1000)
     X = model.x0[:, 0].copy()
@@ -246,7 +157,7 @@ def case_axial_wave_speed(quick: bool = False) -> CaseResult:
     sim.run(t_end=(3 if quick else 6) * 4.0 * L / c_ref)
     T, nper = _period(*probe.arrays())
     c = 4.0 * L / T
-    return _result("axial_wave_speed", c_ref, c, TOLERANCES["axial_wave_speed"],
+    return result("axial_wave_speed", c_ref, c, TOLERANCES["axial_wave_speed"],
                    f"fixed-free bar L={L:g} µm, {n} elements, period over {nper} cycles; "
                    f"c in µm/µs", T_us=T)
 
@@ -255,8 +166,8 @@ def case_axial_wave_front(quick: bool = False) -> CaseResult:
     """Velocity step V at the end of a long free bar; the front (where the axial
     velocity first reaches V/2) is timed at two stations: c = Δx / Δt."""
     L, D, n = 200.0, 1.0, 200
-    mat = _elastic()
-    model = _straight_fibre(L, D, n, mat)
+    mat = pan_elastic()
+    model = straight_fibre(L, D, n, mat)
     s1, s2 = 50, 150
     V = 1.0
     c_ref = vr.bar_wave_speed(E_PAN, RHO_PAN)
@@ -279,7 +190,7 @@ def case_axial_wave_front(quick: bool = False) -> CaseResult:
         t_prev = sim.state.t - 0.5 * sim.dt
     dx = (model.x0[s2, 0] - model.x0[s1, 0])
     c = dx / (arrival[s2] - arrival[s1])
-    return _result("axial_wave_front", c_ref, c, TOLERANCES["axial_wave_front"],
+    return result("axial_wave_front", c_ref, c, TOLERANCES["axial_wave_front"],
                    f"free bar L={L:g} µm, {n} elements, velocity step at one end, front "
                    f"(v = V/2) timed at X = {model.x0[s1, 0]:g} and {model.x0[s2, 0]:g} µm")
 
@@ -290,12 +201,12 @@ def _free_vibration(quick: bool) -> dict:
     1e-3 L; nodal rotations condensed, see :func:`_condensed_rotations`), 10 periods."""
     L, D = 50.0, 1.0
     n = 10 if quick else 20
-    mat = _elastic()
-    model = _straight_fibre(L, D, n, mat)
+    mat = pan_elastic()
+    model = straight_fibre(L, D, n, mat)
     tip = model.n_nodes - 1
     f_ref = vr.cantilever_first_frequency(E_PAN, RHO_PAN, D, L)
-    probe = _Probe(lambda s: s.state.x[tip, 1], every=2)
-    energies = _Probe(lambda s: (s.state.energy["kinetic"], s.state.energy["strain"]))
+    probe = Probe(lambda s: s.state.x[tip, 1], every=2)
+    energies = Probe(lambda s: (s.state.energy["kinetic"], s.state.energy["strain"]))
     sim = Simulation(model, CentralDifference(), constraints=[Fixed([0], name="root")],
                      failure=False, outputs=[probe, energies], history_every=50)
     X = model.x0[:, 0].copy()
@@ -321,10 +232,10 @@ def _free_vibration(quick: bool) -> dict:
 def case_cantilever_frequency(quick: bool = False) -> CaseResult:
     """First bending frequency of a cantilever (L/D = 50) from the zero crossings of
     its tip deflection in free vibration, vs Euler–Bernoulli."""
-    r = _cached(("vib", quick), lambda: _free_vibration(quick))
+    r = cached(("vib", quick), lambda: _free_vibration(quick))
     t, y = r["probe"].arrays()
     T, nper = _period(t, y)
-    return _result("cantilever_frequency", r["f_ref"], 1.0 / T,
+    return result("cantilever_frequency", r["f_ref"], 1.0 / T,
                    TOLERANCES["cantilever_frequency"],
                    f"cantilever L/D=50, {r['n']} elements, released from mode 1, period over "
                    f"{nper} cycles; MHz; rotary_scale auto")
@@ -332,20 +243,20 @@ def case_cantilever_frequency(quick: bool = False) -> CaseResult:
 
 def case_energy_balance(quick: bool = False) -> CaseResult:
     """The solver's own energy-balance error over 10 periods of free vibration."""
-    r = _cached(("vib", quick), lambda: _free_vibration(quick))
+    r = cached(("vib", quick), lambda: _free_vibration(quick))
     err = float(np.max(r["h"]["energy_error"]))
-    return _result("energy_balance", 0.0, err, TOLERANCES["energy_balance"],
+    return result("energy_balance", 0.0, err, TOLERANCES["energy_balance"],
                    "max of histories()['energy_error'] over 10 periods of free vibration",
                    rel_error=err)
 
 
 def case_energy_conservation(quick: bool = False) -> CaseResult:
     """KE + U constancy with both taken at the same instant t_n (every step)."""
-    r = _cached(("vib", quick), lambda: _free_vibration(quick))
+    r = cached(("vib", quick), lambda: _free_vibration(quick))
     h = r["h"]
     err = float(np.max(np.abs(r["e_sync"] - r["e0"])) / r["e0"])
     lag = float(np.max(np.abs(h["kinetic"] + h["strain"] - r["e0"])) / r["e0"])
-    return _result("energy_conservation", 0.0, err, TOLERANCES["energy_conservation"],
+    return result("energy_conservation", 0.0, err, TOLERANCES["energy_conservation"],
                    "max |KE_n + U(x_n) − E0| / E0 over 10 periods, every step (the state's "
                    f"own KE + U pairs KE_n with U(x_n+1): {lag:.1e})", rel_error=err,
                    lagged=lag)
@@ -360,8 +271,8 @@ def _static_cantilever(L: float, D: float, n: int, loads_fn, ramp_periods: float
     α = 2ω1 (critical for mode 1; it does not change the static solution), then
     settled until the tip moves less than ``tol`` µm per half period and no node
     faster than ``tol`` per half period (see :func:`_settle`)."""
-    mat = material or _elastic()
-    model = _straight_fibre(L, D, n, mat)
+    mat = material or pan_elastic()
+    model = straight_fibre(L, D, n, mat)
     tip = model.n_nodes - 1
     w1 = _cantilever_omega1(mat.youngs_modulus, mat.density, D, L)
     T1 = 2.0 * math.pi / w1
@@ -400,7 +311,7 @@ def _case_elastica(lam: float, quick: bool) -> CaseResult:
             f"err {eu:.2%}), w/L={w:.5f} (ref {w_ref:.5f}, err {ew:.2%}); row shows {which}")
     if not info["converged"]:
         note += "; NOT settled"
-    res = _result(f"elastica_{lam:g}", ref, comp, TOLERANCES[f"elastica_{lam:g}"], note,
+    res = result(f"elastica_{lam:g}", ref, comp, TOLERANCES[f"elastica_{lam:g}"], note,
                   rel_error=max(eu, ew), u=u, w=w, u_ref=u_ref, w_ref=w_ref, err_u=eu,
                   err_w=ew)
     res.passed = res.passed and info["converged"]
@@ -442,189 +353,9 @@ def case_circle_rollup(quick: bool = False) -> CaseResult:
             f"{ang:.2e} rad from the root's (full turn)")
     if not info["converged"]:
         note += "; NOT settled"
-    res = _result("circle_rollup", 0.0, gap, TOLERANCES["circle_rollup"], note, rel_error=gap)
+    res = result("circle_rollup", 0.0, gap, TOLERANCES["circle_rollup"], note, rel_error=gap)
     res.passed = res.passed and info["converged"]
     return res
-
-
-# ---------------------------------------------------------------------------- 5. tension
-def _tension_run(quick: bool) -> dict:
-    """PAN (Table 1) fibre, D = 0.6 µm, L = 20 µm, clamped at X = 0 and pulled at
-    X = L with a prescribed displacement whose velocity rises smoothly to V over 20
-    axial periods (then constant) until the first break."""
-    mat = pan_table1()
-    ef = mat.failure_strain
-    if ef is None:
-        raise RuntimeError("pan_table1() has no failure_strain; the tension case needs one")
-    L, D = 20.0, 0.6
-    n = 4
-    V = 2.0 if quick else 1.0
-    c = vr.bar_wave_speed(mat.youngs_modulus, mat.density)
-    Ta = 20.0 * 4.0 * L / c
-
-    def u(t):
-        s = t / Ta
-        if s < 1.0:
-            return V * Ta * (s**3 - 0.5 * s**4)
-        return V * Ta * (0.5 + s - 1.0)
-
-    model = _straight_fibre(L, D, n, mat)
-    tip = model.n_nodes - 1
-    sim = Simulation(model, CentralDifference(),
-                     constraints=[Fixed([0], name="clamp"),
-                                  NodalMotion([tip], dofs="x", displacement=u, name="pull"),
-                                  Fixed([tip], dofs=("y", "z", "rx", "ry", "rz"), name="guide")],
-                     failure=True, history_every=20)
-    t0 = time.perf_counter()
-    t_end = 1.05 * (ef * L / V + 0.5 * Ta)
-    sim.run(t_end=t_end, until=lambda s: len(s.breaks) > 0, check_every=1)
-    h = sim.histories()
-    A = math.pi * D * D / 4.0
-    # reactions are averages over each history interval: evaluate the strain at its middle
-    # A reaction in the histories is the mean over the steps n of an interval
-    # (t_{k-1}, t_k], each evaluated at the configuration x_n of the step's start
-    # t_n = t_{k-1}, ..., t_k − dt: its strain is u at the mean of those times.
-    tt = h["time"]
-    tm = 0.5 * (tt[1:] + tt[:-1]) - 0.5 * sim.dt
-    eps = np.array([u(t) for t in tm]) / L
-    sig = h["pull.fx"][1:] / A
-    late = eps > 2.0 * mat.yield_strain
-    ke_ratio = float(np.max(h["kinetic"][1:][late]
-                            / (h["strain"][1:][late] + h["plastic_work"][1:][late])))
-    return {"mat": mat, "eps": eps, "sig": sig, "breaks": list(sim.breaks), "u": u, "L": L,
-            "V": V, "n": n, "ke_ratio": ke_ratio, "wall": time.perf_counter() - t0}
-
-
-def case_tension_curve(quick: bool = False) -> CaseResult:
-    """Nominal stress (pull reaction / A0) vs engineering strain of a single PAN fibre
-    vs the bilinear law, at 13 strains from 0.005 to 0.7."""
-    r = _cached(("tension", quick), lambda: _tension_run(quick))
-    mat = r["mat"]
-    eps, sig = r["eps"], r["sig"]
-    samples = np.array([0.005, 0.01, 0.015, 0.02, 0.03, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6,
-                        0.7])
-    samples = samples[samples < eps.max()]
-    s_c = np.interp(samples, eps, sig)
-    s_r = vr.bilinear_uniaxial(samples, mat.youngs_modulus, mat.yield_stress,
-                               mat.tangent_modulus)
-    err = np.abs(s_c - s_r) / np.abs(s_r)
-    k = int(np.argmax(err))
-    note = (f"pull at V={r['V']:g} m/s, {r['n']} elements; worst of {samples.size} strains "
-            f"0.005..0.7 at ε={samples[k]:g} (GPa); KE/(U+Wp) ≤ {r['ke_ratio']:.1e} past 2ε_y")
-    return _result("tension_curve", s_r[k], s_c[k], TOLERANCES["tension_curve"], note,
-                   rel_error=float(err[k]),
-                   strains=samples.tolist(), computed_stress=s_c.tolist(),
-                   reference_stress=s_r.tolist())
-
-
-def case_tension_break(quick: bool = False) -> CaseResult:
-    """Engineering strain (end displacement / L) at the first break vs ε_f = 0.726."""
-    r = _cached(("tension", quick), lambda: _tension_run(quick))
-    ef = r["mat"].failure_strain
-    if not r["breaks"]:
-        return _result("tension_break", ef, math.nan, TOLERANCES["tension_break"],
-                       "no break recorded",
-                       rel_error=math.inf)
-    b = r["breaks"][0]
-    eb = r["u"](b["time"]) / r["L"]
-    return _result("tension_break", ef, eb, TOLERANCES["tension_break"],
-                   f"first break: element {b['element']} at t={b['time']:.4g} µs; "
-                   f"strain = end displacement / L; {len(r['breaks'])} break event(s)")
-
-
-# ---------------------------------------------------------------------------- 6. plastic bending
-def _plastic_bending_run(quick: bool) -> dict:
-    """Short cantilever (L = 4 µm, D = 1 µm, 4 elements) of an elastic–perfectly
-    plastic material; the tip rotation about z is prescribed (smooth start, then a
-    constant rate up to 20 κ_y L over 120 first-mode periods), tip translations free
-    (pure bending). M = tip reaction moment, κ = tip rotation / L.
-
-    The problem is kept planar (z, rx, ry held at every node): at M ≈ M_p the
-    section's in-plane tangent stiffness vanishes and the round-off asymmetry of the
-    section rule seeds an out-of-plane motion under the fixed-axis end rotation that
-    grows exponentially. No damping: mass-proportional damping forces give the moment
-    a gradient along the beam, and with a flat M(κ) the curvature then localises in
-    the tip element (κ = θ/L would no longer be the section curvature)."""
-    E, sy = E_PAN, SIGMA_Y_PAN
-    mat = ElastoPlastic(name="EPP", youngs_modulus=E, poisson=NU, density=RHO_PAN,
-                        yield_stress=sy, tangent_modulus=0.0)
-    L, D, n = 4.0, 1.0, 4
-    ky = 2.0 * sy / (E * D)
-    th_max = 20.0 * ky * L
-    T1 = 1.0 / vr.cantilever_first_frequency(E, RHO_PAN, D, L)
-    Tr = 120.0 * T1  # ~15k steps, cheap: no quick variant
-
-    def theta(t):
-        # C1 start (quadratic over 10 % of the ramp), then linear; θ(Tr) = th_max
-        s = t / Tr
-        a = 0.1
-        g = s * s / (2.0 * a) if s < a else s - 0.5 * a
-        return th_max * g / (1.0 - 0.5 * a)
-
-    model = _straight_fibre(L, D, n, mat)
-    tip = model.n_nodes - 1
-    section = CircularSection()
-    sim = Simulation(model, CentralDifference(), section=section,
-                     constraints=[Fixed([0], name="root"),
-                                  Fixed(np.arange(1, model.n_nodes), dofs=("z", "rx", "ry"),
-                                        name="plane"),
-                                  NodalMotion([tip], dofs="rz", displacement=theta, name="rot")],
-                     failure=False, history_every=10)
-    t0 = time.perf_counter()
-    sim.run(t_end=Tr)
-    h = sim.histories()
-    tt = h["time"]
-    tm = 0.5 * (tt[1:] + tt[:-1]) - 0.5 * sim.dt  # see _tension_run
-    kap = np.array([theta(t) for t in tm]) / L
-    M = h["rot.mz"][1:]
-    R = sim.state.R
-    ang = np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
-    k_el = np.diff(ang) / model.lengths()
-    k_end = theta(sim.state.t) / L
-    spread = float(np.max(np.abs(k_el - k_end)) / k_end)
-    return {"E": E, "sy": sy, "D": D, "ky": ky, "kap": kap, "M": M, "n": n, "L": L,
-            "section": section, "spread": spread, "wall": time.perf_counter() - t0}
-
-
-def case_plastic_bending_curve(quick: bool = False) -> CaseResult:
-    """Moment–curvature of an elastic–perfectly plastic circular section in pure
-    bending vs the exact integral, at κ/κ_y = 0.5 … 19."""
-    r = _cached(("pbend", quick), lambda: _plastic_bending_run(quick))
-    ratios = np.array([0.5, 1.0, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 19.0])
-    ks = ratios * r["ky"]
-    Mc = np.interp(ks, r["kap"], r["M"])
-    Mr = vr.circular_section_moment_curvature(ks, r["D"], r["E"], r["sy"])
-    err = np.abs(Mc - Mr) / np.abs(Mr)
-    k = int(np.argmax(err))
-    sec = r["section"]
-    note = (f"elastic-perfectly plastic, {r['n']} elements, section {sec.n_rings}×"
-            f"{sec.n_angles}; worst of κ/κ_y = {', '.join(f'{x:g}' for x in ratios)} "
-            f"at {ratios[k]:g} (mN·µm); element curvatures within {r['spread']:.1%} of "
-            f"θ/L at the end")
-    return _result("plastic_bending_curve", Mr[k], Mc[k], TOLERANCES["plastic_bending_curve"],
-                   note, rel_error=float(err[k]),
-                   kappa_ratio=ratios.tolist(), moment=Mc.tolist(), moment_ref=Mr.tolist())
-
-
-def case_plastic_bending_yield(quick: bool = False) -> CaseResult:
-    """Moment at the first-yield curvature vs M_y = σ_y πD³/32."""
-    r = _cached(("pbend", quick), lambda: _plastic_bending_run(quick))
-    My = vr.circular_yield_moment(r["D"], r["sy"])
-    Mc = float(np.interp(r["ky"], r["kap"], r["M"]))
-    return _result("plastic_bending_yield", My, Mc, TOLERANCES["plastic_bending_yield"],
-                   "moment at first-yield curvature κ_y = 2σ_y/(ED) vs M_y = σ_y πD³/32")
-
-
-def case_plastic_bending_plastic(quick: bool = False) -> CaseResult:
-    """Moment at κ = 19 κ_y vs the fully plastic moment M_p = σ_y D³/6."""
-    r = _cached(("pbend", quick), lambda: _plastic_bending_run(quick))
-    Mp = vr.circular_plastic_moment(r["D"], r["sy"])
-    k = 19.0 * r["ky"]
-    Mc = float(np.interp(k, r["kap"], r["M"]))
-    exact = float(vr.circular_section_moment_curvature(k, r["D"], r["E"], r["sy"]))
-    return _result("plastic_bending_plastic", Mp, Mc, TOLERANCES["plastic_bending_plastic"],
-                   f"moment at κ = 19 κ_y vs M_p = σ_y D³/6 (exact M there = "
-                   f"{exact / Mp:.4f} M_p; 3×12 section rule integrates M_p +1.2 %)")
 
 
 # ---------------------------------------------------------------------------- 8. objectivity
@@ -648,7 +379,7 @@ def _bent_state(quick: bool) -> dict:
 def case_objectivity_static(quick: bool = False) -> CaseResult:
     """Forces of the bent state, and of the same state rigidly rotated by a large Q
     about an arbitrary point (x' = p + Q(x − p), R' = Q R): f' must equal Q f."""
-    b = _cached(("bent", quick), lambda: _bent_state(quick))
+    b = cached(("bent", quick), lambda: _bent_state(quick))
     sim = b["sim"]
     beams = sim.beams
     x, R = sim.state.x.copy(), sim.state.R.copy()
@@ -668,7 +399,7 @@ def case_objectivity_static(quick: bool = False) -> CaseResult:
         err_f = np.abs(f2[:, :3] - fr[:, :3]).max() / np.abs(f0[:, :3]).max()
         err_m = np.abs(f2[:, 3:] - fr[:, 3:]).max() / np.abs(f0[:, 3:]).max()
         worst = max(worst, err_f, err_m)
-    return _result("objectivity_static", 0.0, worst, TOLERANCES["objectivity_static"],
+    return result("objectivity_static", 0.0, worst, TOLERANCES["objectivity_static"],
                    "max |f(Qx, QR) − Q f(x, R)| / max|f|, forces and moments separately, "
                    "4 rotations up to 3π/2", rel_error=worst)
 
@@ -677,7 +408,7 @@ def case_objectivity_spin(quick: bool = False) -> CaseResult:
     """The bent state is spun rigidly (every DOF prescribed: node positions follow
     p + Q(t)(x − p) exactly through displacement histories, rotations ω n) by
     3 rad; the strain energy must not change."""
-    b = _cached(("bent", quick), lambda: _bent_state(quick))
+    b = cached(("bent", quick), lambda: _bent_state(quick))
     s0 = b["sim"]
     model = s0.model  # same (straight) reference geometry; the bent state is set below
     x0, R0 = s0.state.x.copy(), s0.state.R.copy()
@@ -708,7 +439,7 @@ def case_objectivity_spin(quick: bool = False) -> CaseResult:
     drift = float(np.max(np.abs(U - U[0])) / U[0])
     Q = _rot(axis, omega * sim.state.t)
     pos_err = float(np.abs(sim.state.x - (p + (x0 - p) @ Q.T)).max() / b["L"])
-    return _result("objectivity_spin", 0.0, drift, TOLERANCES["objectivity_spin"],
+    return result("objectivity_spin", 0.0, drift, TOLERANCES["objectivity_spin"],
                    f"max |U(t) − U0| / U0 over a prescribed rigid spin of {total:g} rad in "
                    f"{n_steps} steps (position error {pos_err:.1e} L)", rel_error=drift)
 
@@ -717,12 +448,12 @@ def case_objectivity_spin(quick: bool = False) -> CaseResult:
 def case_torsion(quick: bool = False) -> CaseResult:
     """End torque T on a cantilever (about its axis, ramped, damped): φ = TL/(GJ)."""
     L, D, n = 20.0, 1.0, 5
-    mat = _elastic()
+    mat = pan_elastic()
     _, _, Jp = _section_props(D)
     GJ = mat.shear_modulus * Jp
     phi_ref = 1.0  # rad
     T = phi_ref * GJ / L
-    model = _straight_fibre(L, D, n, mat)
+    model = straight_fibre(L, D, n, mat)
     tip = model.n_nodes - 1
     sim0 = Simulation(model, CentralDifference(), failure=False)
     # first torsional mode with the (scaled) rotary inertia of the solver
@@ -738,7 +469,7 @@ def case_torsion(quick: bool = False) -> CaseResult:
     ok, _ = _settle(sim, lambda s: s.state.R[tip].ravel(), 0.5 * Tt, 1e-9, 40)
     Rt = sim.state.R[tip]
     phi = math.atan2(Rt[2, 1], Rt[1, 1])
-    res = _result("torsion", phi_ref, phi, TOLERANCES["torsion"],
+    res = result("torsion", phi_ref, phi, TOLERANCES["torsion"],
                   f"{n} elements, GJ = {GJ:.4g} mN·µm², twist 1 rad (rad)"
                   + ("" if ok else "; NOT settled"))
     res.passed = res.passed and ok
@@ -751,8 +482,8 @@ def case_axial_patch(quick: bool = False) -> CaseResult:
     rng = np.random.default_rng(7)
     cuts = np.sort(rng.uniform(0.0, L, 6))
     X = np.concatenate([[0.0], cuts, [L]])
-    mat = _elastic()
-    model = _straight_fibre(L, D, 0, mat, spacing=X)
+    mat = pan_elastic()
+    model = straight_fibre(L, D, 0, mat, spacing=X)
     A, _, _ = _section_props(D)
     eps_ref = 1e-3
     F = eps_ref * E_PAN * A
@@ -768,87 +499,6 @@ def case_axial_patch(quick: bool = False) -> CaseResult:
     eps = sim.element_fields()["axial_strain"]
     err = float(np.max(np.abs(eps - eps_ref)) / eps_ref)
     worst = float(eps[np.argmax(np.abs(eps - eps_ref))])
-    return _result("axial_patch", eps_ref, worst, TOLERANCES["axial_patch"],
+    return result("axial_patch", eps_ref, worst, TOLERANCES["axial_patch"],
                    f"{model.n_elements} elements, lengths {np.diff(X).min():.2f}..."
                    f"{np.diff(X).max():.2f} µm; worst element strain", rel_error=err)
-
-
-# ---------------------------------------------------------------------------- registry
-CASES: list[tuple[str, Callable[..., CaseResult]]] = [
-    ("axial_wave_speed", case_axial_wave_speed),
-    ("axial_wave_front", case_axial_wave_front),
-    ("cantilever_frequency", case_cantilever_frequency),
-    ("elastica_1", case_elastica_1),
-    ("elastica_3", case_elastica_3),
-    ("elastica_10", case_elastica_10),
-    ("circle_rollup", case_circle_rollup),
-    ("tension_curve", case_tension_curve),
-    ("tension_break", case_tension_break),
-    ("plastic_bending_curve", case_plastic_bending_curve),
-    ("plastic_bending_yield", case_plastic_bending_yield),
-    ("plastic_bending_plastic", case_plastic_bending_plastic),
-    ("energy_balance", case_energy_balance),
-    ("energy_conservation", case_energy_conservation),
-    ("objectivity_static", case_objectivity_static),
-    ("objectivity_spin", case_objectivity_spin),
-    ("torsion", case_torsion),
-    ("axial_patch", case_axial_patch),
-]
-
-CASE_NAMES = [n for n, _ in CASES]
-
-
-def all_cases() -> list[tuple[str, Callable[..., CaseResult]]]:
-    """The solver cases followed by the contact cases of :mod:`fibredyn.verify_contact`."""
-    from . import verify_contact
-    return list(CASES) + list(verify_contact.CASES)
-
-
-def run_case(name: str, quick: bool = False, cases: Registry | None = None) -> CaseResult:
-    """Run one case by name (from ``cases``, default the solver cases) on one Numba
-    thread; an exception becomes a failed result naming it."""
-    return _common.run_case(name, quick, CASES if cases is None else cases)
-
-
-def run_all(quick: bool = False, names: Sequence[str] | None = None,
-            progress: Callable[[CaseResult], None] | None = None,
-            cases: Registry | None = None) -> list[CaseResult]:
-    """Run every case of ``cases`` (default the solver cases), or those in ``names``,
-    and return their results in order."""
-    return _common.run_all(quick, names, progress, CASES if cases is None else cases)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``fibredyn verify [--quick] [--case NAME ...] [--notes] [--json FILE] [--list]``;
-    returns 1 if any case fails, else 0."""
-    ap = argparse.ArgumentParser(prog="fibredyn verify",
-                                 description="Run the solver verification suite.")
-    ap.add_argument("--quick", action="store_true", help="coarser, faster settings")
-    reg = all_cases()
-    names_all = [n for n, _ in reg]
-    ap.add_argument("--case", action="append", default=None, metavar="NAME",
-                    help=f"run only this case (repeatable); one of {', '.join(names_all)}")
-    ap.add_argument("--notes", action="store_true", help="print each case's note")
-    ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
-    ap.add_argument("--list", action="store_true", help="list the cases and exit")
-    args = ap.parse_args(list(argv) if argv is not None else None)
-    if args.list:
-        for name, fn in reg:
-            doc = (fn.__doc__ or "").strip().splitlines()
-            print(f"{name:26s} {doc[0] if doc else ''}")
-        return 0
-    names = args.case
-    if names:
-        bad = [n for n in names if n not in names_all]
-        if bad:
-            print(f"unknown case(s) {bad}; allowed: {names_all}", file=sys.stderr)
-            return 2
-    results = run_all(quick=args.quick, names=names, cases=reg)
-    print(format_table(results, notes=args.notes))
-    if args.json:
-        write_json(args.json, [asdict(r) for r in results])
-    return 0 if all(r.passed for r in results) else 1
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

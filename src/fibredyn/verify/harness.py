@@ -1,8 +1,7 @@
-"""What the verification suites share: the result record, a probe that samples a
+"""What the cases share: the result record and its builder, a probe that samples a
 simulation, the cache of runs that several cases read, one-thread execution, and
-running and tabulating a registry of cases. Used by :mod:`fibredyn.verify` (beams,
-solver) and :mod:`fibredyn.verify_contact` (contact), which import this module and
-not each other's internals."""
+running and tabulating a registry of cases. The case modules of
+:mod:`fibredyn.verify` import this module and :mod:`.setups`, not each other."""
 
 from __future__ import annotations
 
@@ -14,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .solver import Simulation
+from ..solver import Simulation
 
-__all__ = ["CaseResult", "Probe", "CACHE", "cached", "clear_cache", "single_thread",
+__all__ = ["CaseResult", "result", "Probe", "CACHE", "cached", "clear_cache", "single_thread",
            "Registry", "run_case", "run_all", "format_table"]
 
 
@@ -38,6 +37,22 @@ class CaseResult:
     note: str = ""
     runtime_s: float = 0.0
     details: dict = field(default_factory=dict)
+
+
+def result(name: str, reference: float, computed: float, tolerance: float, note: str = "",
+           rel_error: float | None = None, passed: bool | None = None,
+           **details) -> CaseResult:
+    """The case's result: ``rel_error`` defaults to |computed − reference| / |reference|;
+    it passes if ``rel_error`` is finite and within ``tolerance`` (and ``passed``, if
+    given, is true)."""
+    if rel_error is None:
+        rel_error = abs(computed - reference) / abs(reference)
+    rel_error = float(rel_error)
+    ok = bool(np.isfinite(rel_error) and rel_error <= tolerance)
+    if passed is not None:
+        ok = ok and bool(passed)
+    return CaseResult(name, float(reference), float(computed), rel_error, float(tolerance),
+                      ok, note, 0.0, details)
 
 
 class Probe:
@@ -98,8 +113,6 @@ def single_thread():
 
 
 Registry = Sequence[tuple[str, Callable[..., CaseResult]]]
-
-
 
 
 def run_case(name: str, quick: bool, cases: Registry) -> CaseResult:
