@@ -32,12 +32,10 @@ def _one_thread():
 
 
 @pytest.fixture(scope="module")
-def smoke(tmp_path_factory):
-    out = tmp_path_factory.mktemp("smoke")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", case_mod.QuasiStaticWarning)
-        res = case_mod.run_case(CaseConfig.smoke(), out)
-    return res, out
+def smoke(smoke_run):
+    """``(CaseResult, run folder)`` of the smoke case (tests/conftest.py, shared with
+    test_regression.py): a test that changes the folder works on a copy."""
+    return smoke_run
 
 
 def test_summary_and_curve(smoke):

@@ -12,15 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fibredyn.case import run_case
-from fibredyn.config import CaseConfig
-
 REF = json.loads((Path(__file__).parent / "data" / "regression_smoke.json").read_text())
 
 
 @pytest.fixture(scope="module")
-def smoke(tmp_path_factory):
-    return run_case(CaseConfig.smoke(), tmp_path_factory.mktemp("smoke"))
+def smoke(smoke_run):
+    """run_case(CaseConfig.smoke()), run once per session (tests/conftest.py)."""
+    return smoke_run[0]
 
 
 def test_metrics_match_reference(smoke):

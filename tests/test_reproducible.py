@@ -3,13 +3,23 @@ process and the same kernel loaded from Numba's cache give the same bits.
 
 (A fast-math licence with reassociation let LLVM order the section sums differently in
 the two cases, so the paper's case 2 gave different failure strains in a first and a
-second run; the beam kernel now uses none.)"""
+second run; the beam kernel now uses none.)
+
+The test of the bits compiles the kernels cold in a subprocess (tens of seconds): it is
+``slow`` (the second pytest call of CI). The default suite keeps the guard of its
+cause: no kernel of the package has a floating-point licence beyond contraction."""
 
 from __future__ import annotations
 
+import importlib
 import os
+import pkgutil
 import subprocess
 import sys
+
+import pytest
+
+import fibredyn
 
 #: bent and stretched fibres of PAN (Table 1): elastic elements, elements that yield,
 #: and the section loops of both the bilinear and a piecewise-linear hardening law
@@ -49,6 +59,37 @@ def _run(cache_dir) -> str:
     return out.stdout.strip()
 
 
+#: the licence the section loops use (fibredyn.elements._beam_kernel): FMA contraction
+#: only; reassociation ("reassoc", "fast", True) made compiled and cached kernels differ
+ALLOWED_FASTMATH = {"contract"}
+
+
+def _kernels():
+    """Every Numba dispatcher defined in a module of the package: (name, dispatcher)."""
+    from numba.core.dispatcher import Dispatcher
+
+    for info in pkgutil.walk_packages(fibredyn.__path__, "fibredyn."):
+        if info.name.endswith("__main__"):
+            continue
+        mod = importlib.import_module(info.name)
+        for name, obj in vars(mod).items():
+            if isinstance(obj, Dispatcher) and obj.py_func.__module__ == mod.__name__:
+                yield f"{mod.__name__}.{name}", obj
+
+
+def test_no_kernel_has_a_reassociation_licence():
+    kernels = dict(_kernels())
+    assert "fibredyn.elements._beam_kernel._section_linear_hardening" in kernels
+    assert len(kernels) > 20
+    bad = {}
+    for name, d in kernels.items():
+        fm = d.targetoptions.get("fastmath", False)
+        if fm is True or (fm and not set(fm) <= ALLOWED_FASTMATH):
+            bad[name] = fm
+    assert not bad, f"floating-point licences beyond {ALLOWED_FASTMATH}: {bad}"
+
+
+@pytest.mark.slow
 def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
     first = _run(tmp_path)  # compiles into an empty cache
     assert any(tmp_path.rglob("*.nbc")), "nothing was cached"

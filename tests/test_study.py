@@ -333,8 +333,10 @@ def test_dead_worker_loses_nothing(tmp_path):
 def test_dask_local_cluster_same_table_as_pool(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     st = load_study(_study(tmp_path, GRID_STUDY))
-    pool = run_study(st, tmp_path / "pool", workers=2, progress=False, run_fn=fake_run,
-                     make_report=False)
+    # the local reference is the serial run, which test_two_workers_same_as_serial
+    # shows is the pool's table (starting a pool here cost ~10 s of the default suite)
+    local = run_study(st, tmp_path / "local", workers=1, progress=False, run_fn=fake_run,
+                      make_report=False)
     with distributed.LocalCluster(n_workers=2, processes=False, threads_per_worker=1,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
@@ -343,9 +345,9 @@ def test_dask_local_cluster_same_table_as_pool(tmp_path):
         # by address too, and a failure there is recorded like locally
         dk2 = run_study(st, tmp_path / "dask2", scheduler=cluster.scheduler_address,
                         progress=False, run_fn=failing_run, make_report=False)
-    assert dk.ok and pool.ok
-    pd.testing.assert_frame_equal(_metrics(pool.table), _metrics(dk.table))
-    pd.testing.assert_frame_equal(aggregate(pool.table), aggregate(dk.table))
+    assert dk.ok and local.ok
+    pd.testing.assert_frame_equal(_metrics(local.table), _metrics(dk.table))
+    pd.testing.assert_frame_equal(aggregate(local.table), aggregate(dk.table))
     assert dk2.n_failed == 2 and dk2.n_finished == 4
 
 
@@ -540,6 +542,8 @@ def test_warnings_are_recorded(tmp_path):
     assert res.table["warnings"].str.contains("not quasi-static").all()
 
 
+@pytest.mark.slow  # two real runs in a pool and one direct (~25 s); the default suite has
+# the pool (fake runs, above) and run_case on the smoke case (test_case.py)
 @pytest.mark.filterwarnings("ignore::UserWarning")
 def test_real_tiny_study(tmp_path):
     case = pytest.importorskip("fibredyn.case")

@@ -1,0 +1,34 @@
+"""Fixtures shared by several test files, built once per session.
+
+A session fixture is read-only: a test that changes what it gets (a run folder, a
+network) works on a copy (``shutil.copytree``, ``copy.deepcopy``). What is slow and
+why (``-m slow``, the second pytest call of ``.ci/run``): docs/development.md.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory):
+    """``(CaseResult, run folder)`` of ``run_case(CaseConfig.smoke(), folder)``, run once
+    for test_case.py and test_regression.py, on one Numba thread (the fastest for the
+    4-fibre model; the bits do not depend on the count, tests/test_threads.py)."""
+    import numba
+
+    from fibredyn import case as case_mod
+    from fibredyn.config import CaseConfig
+
+    out = tmp_path_factory.mktemp("smoke")
+    old = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", case_mod.QuasiStaticWarning)
+            res = case_mod.run_case(CaseConfig.smoke(), out)
+    finally:
+        numba.set_num_threads(old)
+    return res, out
