@@ -32,3 +32,16 @@ def smoke_run(tmp_path_factory):
     finally:
         numba.set_num_threads(old)
     return res, out
+
+
+@pytest.fixture(scope="session")
+def deposited_40um_6fibres():
+    """The deposited network of tests/data/deposited_40um_6fibres_seed2.npz:
+    ``generate_network(cell=(40, 40), n_fibres=6, element_length=2, seed=2)`` deposited
+    with ``DepositionOptions(velocity=10, settle_time=0.3, final_settle_time=1.0)`` (PAN,
+    Table 1), stored so that no test redeposits it. Read-only (the procedures copy it)."""
+    from pathlib import Path
+
+    from fibredyn.io.network_file import load_network
+
+    return load_network(Path(__file__).parent / "data" / "deposited_40um_6fibres_seed2.npz")

@@ -8,8 +8,6 @@ import pytest
 
 from fibredyn.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from fibredyn.materials import pan_table1
-from fibredyn.network.generate import generate_network
-from fibredyn.procedures.deposit import DepositionOptions, deposit
 from fibredyn.procedures.tensile import TensileOptions, tensile_test
 
 
@@ -18,10 +16,9 @@ class Killed(Exception):
 
 
 @pytest.fixture(scope="module")
-def network():
-    net = generate_network(cell=(40.0, 40.0), n_fibres=6, element_length=2.0, seed=2)
-    return deposit(net, [pan_table1()], DepositionOptions(velocity=10.0, settle_time=0.3,
-                                                           final_settle_time=0.5)).network
+def network(deposited_40um_6fibres):
+    """A deposited 6-fibre network (tests/conftest.py: stored, not redeposited)."""
+    return deposited_40um_6fibres
 
 
 def test_resume_matches_uninterrupted(network, tmp_path):

@@ -3,8 +3,6 @@ their deletion."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -113,14 +111,13 @@ def test_deleted_elements_are_charged_to_the_break_that_freed_them():
 
 
 @pytest.mark.slow
-def test_delete_in_a_tensile_test():
+def test_delete_in_a_tensile_test(deposited_40um_6fibres):
     """Case 2 on a deposited 6-fibre network with deletion: the same curve as with free
     fragments up to the first deletion; deleted elements never count as eroded (the
     break events add up to the eroded elements); the energy balance holds."""
-    from fibredyn.io.network_file import load_network
     from fibredyn.procedures.tensile import TensileOptions, tensile_test
 
-    dep = load_network(Path(__file__).parent / "data" / "deposited_40um_6fibres_seed2.npz")
+    dep = deposited_40um_6fibres
     res = {}
     for mode in ("free", "delete"):
         opt = TensileOptions(max_strain=1.6, output_points=300, fragments=mode)

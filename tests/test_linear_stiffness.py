@@ -4,15 +4,12 @@ explicit tensile test's initial slope on a deposited network with contact off.""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from fibredyn.analysis import beam_stiffness_matrix, chord_stiffness, linear_stiffness
 from fibredyn.elements.beam import BeamForces
 from fibredyn.elements.section import cowper_shear_factor
-from fibredyn.io.network_file import load_network
 from fibredyn.materials import ElastoPlastic
 from fibredyn.model import Model
 from fibredyn.network.generate import generate_network
@@ -23,15 +20,11 @@ from fibredyn.rotations import rotvec_to_matrix
 
 E = 20.77  # GPa, Table 1
 MAT = ElastoPlastic.elastic(E)
-#: generate_network(cell=(40, 40), n_fibres=6, element_length=2, seed=2) deposited with
-#: DepositionOptions(velocity=10, settle_time=0.3, final_settle_time=1.0) (PAN, Table 1);
-#: stored so that the test does not redeposit (the geometry is the test's input)
-DEPOSITED = Path(__file__).parent / "data" / "deposited_40um_6fibres_seed2.npz"
-
-
 @pytest.fixture(scope="module")
-def deposited_small():
-    return load_network(DEPOSITED)
+def deposited_small(deposited_40um_6fibres):
+    """The stored deposited 6-fibre network (tests/conftest.py; the geometry is the
+    test's input)."""
+    return deposited_40um_6fibres
 
 
 def test_matrix_is_the_kernels_tangent():

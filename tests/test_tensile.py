@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -53,12 +51,9 @@ def test_initial_stiffness_without_contact_is_exact():
 
 
 @pytest.fixture(scope="module")
-def small_case2():
-    # generate_network(cell=(40, 40), n_fibres=6, element_length=2, seed=2) deposited
-    # with DepositionOptions(velocity=10, settle_time=0.3, final_settle_time=1.0),
-    # stored (tests/data) so that the test does not redeposit
-    from fibredyn.io.network_file import load_network
-    dep = load_network(Path(__file__).parent / "data" / "deposited_40um_6fibres_seed2.npz")
+def small_case2(deposited_40um_6fibres):
+    # the stored deposited 6-fibre network (tests/conftest.py)
+    dep = deposited_40um_6fibres
     opt = TensileOptions(max_strain=1.6, output_points=300)
     return tensile_test(dep, [pan_table1()], opt)
 
