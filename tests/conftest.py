@@ -1,8 +1,10 @@
 """Fixtures shared by several test files, built once per session.
 
 A session fixture is read-only: a test that changes what it gets (a run folder, a
-network) works on a copy (``shutil.copytree``, ``copy.deepcopy``). What is slow and
-why (``-m slow``, the second pytest call of ``.ci/run``): docs/development.md.
+network) works on a copy (``shutil.copytree``, ``copy.deepcopy``). Tests marked
+``slow`` (cold compiles, real studies, whole CLI runs with Ctrl-C) run in the second
+pytest call of ``.ci/run`` (``python -m pytest -m slow``); the suite's timings are in
+docs/performance.md ("Test suite").
 """
 
 from __future__ import annotations
