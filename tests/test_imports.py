@@ -95,3 +95,19 @@ def test_sweep_and_report_are_commands_of_the_one_cli():
 
     assert {"sweep", "report"} <= set(cli.COMMANDS)
     assert "importlib" not in (SRC / "cli.py").read_text(encoding="utf-8")
+
+
+def test_public_api_resolves_lazily():
+    """Every public name of the package and of fibredyn.study is listed once and loads."""
+    import fibredyn
+    import fibredyn.study as study
+
+    for mod in (fibredyn, study):
+        names = set(mod.__all__) - {"__version__"}
+        assert names == set(mod._EXPORTS), mod.__name__
+        for name in names:
+            assert getattr(mod, name) is not None, name
+    import pytest
+
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        fibredyn.nonexistent  # noqa: B018

@@ -96,14 +96,40 @@ process. On a cluster: ``scheduler="tcp://host:8786"`` or a
 
 from __future__ import annotations
 
-from .aggregate import TABLE_METRICS, aggregate, collect, format_table, mean_curve
-from .cli import report_main, sweep_main
-from .figures import plot_curves, plot_mean_curve, plot_metric_vs_param
-from .fits import FIT_METRICS, fit_power_laws, power_law
-from .grid import RunSpec, Study, load_study
-from .report import ReportResult, report
-from .scheduler import StudyResult, run_study
-from .schema import SEED_FIELD
+import importlib
+from typing import TYPE_CHECKING, Any
+
+#: public name → its module (loaded on first use: a worker that runs cases needs none
+#: of the report's plotting)
+_EXPORTS = {
+    "TABLE_METRICS": ".aggregate", "aggregate": ".aggregate", "collect": ".aggregate",
+    "format_table": ".aggregate", "mean_curve": ".aggregate", "report_main": ".cli",
+    "sweep_main": ".cli", "plot_curves": ".figures", "plot_mean_curve": ".figures",
+    "plot_metric_vs_param": ".figures", "FIT_METRICS": ".fits",
+    "fit_power_laws": ".fits", "power_law": ".fits", "RunSpec": ".grid", "Study": ".grid",
+    "load_study": ".grid", "ReportResult": ".report", "report": ".report",
+    "StudyResult": ".scheduler", "run_study": ".scheduler", "SEED_FIELD": ".schema",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'fibredyn.study' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+if TYPE_CHECKING:
+    from .aggregate import TABLE_METRICS, aggregate, collect, format_table, mean_curve
+    from .cli import report_main, sweep_main
+    from .figures import plot_curves, plot_mean_curve, plot_metric_vs_param
+    from .fits import FIT_METRICS, fit_power_laws, power_law
+    from .grid import RunSpec, Study, load_study
+    from .report import ReportResult, report
+    from .scheduler import StudyResult, run_study
+    from .schema import SEED_FIELD
 
 __all__ = [
     "SEED_FIELD",
