@@ -12,10 +12,10 @@ and a study's worker processes start quickly); submodules hold one concept each:
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from . import _omp_env  # noqa: F401 - first: sets OMP_WAIT_POLICY before Numba's pool starts
+from ._lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -69,13 +69,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'fibredyn' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, globals(), _EXPORTS)
 
 
 def __dir__() -> list[str]:

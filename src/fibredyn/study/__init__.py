@@ -96,8 +96,9 @@ process. On a cluster: ``scheduler="tcp://host:8786"`` or a
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from fibredyn._lazy import lazy_exports
 
 #: public name → its module (loaded on first use: a worker that runs cases needs none
 #: of the report's plotting)
@@ -112,13 +113,7 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'fibredyn.study' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, globals(), _EXPORTS)
 
 
 if TYPE_CHECKING:
