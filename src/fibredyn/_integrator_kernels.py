@@ -18,6 +18,7 @@ from numba import njit
 
 from .contact._block import CI_ALARM, CONTACT_OK, contact_step, plane_step
 from .elements._beam_kernel import beam_internal_forces, beam_internal_forces_serial
+from .nodal_forces import add_constant_forces
 from .rotations import rotvec_to_matrix, update_rotations
 
 
@@ -267,7 +268,7 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
               rb_group, rb_ptr, rb_nodes, rb_V, rb_c, kinetic_damping,
               dyn_g, val_g, dyn_rb, dyn_rd, val_rb, beam, es, en, pot, sc, si,
               has_contact, c_arr, c_cs, c_ci, has_plane, p_arr, p_cs, p_ci,
-              val_l, l_node, l_dof, l_load, l_prev):
+              val_l, l_node, l_dof, l_load, l_prev, pull, watch):
     """Up to ``n_max`` whole steps of :class:`fibredyn.solver.Simulation` in one call: the
     prescribed velocities of each step from tables, :func:`leapfrog_step`, the energy
     sums, time and step, the potentials of the energy balance, the beam forces, the
@@ -275,7 +276,8 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
     guard, in the order of the Python step. Returns ``(steps, how)``, ``how`` one of
     BLOCK_DONE / BLOCK_TAIL / BLOCK_CONTACT: the block stops after a step with a new
     failure or a stale neighbour list (BLOCK_CONTACT, before the contact forces), a
-    penetration alarm, a failed guard or a history sample due (BLOCK_TAIL).
+    penetration alarm, a failed guard, a watched reaction past its bound or a history
+    sample due (BLOCK_TAIL).
 
     Prescribed values: step ``i`` sets ``g_val[dyn_g[j]] = val_g[i, j]`` (nodal motions,
     µm/µs or rad/µs) and ``rb_V[dyn_rb[j], dyn_rd[j]] = val_rb[i, j]`` (rigid bodies).
@@ -292,10 +294,18 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
     contact (the providers' order). Point loads: ``val_l[i]`` the magnitudes at the end
     of step ``i`` (mN, mN·µm), assembled into ``f_ext`` (:func:`assemble_loads`) when
     they differ from ``l_prev`` (updated; ``si[I_LOADS]`` = 1 once it holds the
-    assembled ones). Other arrays as for :func:`leapfrog_step`."""
+    assembled ones). ``pull`` = (nodes, dofs, forces, x_start) (Q,): constant nodal
+    forces after the plane (:func:`fibredyn.nodal_forces.add_constant_forces`, a
+    :class:`~fibredyn.nodal_forces.ConstantForces` provider; their work is stored
+    energy). ``watch`` = (nodes, dofs, bounds) (W,): the block stops after a step at
+    which ``react[nodes[k], dofs[k]] < bounds[k]`` (mN, mN·µm) for some k
+    (:class:`fibredyn.solver.WatchedOutput`). Other arrays as for
+    :func:`leapfrog_step`."""
     (b_conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, w1, w2, part,
      check_fail) = beam
     eps_p, alpha_s, yielded, active, f_el, el_out = es
+    q_node, q_dof, q_f, q_x0 = pull
+    w_node, w_dof, w_bound = watch
     chunked = w1.shape[0] > 1
     k = 0
     while k < n_max:
@@ -352,6 +362,8 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
             stored += st
             en[E_FRIC] += fric
             en[E_CDAMP] += damp
+        if q_node.shape[0] > 0:
+            stored += add_constant_forces(f_con, x, q_node, q_dof, q_f, q_x0)
         en[E_CSTORED] = stored
         if val_l.shape[1] > 0:
             same = si[I_LOADS] != 0
@@ -375,6 +387,9 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
                 return k, BLOCK_TAIL
         if has_contact and c_ci[CI_ALARM] != 0:
             return k, BLOCK_TAIL
+        for j in range(w_node.shape[0]):
+            if react[w_node[j], w_dof[j]] < w_bound[j]:
+                return k, BLOCK_TAIL
         if si[I_STEP] % history_every == 0:
             return k, BLOCK_TAIL
     return k, BLOCK_DONE

@@ -41,6 +41,7 @@ from .elements.beam import BeamForces
 from .elements.section import CircularSection
 from .errors import InstabilityError
 from .model import Model
+from .nodal_forces import ConstantForces
 from .schema import Fraction
 
 #: axial-wave transit times of a fibre that group its erosions into one break event
@@ -122,6 +123,19 @@ class SampledOutput(Output, Protocol):
     blocks; with ``every_step = True`` it is an ordinary :class:`Output`."""
 
     every_step: bool
+
+
+@runtime_checkable
+class WatchedOutput(SampledOutput, Protocol):
+    """A :class:`SampledOutput` that also watches reactions of single DOFs:
+    ``watched_reactions(sim)`` returns ``(nodes, dofs, bounds)`` (int64 (W,), int64 (W,),
+    float64 (W,) in mN or mN·µm), and the output is called as well after every step at
+    which ``react[nodes[k], dofs[k]] < bounds[k]`` for some k (a compiled block ends
+    after that step); ``None`` when it must see the next step (that step then runs in
+    Python). It is asked again before every block."""
+
+    def watched_reactions(self, sim: Simulation) -> tuple[np.ndarray, np.ndarray,
+                                                            np.ndarray] | None: ...
 
 
 @dataclass
@@ -258,11 +272,13 @@ class Simulation:
     :class:`SampledOutput` (``every_step = False``), and the contact providers have
     compiled steppers (:func:`fibredyn.contact._block.stepper_for`: a frictional or
     frictionless :class:`~fibredyn.contact.BeamContact`, then a
-    :class:`~fibredyn.contact.RigidPlane`, each at most once), :meth:`run` advances blocks of up to
+    :class:`~fibredyn.contact.RigidPlane`, each at most once, and last a
+    :class:`~fibredyn.nodal_forces.ConstantForces`), :meth:`run` advances blocks of up to
     :data:`BLOCK_STEPS` steps in one compiled call
     (:func:`fibredyn._integrator_kernels.run_steps`), in the same order of operations
     as the step by step path (the same bits); a block returns to Python for a history
-    sample, a break, a neighbour-list update, a failed guard, ``until`` and Ctrl-C.
+    sample, a break, a neighbour-list update, a failed guard, a reaction watched by a
+    :class:`WatchedOutput`, ``until`` and Ctrl-C.
     """
 
     #: False: every step in Python (the same results; for comparisons and benchmarks)
@@ -648,20 +664,42 @@ class Simulation:
 
     # ------------------------------------------------------------------ compiled blocks
     def _block_parts(self) -> tuple | None:
-        """The compiled steppers ``(beam contact, plane)`` (either may be None) when the
-        whole step can run in :func:`run_steps` (see the class docstring), else None."""
-        if not self.compiled_blocks or self._rb_free or len(self.contact) > 2:
+        """The compiled steppers ``(beam contact, plane, constant forces)`` (any may be
+        None) when the whole step can run in :func:`run_steps` (see the class
+        docstring), else None."""
+        contact = self.contact
+        pull = None
+        if contact and isinstance(contact[-1], ConstantForces):
+            pull, contact = contact[-1], contact[:-1]
+        if not self.compiled_blocks or self._rb_free or len(contact) > 2:
             return None
         if not all(isinstance(o, SampledOutput) and not o.every_step for o in self.outputs):
             return None
-        steppers = [_block.stepper_for(c) for c in self.contact]
+        steppers = [_block.stepper_for(c) for c in contact]
         kinds = [type(st) for st in steppers]
         if kinds not in ([], [_block.BeamContactStepper], [_block.PlaneStepper],
                          [_block.BeamContactStepper, _block.PlaneStepper]):
             return None
         bc = steppers[0] if kinds and kinds[0] is _block.BeamContactStepper else None
         plane = steppers[-1] if kinds and kinds[-1] is _block.PlaneStepper else None
-        return bc, plane
+        return bc, plane, pull
+
+    def _watches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The reactions watched by the :class:`WatchedOutput` outputs, concatenated
+        ``(nodes, dofs, bounds)``; None when one of them must see the next step."""
+        parts = []
+        for o in self.outputs:
+            if isinstance(o, WatchedOutput):
+                w = o.watched_reactions(self)
+                if w is None:
+                    return None
+                parts.append(w)
+        if not parts:
+            z = np.zeros(0, dtype=np.int64)
+            return z, z, np.zeros(0)
+        return (np.concatenate([np.asarray(p[0], dtype=np.int64) for p in parts]),
+                np.concatenate([np.asarray(p[1], dtype=np.int64) for p in parts]),
+                np.concatenate([np.asarray(p[2], dtype=np.float64) for p in parts]))
 
     def _prescribed_tables(self, n: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray,
                                                   np.ndarray, np.ndarray, np.ndarray]:
@@ -706,10 +744,13 @@ class Simulation:
         if len(self.loads) != self._l_count:  # loads added since the start
             self._compile_loads()
         k, dyn_g, val_g, dyn_rb, dyn_rd, val_rb, val_l = self._prescribed_tables(n)
-        bc, plane = steppers
+        bc, plane, pull = steppers
         crec = bc.record(self) if bc is not None else _block.empty_record()
         prec = plane.record(self) if plane is not None else _block.empty_plane_record()
-        if k == 0 or crec is None or prec is None:
+        z = np.zeros(0, dtype=np.int64)
+        qrec = pull.block_record() if pull is not None else (z, z, np.zeros(0), np.zeros(0))
+        watch = self._watches()
+        if k == 0 or crec is None or prec is None or qrec is None or watch is None:
             self._step()
             return 1
         s = self.state
@@ -738,7 +779,7 @@ class Simulation:
                      b.shear_k, b.qy, b.qz, b.qw, b._w1, b._w2, b._part, b.failure),
             (es["eps_p"], es["alpha"], es["yielded"], es["active"], es["f_el"],
              es["el_out"]), en, pot, sc, si, bc is not None, *crec, plane is not None,
-            *prec, val_l, self._l_node, self._l_dof, self._l_load, l_prev)
+            *prec, val_l, self._l_node, self._l_dof, self._l_load, l_prev, qrec, watch)
         done, how = run_steps(*args)
         s.energy.update(zip(ENERGY_KEYS, map(float, en), strict=True))
         self._pot = tuple(map(float, pot))

@@ -80,16 +80,19 @@ from ..io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from ..materials import ElastoPlastic
 from ..model import Model
 from ..network.types import Network
+from ..nodal_forces import ConstantForces
 from ..solver import CentralDifference, MassOptions, Simulation
 from .deposit import (
     DepositionOptions,
     DepositionResult,
     _EndRamp,
     at_rest,
+    block_pushed_ends,
     contact_providers,
     end_side_dof,
     finish_ramps,
     prelower_shift,
+    pushed_end_watch,
 )
 
 #: the settling criterion is evaluated on steps that are multiples of this (as in the
@@ -119,24 +122,16 @@ WAKE_WHOLE_FIBRE = True
 CONTACT_WAKE = False
 
 
-class _Pull:
+class _Pull(ConstantForces):
     """Constant downward nodal forces (the collector's attraction, mN) as a force
     provider: one object for all released fibres of a sub-model (instead of one load
     per fibre). It reports the work it has done, Σ f_y·(y − y_start) (nJ), as stored
     energy, so that the solver's runaway guard counts it as energy put in (as it counts
-    the external work of a load); the sub-simulations' energy balances are not used."""
+    the external work of a load); the sub-simulations' energy balances are not used.
+    A :class:`~fibredyn.nodal_forces.ConstantForces`, so it runs in compiled blocks."""
 
     def __init__(self, nodes: np.ndarray, fy: np.ndarray) -> None:
-        self.nodes, self.fy = nodes, fy
-        self.y0: np.ndarray | None = None
-
-    def compute(self, sim: Simulation) -> tuple[float, float]:
-        s = sim.state
-        y = s.x[self.nodes, 1]
-        if self.y0 is None:
-            self.y0 = y.copy()
-        s.f_con[self.nodes, 1] += self.fy
-        return float(np.dot(self.fy, y - self.y0)), 0.0
+        super().__init__(nodes, 1, fy)
 
 
 class _Store:
@@ -733,15 +728,21 @@ class _Monitor:
         self.base: np.ndarray | None = None
         self.woken_nodes = np.zeros(0, dtype=np.int64)
 
+    #: a WatchedOutput: compiled blocks stop where an end is pushed (after the first
+    #: step, which takes the reference forces in Python)
+    every_step = False
+
     def maybe_record(self, s: Simulation, force: bool = False) -> None:
         if force:
             return
-        react = s.state.react
-        for loc, ramp in self.ends:
-            if ramp.blocked is None and react[loc, 1] < -self.block:
-                ramp.block(s.state.t)
+        block_pushed_ends(self.ends, s.state.react, s.state.t, self.block)
         if self.base is None and self.watch.size:
             self.base = self._force(s).copy()
+
+    def watched_reactions(self, s: Simulation) -> tuple | None:
+        if self.base is None and self.watch.size:
+            return None
+        return pushed_end_watch(self.ends, self.block)
 
     def _force(self, s: Simulation) -> np.ndarray:
         st = s.state

@@ -188,6 +188,23 @@ class _EndRamp:
             self.blocked = self(t)
 
 
+def block_pushed_ends(ends, react: np.ndarray, t: float, block: float) -> None:
+    """Block every ramp of ``ends`` ((node, ramp) pairs; node a row of ``react``) whose
+    end is pushed up with more than ``block`` mN (``react[node, 1] < −block``) at time
+    ``t`` (µs): the end rests on a fibre under it."""
+    for e, ramp in ends:
+        if ramp.blocked is None and react[e, 1] < -block:
+            ramp.block(t)
+
+
+def pushed_end_watch(ends, block: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The reactions that :func:`block_pushed_ends` tests, for compiled blocks
+    (:class:`~fibredyn.solver.WatchedOutput`): the y reaction of every end not yet
+    blocked, bound −``block``."""
+    n = np.array([e for e, ramp in ends if ramp.blocked is None], dtype=np.int64)
+    return n, np.ones(n.size, dtype=np.int64), np.full(n.size, -block)
+
+
 def end_side_dof(network: Network, node: int) -> str:
     """The horizontal DOF held at a fibre end: an end may slide along its cell side
     (so it can slip off a fibre lying under it near the boundary) but not across it."""
@@ -341,10 +358,13 @@ def _deposit_full(network: Network, materials: list[ElastoPlastic], opt: Deposit
     blocked: list[dict] = []
 
     class _Watch:
+        every_step = False  # a WatchedOutput: compiled blocks stop where an end is pushed
+
         def maybe_record(self, s: Simulation, force: bool = False) -> None:
-            for e, ramp in ramps.values():
-                if ramp.blocked is None and s.state.react[e, 1] < -opt.end_block_force:
-                    ramp.block(s.state.t)
+            block_pushed_ends(ramps.values(), s.state.react, s.state.t, opt.end_block_force)
+
+        def watched_reactions(self, s: Simulation) -> tuple:
+            return pushed_end_watch(ramps.values(), opt.end_block_force)
 
     sim.outputs.append(_Watch())
 
