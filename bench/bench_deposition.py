@@ -3,9 +3,10 @@ integration.
 
 Run: ``python bench/bench_deposition.py [--fibres 10 30 100] [--old 10 30] [--seed 0]``.
 For every fibre count (100 µm × 100 µm cell, 2 µm elements, the case defaults) prints
-elements, steps, simulated time, wall time, wall time per fibre, the mean number of
-integrated nodes per stage, sub-model builds, wakes, contacts and the largest
-penetration; ``--old`` also runs the full integration (``active_set = false``) at those
+elements, steps, simulated time, wall and CPU time (``time.process_time``), wall time
+per fibre, the mean number of integrated nodes per stage, sub-model builds, wakes,
+contacts, the largest penetration and an md5 of the deposited points (equal results,
+equal md5s); ``--old`` also runs the full integration (``active_set = false``) at those
 counts and gives the largest node distance between the two (in diameters) and the
 share of common contact pairs. Prints the machine, date and load average before and
 after each run (the machine may be shared). The first run of a fresh checkout includes
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import hashlib
 import os
 import platform
 import time
@@ -33,11 +35,14 @@ def one(n_fibres: int, active: bool, seed: int = 0) -> dict:
     opt = cfg.to_deposition_options().model_copy(update={"active_set": active})
     load0 = os.getloadavg()[0]
     t = time.perf_counter()
+    c = time.process_time()
     res = deposit(net, cfg.to_materials(), opt)
     wall = time.perf_counter() - t
+    cpu = time.process_time() - c
     st = res.stages
     return {"fibres": n_fibres, "elements": net.n_points - net.n_fibres, "steps": res.n_steps,
-            "sim_us": res.sim_time, "wall_s": wall, "contacts": res.n_contacts,
+            "sim_us": res.sim_time, "wall_s": wall, "cpu_s": cpu, "contacts": res.n_contacts,
+            "md5": hashlib.md5(res.network.points.tobytes()).hexdigest()[:8],
             "max_pen": res.max_penetration, "stages": len(st),
             "active": float(np.mean([s.get("active_nodes", net.n_points) for s in st])),
             "builds": sum(s.get("builds", 0) for s in st),
@@ -58,18 +63,20 @@ def main() -> None:
     t = time.perf_counter()
     one(2, True)
     print(f"warm-up (compile or cache load): {time.perf_counter() - t:.1f} s")
-    print("| fibres | elements | path | stages | steps | simulated µs | wall s | s/fibre | "
-          "nodes/stage | builds | wakes | contacts | max pen. | load 1 min (start, end) |")
-    print("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    print("| fibres | elements | path | stages | steps | simulated µs | wall s | CPU s | "
+          "s/fibre | nodes/stage | builds | wakes | contacts | max pen. | points md5 | "
+          "load 1 min (start, end) |")
+    print("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
     for n in args.fibres:
         runs = [("active set", one(n, True, args.seed))]
         if n in args.old:
             runs.append(("full", one(n, False, args.seed)))
         for name, r in runs:
             print(f"| {r['fibres']} | {r['elements']} | {name} | {r['stages']} | {r['steps']} | "
-                  f"{r['sim_us']:.1f} | {r['wall_s']:.1f} | {r['wall_s'] / n:.2f} | "
-                  f"{r['active']:.0f} | {r['builds']} | {r['wakes']} | {r['contacts']} | "
-                  f"{r['max_pen']:.2f} | {r['load'][0]:.1f}, {r['load'][1]:.1f} |", flush=True)
+                  f"{r['sim_us']:.1f} | {r['wall_s']:.1f} | {r['cpu_s']:.2f} | "
+                  f"{r['wall_s'] / n:.2f} | {r['active']:.0f} | {r['builds']} | {r['wakes']} | "
+                  f"{r['contacts']} | {r['max_pen']:.2f} | {r['md5']} | "
+                  f"{r['load'][0]:.1f}, {r['load'][1]:.1f} |", flush=True)
         if len(runs) == 2:
             a, b = runs[0][1]["res"], runs[1][1]["res"]
             d = np.linalg.norm(a.network.points - b.network.points, axis=1)

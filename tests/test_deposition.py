@@ -269,3 +269,61 @@ def test_trace_accounts_for_every_step(monkeypatch, variant):
     assert sum(t["steps_fall"] + t["steps_settle"] for t in res.trace) == res.n_steps
     if variant:
         assert res.trace[-1]["active_nodes"] == net.n_points  # the last stage settles all
+
+
+@pytest.mark.parametrize("active_set", [True, False])
+def test_compiled_blocks_give_the_same_deposition(monkeypatch, active_set):
+    """The deposition in compiled blocks (the collector pull applied inside them, the
+    end-block watch ending a block at the step an end is pushed) gives the same bits as
+    the step-by-step deposition, ends blocked at the same steps; the active set
+    (``_Pull``, ``_Monitor``) and the full integration (point loads, ``_Watch``)."""
+    from fibredyn import solver
+
+    net, mats, opt = _small()
+    # a low blocking threshold, so that ends are blocked on the way
+    opt = opt.model_copy(update={"active_set": active_set, "end_block_force": 0.002})
+    steps: list[int] = []
+    real = solver.run_steps
+
+    def counting(*args):
+        r = real(*args)
+        steps.append(int(r[0]))
+        return r
+
+    monkeypatch.setattr(solver, "run_steps", counting)
+    a = deposit(net, mats, opt)
+    assert sum(steps) > 0.95 * a.n_steps  # the blocks did run
+    monkeypatch.setattr(solver.Simulation, "compiled_blocks", False)
+    steps.clear()
+    b = deposit(net, mats, opt)
+    assert not steps
+    assert len(a.blocked_ends) > 0
+    assert a.blocked_ends == b.blocked_ends
+    assert np.array_equal(a.network.points, b.network.points)
+    assert a.n_steps == b.n_steps and a.stages == b.stages
+    assert np.array_equal(a.contact_pairs, b.contact_pairs)
+    assert a.max_penetration == b.max_penetration
+    sa, sb = a.simulation.state, b.simulation.state
+    for k in ("x", "v", "R", "w", "f_con"):
+        assert np.array_equal(getattr(sa, k), getattr(sb, k)), k
+
+
+def test_constant_forces_book_their_work_as_stored_energy():
+    """The collector pull's provider: forces on one DOF, work Σ f·(x − x_start)."""
+    from fibredyn import Model, Simulation
+    from fibredyn.materials import ElastoPlastic
+    from fibredyn.nodal_forces import ConstantForces
+
+    m = Model()
+    m.add_fibre(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]), 1.0,
+                ElastoPlastic.elastic(20.77), element_length=2.0)
+    pull = ConstantForces(np.array([2, 3]), 1, np.array([-1e-3, -2e-3]))
+    sim = Simulation(m, failure=False, contact=[pull], history_every=10**9)
+    sim.run(n_steps=50)
+    dy = sim.state.x[[2, 3], 1] - m.x0[[2, 3], 1]
+    assert dy.max() < 0.0
+    w = float(pull.forces @ dy)
+    assert sim.state.energy["contact_stored"] == pytest.approx(w, rel=1e-12)
+    assert sim.timings["compiled_steps"] >= 49
+    with pytest.raises(ValueError, match="dof"):
+        ConstantForces(np.array([1]), 4, np.array([1.0]))

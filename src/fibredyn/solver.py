@@ -665,11 +665,12 @@ class Simulation:
     # ------------------------------------------------------------------ compiled blocks
     def _block_parts(self) -> tuple | None:
         """The compiled steppers ``(beam contact, plane, constant forces)`` (any may be
-        None) when the whole step can run in :func:`run_steps` (see the class
-        docstring), else None."""
+        None) and the :class:`WatchedOutput` outputs when the whole step can run in
+        :func:`run_steps` (see the class docstring), else None."""
         contact = self.contact
         pull = None
-        if contact and isinstance(contact[-1], ConstantForces):
+        if contact and isinstance(contact[-1], ConstantForces) and \
+                type(contact[-1]).compute is ConstantForces.compute:
             pull, contact = contact[-1], contact[:-1]
         if not self.compiled_blocks or self._rb_free or len(contact) > 2:
             return None
@@ -682,18 +683,18 @@ class Simulation:
             return None
         bc = steppers[0] if kinds and kinds[0] is _block.BeamContactStepper else None
         plane = steppers[-1] if kinds and kinds[-1] is _block.PlaneStepper else None
-        return bc, plane, pull
+        watched = [o for o in self.outputs if isinstance(o, WatchedOutput)]
+        return bc, plane, pull, watched
 
-    def _watches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """The reactions watched by the :class:`WatchedOutput` outputs, concatenated
+    def _watches(self, watched: list) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The reactions watched by the ``watched`` outputs, concatenated
         ``(nodes, dofs, bounds)``; None when one of them must see the next step."""
         parts = []
-        for o in self.outputs:
-            if isinstance(o, WatchedOutput):
-                w = o.watched_reactions(self)
-                if w is None:
-                    return None
-                parts.append(w)
+        for o in watched:
+            w = o.watched_reactions(self)
+            if w is None:
+                return None
+            parts.append(w)
         if not parts:
             z = np.zeros(0, dtype=np.int64)
             return z, z, np.zeros(0)
@@ -744,12 +745,12 @@ class Simulation:
         if len(self.loads) != self._l_count:  # loads added since the start
             self._compile_loads()
         k, dyn_g, val_g, dyn_rb, dyn_rd, val_rb, val_l = self._prescribed_tables(n)
-        bc, plane, pull = steppers
+        bc, plane, pull, watched = steppers
         crec = bc.record(self) if bc is not None else _block.empty_record()
         prec = plane.record(self) if plane is not None else _block.empty_plane_record()
         z = np.zeros(0, dtype=np.int64)
         qrec = pull.block_record() if pull is not None else (z, z, np.zeros(0), np.zeros(0))
-        watch = self._watches()
+        watch = self._watches(watched)
         if k == 0 or crec is None or prec is None or qrec is None or watch is None:
             self._step()
             return 1
