@@ -173,3 +173,55 @@ def test_plane_loads_and_releases_run_in_blocks(monkeypatch):
     scen.deposition()
     compiled, steps = counts[0]
     assert steps == 2000 and compiled > 0.9 * steps
+
+
+
+def _watched(compiled: bool):
+    from fibredyn import Model, NodalMotion, Simulation
+    from fibredyn.materials import ElastoPlastic
+    from fibredyn.nodal_forces import ConstantForces
+
+    class Watch:
+        every_step = False
+
+        def __init__(self) -> None:
+            self.first: int | None = None
+            self.calls = 0
+
+        def maybe_record(self, sim, force: bool = False) -> None:
+            self.calls += 1
+            if self.first is None and sim.state.react[0, 1] < -1e-4:
+                self.first = sim.state.step
+
+        def watched_reactions(self, sim):
+            if self.first is not None:
+                return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
+            return np.array([0]), np.array([1]), np.array([-1e-4])
+
+    m = Model()
+    m.add_fibre(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]), 1.0,
+                ElastoPlastic.elastic(20.77), element_length=2.0)
+    out = Watch()
+    # pulled up: the held node's reaction points down
+    pull = ConstantForces(np.arange(1, m.n_nodes), 1, np.full(m.n_nodes - 1, 1e-4))
+    sim = Simulation(m, failure=False, contact=[pull], outputs=[out], history_every=10**9,
+                     constraints=[NodalMotion([0], "all")])
+    assert isinstance(out, solver.WatchedOutput)
+    sim.compiled_blocks = compiled
+    sim.run(n_steps=600)
+    return sim, out
+
+
+def test_watched_reaction_ends_a_block_at_its_step():
+    """A WatchedOutput is called after the first step at which its reaction passes the
+    bound (a block ends there), in blocks as step by step; constant nodal forces run in
+    the blocks with the same bits."""
+    a, out_a = _watched(True)
+    b, out_b = _watched(False)
+    assert out_b.first is not None and 1 < out_b.first < 600
+    assert out_a.first == out_b.first
+    assert a.timings["compiled_steps"] > 500 and out_a.calls < 20
+    assert b.timings["compiled_steps"] == 0 and out_b.calls == 601
+    for k in ("x", "v", "react", "f_con"):
+        assert np.array_equal(getattr(a.state, k), getattr(b.state, k)), k
+    assert a.state.energy == b.state.energy
