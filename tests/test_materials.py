@@ -115,7 +115,7 @@ def test_validation_names_field(kwargs, field):
     base.update(kwargs)
     with pytest.raises(ValueError, match=field) as exc:
         ElastoPlastic.from_dict(base)
-    assert "allowed" in str(exc.value)
+    assert f"material.{field} = " in str(exc.value)  # the field, then its value and rule
 
 
 @pytest.mark.parametrize(

@@ -49,6 +49,7 @@ import numpy as np
 import tomli_w
 from pydantic import (
     BaseModel,
+    ConfigDict,
     Field,
     ValidationError,
     model_validator,
@@ -59,7 +60,7 @@ from fibredyn.contact.bonds import BondLaw
 from fibredyn.contact.settings import ContactConfig
 from fibredyn.elements.section import CircularSection
 from fibredyn.errors import ConfigError
-from fibredyn.materials import ElastoPlastic, MaterialError
+from fibredyn.materials import ElastoPlastic
 from fibredyn.network.distributions import Isotropic, Lognormal, Normal, TableOrientation, VonMises
 from fibredyn.network.spec import (
     DEFAULT_ELEMENT_LENGTH,
@@ -116,7 +117,7 @@ DEFAULT_CHECKPOINT_US = 2.0
 
 
 
-_PAN = ElastoPlastic.pan_table1()
+_PAN_FIELDS = dict(ElastoPlastic.pan_table1())
 
 
 # ============================================================================ base model
@@ -140,35 +141,19 @@ def _is_none_str(v: Any) -> bool:
 
 
 # ============================================================================ material
-class MaterialConfig(_Section):
-    """Elasto-plastic fibre material (nominal stress vs engineering strain; see
-    :mod:`fibredyn.materials`). Defaults: the seed paper's Table 1 (PAN, D = 600 nm)."""
+class MaterialConfig(ElastoPlastic):
+    """Elasto-plastic fibre material, the ``[material]`` table: the
+    :class:`~fibredyn.materials.ElastoPlastic` record (its fields, units and rules),
+    with the seed paper's Table 1 (PAN, D = 600 nm) for every key left out, and strict
+    types as in every table. Giving a ``hardening_table`` drops the default
+    ``tangent_modulus``; an elastic material (``yield_stress = inf``) drops the default
+    ``tangent_modulus`` and ``failure_strain``."""
 
-    table = "material"
-
-    name: Annotated[str, Field(max_length=200)] = Field(default=_PAN.name, description="label")
-    youngs_modulus: float = Field(default=_PAN.youngs_modulus, description="E, GPa")
-    poisson: float = Field(default=_PAN.poisson,
-                           description="Poisson's ratio (torsion only; assumed)")
-    density: float = Field(default=_PAN.density,
-                           description="µg/µm³ (1180 kg/m³ = 1.18e-6; assumed)")
-    yield_stress: Annotated[float, Field(allow_inf_nan=True)] = Field(
-        default=_PAN.yield_stress, description="initial yield stress σ_y, GPa (inf = elastic)")
-    tangent_modulus: float | None = Field(
-        default=_PAN.tangent_modulus,
-        description="bilinear post-yield slope E_t, GPa, < E (or give hardening_table)")
-    hardening_table: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None \
-        = Field(default=None, max_length=10_000,
-                description="[[α, σ], ...]: yield stress GPa vs equivalent plastic strain, "
-                            "α from 0, σ from yield_stress (instead of tangent_modulus)",
-                json_schema_extra={"example": [[0.0, 0.46307], [0.5, 0.56]]})
-    failure_strain: float | None = Field(
-        default=_PAN.failure_strain,
-        description="engineering strain at failure (\"none\" = no failure)")
+    model_config = ConfigDict(strict=True)
 
     @model_validator(mode="before")
     @classmethod
-    def _exclusive_defaults(cls, data: Any) -> Any:
+    def _table1_defaults(cls, data: Any) -> Any:
         if not isinstance(data, Mapping):
             return data
         data = dict(data)
@@ -179,26 +164,13 @@ class MaterialConfig(_Section):
         if isinstance(ys, float) and math.isinf(ys) and ys > 0:  # elastic
             for k in ("tangent_modulus", "failure_strain"):
                 data.setdefault(k, None)
+        for k, v in _PAN_FIELDS.items():
+            data.setdefault(k, v)
         return data
 
-    @model_validator(mode="after")
-    def _check(self) -> MaterialConfig:
-        # the rules live in ElastoPlastic; its error names the field
-        try:
-            self.to_material()
-        except MaterialError as exc:
-            raise _custom(exc.field, getattr(self, exc.field, exc.value), exc.allowed) from None
-        return self
-
     def to_material(self) -> ElastoPlastic:
-        """The :class:`~fibredyn.materials.ElastoPlastic` record."""
-        return ElastoPlastic(
-            name=self.name, youngs_modulus=self.youngs_modulus, poisson=self.poisson,
-            density=self.density, yield_stress=self.yield_stress,
-            tangent_modulus=self.tangent_modulus,
-            hardening_table=None if self.hardening_table is None
-            else [tuple(r) for r in self.hardening_table],
-            failure_strain=self.failure_strain)
+        """The plain :class:`~fibredyn.materials.ElastoPlastic` record of this table."""
+        return ElastoPlastic(**dict(self))
 
 
 # ============================================================================ section, contact
@@ -241,7 +213,7 @@ class CaseConfig(_Section):
     name: Annotated[str, Field(min_length=1, max_length=200)] = Field(
         default="paper-case-2", description="label of the case")
     network: NetworkConfig = Field(default_factory=NetworkConfig)
-    material: MaterialConfig = Field(default_factory=MaterialConfig)
+    material: MaterialConfig = Field(default_factory=lambda: MaterialConfig.model_validate({}))
     section: SectionConfig = Field(default_factory=SectionConfig)
     contact: ContactConfig = Field(default_factory=ContactConfig)
     junctions: JunctionsConfig = Field(default_factory=JunctionsConfig)

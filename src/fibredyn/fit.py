@@ -308,7 +308,7 @@ class FitResult:
         ]
         if self.piecewise is not None:
             lines.append(
-                f"piecewise ({len(self.piecewise.hardening_table)} points) error: RMS "
+                f"piecewise ({len(self.piecewise.hardening_table or ())} points) error: RMS "
                 f"{self.piecewise_rms_error:.4g} GPa, max {self.piecewise_max_error:.4g} GPa"
             )
         pts = [m.yield_strain] + ([m.failure_strain] if m.failure_strain is not None else [])

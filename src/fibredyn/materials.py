@@ -35,10 +35,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import ConfigDict, Field, model_validator
+
+from .schema import Section, field_error
 
 #: plastic strain of the second point of a bilinear table (any large value works:
 #: the last segment's slope is extrapolated beyond it)
@@ -71,8 +73,7 @@ def _as_float(field: str, value: Any) -> float:
     return v
 
 
-@dataclass(frozen=True)
-class ElastoPlastic:
+class ElastoPlastic(Section):
     """Elasto-plastic fibre material (nominal stress vs engineering strain).
 
     Attributes
@@ -101,16 +102,39 @@ class ElastoPlastic:
         than the yield strain σ_y/E; ``None`` = no failure.
     """
 
-    name: str
-    youngs_modulus: float
-    poisson: float = 0.3
-    density: float = 1.18e-6
-    yield_stress: float = math.inf
-    tangent_modulus: float | None = None
-    hardening_table: Any = None
-    failure_strain: float | None = None
+    table = "material"
 
-    def __post_init__(self) -> None:
+    name: str = Field(max_length=200, description="label")
+    youngs_modulus: float = Field(description="E, GPa")
+    poisson: float = Field(default=0.3, description="Poisson's ratio (torsion only; assumed)")
+    density: float = Field(default=1.18e-6,
+                           description="µg/µm³ (1180 kg/m³ = 1.18e-6; assumed)")
+    yield_stress: Annotated[float, Field(allow_inf_nan=True)] = Field(
+        default=math.inf, description="initial yield stress σ_y, GPa (inf = elastic)")
+    tangent_modulus: float | None = Field(
+        default=None,
+        description="bilinear post-yield slope E_t, GPa, < E (or give hardening_table)")
+    hardening_table: Any | None = Field(
+        default=None,
+        description="[[α, σ], ...]: yield stress GPa vs equivalent plastic strain, "
+                    "α from 0, σ from yield_stress (instead of tangent_modulus)",
+        json_schema_extra={"example": [[0.0, 0.46307], [0.5, 0.56]]})
+    failure_strain: float | None = Field(
+        default=None, description="engineering strain at failure (\"none\" = no failure)")
+
+    model_config = ConfigDict(strict=False)  # NumPy numbers and arrays of the Python API
+
+    @model_validator(mode="after")
+    def _rules(self) -> ElastoPlastic:
+        try:
+            self._validate()
+        except MaterialError as exc:
+            raise field_error(exc.field, exc.value, exc.allowed) from None
+        return self
+
+    def _validate(self) -> None:
+        """Every rule of a material; values are normalised in place (floats, the
+        table as a tuple of tuples)."""
         set_ = object.__setattr__
         if not isinstance(self.name, str) or not self.name.strip():
             raise _bad("name", self.name, "a non-empty string")
@@ -319,12 +343,12 @@ class ElastoPlastic:
         ``pan_table1().with_failure(False)``.
         """
         if failure is None or failure is False:
-            return replace(self, failure_strain=None)
+            return self.model_copy(update={"failure_strain": None})
         if failure is True:
             if self.failure_strain is None:
                 raise ValueError(f"material {self.name!r} has no failure_strain to switch on")
             return self
-        return replace(self, failure_strain=failure)
+        return type(self)(**(dict(self) | {"failure_strain": failure}))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for TOML/JSON (keys as the config's ``[material]`` table).
