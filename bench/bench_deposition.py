@@ -32,7 +32,7 @@ from fibredyn.procedures.deposit import deposit
 def one(n_fibres: int, active: bool, seed: int = 0) -> dict:
     cfg = CaseConfig.model_validate({"network": {"n_fibres": n_fibres, "seed": seed}})
     net = cfg.generate_network()
-    opt = cfg.to_deposition_options().model_copy(update={"active_set": active})
+    opt = cfg.to_deposition_options().replace(active_set=active)
     load0 = os.getloadavg()[0]
     t = time.perf_counter()
     c = time.process_time()

@@ -458,3 +458,23 @@ def test_override_none_keeps_an_allowed_none_value():
     cfg = apply_overrides(CaseConfig(), {"contact.mode": "none", "test.velocity": "none"})
     assert cfg.contact.mode == "none"
     assert cfg.test.velocity is None
+
+
+def test_records_take_numpy_values_and_name_moved_options():
+    """The Python API's NumPy arrays and scalars are accepted by the records; options
+    that moved into ``contact`` say so; ``replace`` validates."""
+    from fibredyn.contact.settings import Friction
+    from fibredyn.network.generate import generate_network
+
+    net = generate_network(cell=np.array([40.0, 40.0]), n_fibres=np.int64(3), seed=1)
+    assert net.n_fibres == 3 and tuple(net.cell) == (40.0, 40.0)
+    t = TensileOptions(origin=np.array([0.0, 0.0]), direction=np.int64(90),
+                       snapshot_strains=np.array([0.0, 0.5]))
+    assert t.origin == [0.0, 0.0] and t.direction == 90 and t.snapshot_strains == [0.0, 0.5]
+    with pytest.raises(ValueError, match=r"test.friction = .*moved into contact"):
+        TensileOptions(friction=Friction())
+    with pytest.raises(ValueError, match=r"deposition.contact_settings = .*moved into contact"):
+        DepositionOptions(contact_settings={})
+    with pytest.raises(ValueError, match=r"test.velocity = -1: must be > 0"):
+        TensileOptions().replace(velocity=-1.0)
+    assert TensileOptions().replace(max_strain=1.0).max_strain == 1.0

@@ -110,7 +110,7 @@ def _equivalence(net, mats, opt):
     drift apart."""
 
     act = deposit(net, mats, opt)
-    fopt = opt.model_copy(update={"active_set": False})
+    fopt = opt.replace(active_set=False)
     full = deposit(net, mats, fopt)
     rng = np.random.default_rng(1)
     moved = net.with_points(net.points + 1e-9 * rng.standard_normal(net.points.shape))
@@ -214,7 +214,7 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
 
     from fibredyn.io.checkpoint import CheckpointError
     with pytest.raises(CheckpointError, match="dep.npz"):
-        deposit(net, mats, opt.model_copy(update={"reach": 6.0}), checkpoint_path=ck, resume=True)
+        deposit(net, mats, opt.replace(reach=6.0), checkpoint_path=ck, resume=True)
 
 
 def test_active_set_options_named():
@@ -281,7 +281,7 @@ def test_compiled_blocks_give_the_same_deposition(monkeypatch, active_set):
 
     net, mats, opt = _small()
     # a low blocking threshold, so that ends are blocked on the way
-    opt = opt.model_copy(update={"active_set": active_set, "end_block_force": 0.002})
+    opt = opt.replace(active_set=active_set, end_block_force=0.002)
     steps: list[int] = []
     real = solver.run_steps
 

@@ -4,6 +4,7 @@ commands are ordinary commands of the one CLI."""
 from __future__ import annotations
 
 import ast
+import types
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "fibredyn"
@@ -98,16 +99,24 @@ def test_sweep_and_report_are_commands_of_the_one_cli():
 
 
 def test_public_api_resolves_lazily():
-    """Every public name of the package and of fibredyn.study is listed once and loads."""
+    """Every public name of the package and of fibredyn.study loads, is listed, and is
+    no submodule that shadows it, whatever was imported before; submodules load too."""
+    import importlib
+    import pkgutil
+
+    import pytest
+
     import fibredyn
     import fibredyn.study as study
 
+    for info in pkgutil.walk_packages(fibredyn.__path__, "fibredyn."):
+        if not info.name.endswith("__main__"):
+            importlib.import_module(info.name)  # every submodule first
     for mod in (fibredyn, study):
-        names = set(mod.__all__) - {"__version__"}
-        assert names == set(mod._EXPORTS), mod.__name__
-        for name in names:
-            assert getattr(mod, name) is not None, name
-    import pytest
-
+        assert set(mod._EXPORTS) <= set(mod.__all__), mod.__name__
+        for name in sorted(set(mod.__all__) - {"__version__"}):
+            value = getattr(mod, name)
+            assert value is not None and not isinstance(value, types.ModuleType), name
+    assert fibredyn.solver.Simulation is fibredyn.Simulation  # a submodule on first use
     with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
         fibredyn.nonexistent  # noqa: B018

@@ -404,7 +404,7 @@ def test_options_mapped_or_refused(tmp_path, net):
     assert deck["*MAT_PIECEWISE_LINEAR_PLASTICITY"][0][0][6] == 1e21
     # no contact at all (set on the options: an override "none" reads as None)
     cfg = _case()
-    opts = cfg.to_tensile_options().model_copy(update={"contact": ContactConfig(mode="none")})
+    opts = cfg.to_tensile_options().replace(contact=ContactConfig(mode="none"))
     write_tensile_deck(tmp_path / "n.k", net, cfg.to_materials(), opts)
     deck = read_deck(tmp_path / "n.k")
     assert "*CONTACT_AUTOMATIC_GENERAL" not in deck

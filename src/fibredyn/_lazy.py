@@ -10,12 +10,19 @@ from typing import Any
 def lazy_exports(package: str, namespace: dict[str, Any],
                  exports: dict[str, str]) -> Callable[[str], Any]:
     """A module ``__getattr__`` for ``package`` that imports ``exports[name]`` (a
-    relative module) on first access of ``name`` and caches it in ``namespace``."""
+    relative module) on first access of ``name`` and caches it in ``namespace``; other
+    names are the package's submodules, imported on first access."""
 
     def __getattr__(name: str) -> Any:
         module = exports.get(name)
-        if module is None:
-            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        if module is None:  # a submodule (``import fibredyn; fibredyn.solver``)
+            try:
+                return importlib.import_module(f"{package}.{name}")
+            except ModuleNotFoundError as exc:
+                if exc.name != f"{package}.{name}":
+                    raise
+                raise AttributeError(f"module {package!r} has no attribute {name!r}") \
+                    from None
         value = getattr(importlib.import_module(module, package), name)
         namespace[name] = value
         return value

@@ -26,11 +26,13 @@ Rules
 
 Defaults reproduce the seed paper's case 2 (Table 1 PAN material with failure, the
 frictional contact of eq. 1, a 100 µm × 100 µm cell, the tensile test through
-failure). Deposition and test defaults are read from
-:class:`~fibredyn.procedures.deposit.DepositionOptions` and
-:class:`~fibredyn.procedures.tensile.TensileOptions` at import time, so they are
-never duplicated here. Choices the paper leaves open (the number of fibres, the
-element length, the plane spacing) are documented on the fields.
+failure). Each table is the record of the part that uses it (``[deposition]`` is
+:class:`~fibredyn.procedures.deposit.DepositionConfig`, ``[test]``
+:class:`~fibredyn.procedures.tensile.TestConfig`, ``[contact]``
+:class:`~fibredyn.contact.settings.ContactConfig`, ``[network]``
+:class:`~fibredyn.network.spec.NetworkConfig`, ...), so no default or rule is written
+twice. Choices the paper leaves open (the number of fibres, the element length, the
+plane spacing) are documented on the fields.
 """
 
 from __future__ import annotations

@@ -11,8 +11,8 @@ default and one rule wherever it enters.
 Rules of every section: unknown keys are rejected, types are strict (an integer is
 accepted for a real number), numbers are finite unless a field allows ``inf``, records
 are frozen, and the string ``"none"`` switches an optional value off (TOML has no
-null). Tuples are accepted where a list is expected and NumPy scalars where a number
-is (Python callers).
+null). Tuples and NumPy arrays are accepted where a list is expected and NumPy scalars
+where a number is (Python callers).
 """
 
 from __future__ import annotations
@@ -121,6 +121,11 @@ class Section(_Record):
     #: dotted name of the configuration table the record is (errors name it)
     table: ClassVar[str] = ""
 
+    def replace(self, **changes: Any) -> Any:
+        """A copy with ``changes``, validated like a new record (``model_copy`` does not
+        validate)."""
+        return type(self)(**(dict(self) | changes))
+
     @model_validator(mode="before")
     @classmethod
     def _none_strings(cls, data: Any) -> Any:
@@ -135,8 +140,8 @@ class Section(_Record):
                     data[name] = None
                 elif isinstance(v, tuple):
                     data[name] = list(v)
-                elif isinstance(v, np.generic):  # NumPy scalars of Python callers
-                    data[name] = v.item()
+                elif isinstance(v, (np.generic, np.ndarray)):  # NumPy values of callers
+                    data[name] = v.tolist()
         return data
 
 

@@ -31,12 +31,12 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ..bc import NodalMotion, PointLoad
 from ..contact.beam_contact import BeamContact, RigidPlane
@@ -44,7 +44,7 @@ from ..contact.settings import ContactConfig
 from ..materials import ElastoPlastic
 from ..model import Model
 from ..network.types import Network
-from ..schema import Fraction, NonNegFloat, PosFloat, Section
+from ..schema import Fraction, NonNegFloat, PosFloat, Section, field_error
 from ..solver import DEFAULT_SAFETY, CentralDifference, MassOptions, Simulation
 
 
@@ -148,6 +148,16 @@ class DepositionOptions(DepositionConfig):
     ``contact_mode`` and ``penalty_scale`` of the deposition)."""
 
     contact: ContactConfig = Field(default_factory=ContactConfig)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _moved(cls, data: Any) -> Any:
+        moved = [k for k in ("friction", "contact_settings") if isinstance(data, Mapping)
+                 and k in data]
+        if moved:
+            raise field_error(moved[0], data[moved[0]], "moved into contact = "
+                              "ContactConfig(...) (docs/architecture.md, migration)")
+        return data
 
 
 @dataclass

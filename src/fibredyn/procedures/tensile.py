@@ -169,6 +169,9 @@ class TestConfig(Section):
         # one clear message instead of one per member of the union
         if isinstance(data, Mapping) and "direction" in data:
             v = data["direction"]
+            if isinstance(v, np.generic):  # NumPy numbers of Python callers
+                data = dict(data)
+                v = data["direction"] = v.item()
             ok = v in ("x", "z") if isinstance(v, str) else \
                 isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
             if not ok:
@@ -187,6 +190,10 @@ class TestConfig(Section):
         return self
 
 
+#: options of earlier versions that are fields of :class:`ContactConfig` now
+MOVED_TO_CONTACT = ("friction", "contact_settings", "penalty_scale")
+
+
 class TensileOptions(TestConfig):
     """Everything the test needs: the ``[test]`` table (:class:`TestConfig`), the run's
     ``contact`` record (:class:`~fibredyn.contact.settings.ContactConfig`: mode, friction,
@@ -202,6 +209,10 @@ class TensileOptions(TestConfig):
     @model_validator(mode="before")
     @classmethod
     def _contact_mode(cls, data: Any) -> Any:
+        moved = [k for k in MOVED_TO_CONTACT if isinstance(data, Mapping) and k in data]
+        if moved:
+            raise field_error(moved[0], data[moved[0]], "moved into contact = "
+                              "ContactConfig(...) (docs/architecture.md, migration)")
         if isinstance(data, Mapping) and isinstance(data.get("contact"), str):
             data = dict(data)
             data["contact"] = {"mode": data["contact"]}

@@ -103,26 +103,30 @@ from fibredyn._lazy import lazy_exports
 #: public name → its module (loaded on first use: a worker that runs cases needs none
 #: of the report's plotting)
 _EXPORTS = {
-    "TABLE_METRICS": ".aggregate", "aggregate": ".aggregate", "collect": ".aggregate",
+    "TABLE_METRICS": ".aggregate", "collect": ".aggregate",
     "format_table": ".aggregate", "mean_curve": ".aggregate", "report_main": ".cli",
     "sweep_main": ".cli", "plot_curves": ".figures", "plot_mean_curve": ".figures",
     "plot_metric_vs_param": ".figures", "FIT_METRICS": ".fits",
     "fit_power_laws": ".fits", "power_law": ".fits", "RunSpec": ".grid", "Study": ".grid",
-    "load_study": ".grid", "ReportResult": ".report", "report": ".report",
+    "load_study": ".grid", "ReportResult": ".report",
     "StudyResult": ".scheduler", "run_study": ".scheduler", "SEED_FIELD": ".schema",
 }
 
 
 __getattr__ = lazy_exports(__name__, globals(), _EXPORTS)
 
+# two functions share their module's name: bound here, so that importing the submodule
+# (which sets the package attribute to the module) cannot shadow them
+from .aggregate import aggregate  # noqa: E402
+from .report import report  # noqa: E402
 
 if TYPE_CHECKING:
-    from .aggregate import TABLE_METRICS, aggregate, collect, format_table, mean_curve
+    from .aggregate import TABLE_METRICS, collect, format_table, mean_curve
     from .cli import report_main, sweep_main
     from .figures import plot_curves, plot_mean_curve, plot_metric_vs_param
     from .fits import FIT_METRICS, fit_power_laws, power_law
     from .grid import RunSpec, Study, load_study
-    from .report import ReportResult, report
+    from .report import ReportResult
     from .scheduler import StudyResult, run_study
     from .schema import SEED_FIELD
 

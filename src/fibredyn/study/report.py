@@ -15,13 +15,6 @@ from typing import Any
 from fibredyn._files import atomic_output, read_json
 
 from .aggregate import aggregate, collect, format_table, load_run_curves, mean_curve
-from .figures import (
-    plot_curves,
-    plot_mean_curve,
-    plot_metric_vs_param,
-    plot_power_laws,
-    plot_realization_vs_experiment,
-)
 from .fits import fit_columns, fit_power_laws
 from .folder import RUN_SPEC_FILE, plan_of
 from .values import safe_name
@@ -97,6 +90,7 @@ def report(out_dir: str | os.PathLike, experiment: Any = None) -> ReportResult:
     ``compare_<point>.png`` (all realizations) and
     ``realization_vs_experiment_<point>.png`` (Fig. 9: the realization closest to the
     point's mean max force). Used by ``fibredyn report DIR``."""
+    # the figures (matplotlib) load only when a report is drawn
     import pandas as pd
 
     from fibredyn.experiment import (
@@ -104,6 +98,14 @@ def report(out_dir: str | os.PathLike, experiment: Any = None) -> ReportResult:
         comparison_table,
         experiment_metrics,
         load_curves,
+    )
+
+    from .figures import (  # noqa: PLC0415
+        plot_curves,
+        plot_mean_curve,
+        plot_metric_vs_param,
+        plot_power_laws,
+        plot_realization_vs_experiment,
     )
 
     out = Path(out_dir)
