@@ -39,6 +39,6 @@ def interrupt(proc: subprocess.Popen, limit: float = 5.0) -> tuple[int, float, s
     except subprocess.TimeoutExpired:
         proc.kill()
         _, err = proc.communicate()
-        raise AssertionError(f"still running {limit} s after Ctrl-C; stderr: {err[-2000:]}") \
-            from None
+        msg = f"still running {limit} s after Ctrl-C; stderr: {err[-2000:]}"
+        raise AssertionError(msg) from None
     return proc.returncode, time.monotonic() - t0, err

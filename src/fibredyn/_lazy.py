@@ -21,8 +21,8 @@ def lazy_exports(package: str, namespace: dict[str, Any],
             except ModuleNotFoundError as exc:
                 if exc.name != f"{package}.{name}":
                     raise
-                raise AttributeError(f"module {package!r} has no attribute {name!r}") \
-                    from None
+                msg = f"module {package!r} has no attribute {name!r}"
+                raise AttributeError(msg) from None
         value = getattr(importlib.import_module(module, package), name)
         namespace[name] = value
         return value

@@ -461,8 +461,8 @@ class RunFolder:
         try:
             old_cfg = load_config(self.file("config"))
         except ConfigError as exc:
-            raise ConfigError(f"resume: the folder's config.toml is not usable: {exc}") \
-                from None
+            msg = f"resume: the folder's config.toml is not usable: {exc}"
+            raise ConfigError(msg) from None
         diff = _differing(cfg, old_cfg, DEPOSITION_SECTIONS)
         if diff:
             raise ConfigError(

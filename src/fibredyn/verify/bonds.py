@@ -134,12 +134,18 @@ def _bond_case(name: str, direction: str, what: str, quick: bool) -> CaseResult:
     runs = _bond_runs(direction, quick)
     ref_key, got_key, tol = ("strength_mN", "peak_mN", 0.02) if what == "peak" else \
         ("energy_nJ", "work_nJ", 0.05)
+    ok = all(r["n_bonds"] == 1 and r["n_broken"] == 1 for r in runs)
+    label = "peak force (mN)" if what == "peak" else "bond_damage_work (nJ)"
+    return _worst_run(name, runs, ref_key, got_key, tol, label, ok)
+
+
+def _worst_run(name: str, runs: list[dict], ref_key: str, got_key: str, tol: float,
+               label: str, ok: bool) -> CaseResult:
+    """The result of the worst of ``runs`` (the safety × element-length grid)."""
     errs = [abs(r[got_key] - r[ref_key]) / r[ref_key] for r in runs]
     worst = int(np.argmax(errs))
-    ok = all(r["n_bonds"] == 1 and r["n_broken"] == 1 for r in runs)
     rows = "; ".join(f"safety {r['safety']:g}, element {r['element_um']:g} µm: "
                      f"{r[got_key]:.5g}" for r in runs)
-    label = "peak force (mN)" if what == "peak" else "bond_damage_work (nJ)"
     return result(name, runs[worst][ref_key], runs[worst][got_key], tol,
                    f"{label} vs {ref_key}: {rows}", rel_error=max(errs), passed=ok,
                    runs=runs)
@@ -255,16 +261,10 @@ def _moment_case(name: str, mode: str, what: str, quick: bool) -> CaseResult:
         runs.append({"safety": sf, "element_um": el, **r})
     ref_key, got_key, tol = ("strength_mNum", "peak_mNum", 0.02) if what == "peak" else \
         ("energy_nJ", "work_nJ", 0.05)
-    errs = [abs(r[got_key] - r[ref_key]) / r[ref_key] for r in runs]
-    worst = int(np.argmax(errs))
     ok = all(r["n_bonds"] == 1 and r["n_broken"] == 1 and r["mode_mixity"] > 0.99
              for r in runs)
-    rows = "; ".join(f"safety {r['safety']:g}, element {r['element_um']:g} µm: "
-                     f"{r[got_key]:.5g}" for r in runs)
     label = "peak moment (mN·µm)" if what == "peak" else "bond_damage_work (nJ)"
-    return result(name, runs[worst][ref_key], runs[worst][got_key], tol,
-                   f"{label} vs {ref_key}: {rows}", rel_error=max(errs), passed=ok,
-                   runs=runs)
+    return _worst_run(name, runs, ref_key, got_key, tol, label, ok)
 
 
 def case_bond_bending_peak(quick: bool = False) -> CaseResult:
