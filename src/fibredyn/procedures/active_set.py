@@ -4,12 +4,12 @@ The paper's procedure (seed paper §2: one fibre after another, its ends pulled 
 the lowest plane, contact and friction active, the network damped to rest) is kept;
 what changes is which part of the network is stepped. The state of the whole network
 (x, R, v, w, element state ``es``, substrate and contact friction histories) lives in
-one global store (:class:`_Store`). Each stage builds a sub-model of (the description is of the issue-14 analysis variant,
-``CONTACT_WAKE = True``; the default, ``False``, is the first version: the window is
-the whole x–z column of mat within ``reach``, a sleeping collar node wakes when the
-force *holding* it changes by more than ``wake_force`` and wakes that column within
-reach/2, and the last stage settles what is awake — see "Why" below and
-docs/performance.md)
+one global store (:class:`_Store`). Each stage builds a sub-model of (the description
+is of the default, ``deposition.wake = "contact"``; with ``"holding"``, the first
+version, the window is the whole x–z column of mat within ``reach``, a sleeping collar
+node wakes when the force *holding* it changes by more than ``wake_force`` and wakes
+that column within reach/2, and the last stage settles what is awake — see "Why"
+below and docs/performance.md)
 
 * the *active* nodes: the falling fibre(s); the nodes of deposited fibres they can
   reach (:meth:`ActiveSetDeposition.window`: within ``reach`` µm of a falling node in
@@ -49,11 +49,12 @@ elements tying it to an active neighbour change that force with any motion of th
 neighbour (10⁻⁵ mN is 0.05 nm of bending), so the active part spread along every
 fibre it touched and over the whole mat (30 fibres: 1 380 of 1 438 nodes within 20
 stages); and the window was the whole x–z column of mat under the falling fibre. The
-other cause stays: a stage ends at ``settle_time`` with the mat still creeping (median
-node speed 0.04–0.4 m/s, whole fibres sliding sideways), so few nodes fall below
-``sleep_speed`` (0.01 m/s); a larger ``sleep_speed`` (0.1, 0.5 m/s) freezes the creep
-and moves the result away from the full integration (mean 0.6 D, 90–94 % of the
-contact pairs), so it is not the default.
+other cause: a stage ends at ``settle_time`` with the mat still moving (median node
+speed 0.3–0.9 m/s at the end of a stage), so few nodes fell below a speed limit. Most
+of that is ringing about a fixed place (over the last 0.2 µs the median node moves
+0.015–0.02 D, a fifth of speed × time), so the sleep test takes the mean speed over
+the last ``sleep_window`` of the settling; and with the ends held (the paper's
+boundary condition, ``end_slide = False``) whole fibres no longer creep sideways.
 
 Setup cost per stage: the candidate nodes come from a k-d tree of the *initial* x–z
 positions queried with the radius grown by the largest horizontal displacement so
@@ -89,7 +90,7 @@ from .deposit import (
     at_rest,
     block_pushed_ends,
     contact_providers,
-    end_side_dof,
+    end_held_dofs,
     finish_ramps,
     prelower_shift,
     pushed_end_watch,
@@ -113,13 +114,6 @@ WAKE_MOVE = 0.1
 WINDOW_3D = True
 #: a fibre whose sleeping part is dragged along wakes whole (True) or by reach/2 (False)
 WAKE_WHOLE_FIBRE = True
-#: the issue-14 analysis variant (True): wake on the *contact* force, growth along a
-#: fibre by motion (``WAKE_MOVE``), wake neighbourhood in 3D, the 3D window
-#: (``WINDOW_3D``) and the whole network in the last stage's settling. False (the
-#: default) is the first version (wake on the holding force, x–z column), which passes
-#: the 6- and 10-fibre equivalence tests that the variant fails by a small margin and
-#: is as fast at the default ``sleep_speed`` (docs/performance.md)
-CONTACT_WAKE = False
 
 
 class _Pull(ConstantForces):
@@ -212,7 +206,10 @@ class ActiveSetDeposition:
         self.dt = full.dt
         self.store = _Store(full, F)
         del full
-        self.side = {int(e): end_side_dof(network, int(e)) for e in self.ends.ravel()}
+        #: wake rule: the contact force (True) or the holding force (the first version)
+        self.contact_wake = opt.wake == "contact"
+        self.side = {int(e): end_held_dofs(network, int(e), opt.end_slide)
+                     for e in self.ends.ravel()}
         self.is_end = np.zeros(model.n_nodes, dtype=np.bool_)
         self.is_end[self.ends.ravel()] = True
         self.xz0 = network.points[:, [0, 2]].copy()
@@ -260,7 +257,7 @@ class ActiveSetDeposition:
         cand = cand[st.released[self.node_fibre[cand]]]
         if cand.size == 0:
             return cand
-        if not (WINDOW_3D and CONTACT_WAKE):
+        if not (WINDOW_3D and self.contact_wake):
             return cand
         d, _ = cKDTree(x[falling]).query(x[cand], distance_upper_bound=reach)
         keep = np.isfinite(d)
@@ -401,7 +398,7 @@ class ActiveSetDeposition:
                            "nl_n_pairs": 0, "nl_n_builds": 0, "nl_n_grows": 0})
         # wake test only on sleeping nodes of deposited fibres (waiting fibres are held)
         watch = frozen[released[frozen]]
-        mon = _Monitor(ends_here, watch, opt.end_block_force)
+        mon = _Monitor(ends_here, watch, opt.end_block_force, self.contact_wake)
         sim.outputs.append(mon)
         el_act = is_act[conn[:, 0]] | is_act[conn[:, 1]]
         u_out = float(st.es["el_out"][:, 3].sum() - st.es["el_out"][ge, 3].sum())
@@ -455,7 +452,7 @@ class ActiveSetDeposition:
             mon = b["mon"]
             gn = b["gn"]
             # no collar, nothing to test
-            everything = CONTACT_WAKE and active.size == self.model.n_nodes
+            everything = self.contact_wake and active.size == self.model.n_nodes
             fall_loc = np.searchsorted(gn, falling) if not everything else \
                 np.zeros(0, dtype=np.int64)
             # falling nodes away from the fibre ends (whose x–z columns are active at
@@ -463,7 +460,7 @@ class ActiveSetDeposition:
             fall_y = self._mid_weight(falling[:fall_loc.size])
             other_loc = np.setdiff1d(b["act"], fall_loc, assume_unique=True) \
                 if not everything else np.zeros(0, dtype=np.int64)
-            edge_loc, edge_nb = self._edges(b) if CONTACT_WAKE else \
+            edge_loc, edge_nb = self._edges(b) if self.contact_wake else \
                 (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
             why: list[str] = []
 
@@ -485,7 +482,7 @@ class ActiveSetDeposition:
                     u = x[fall_loc] - x0[fall_loc]
                     u[:, 1] *= fall_y
                     if (u * u).sum(axis=1).max() > self._fall_skin ** 2:
-                        why.append("fall" if CONTACT_WAKE else "skin")
+                        why.append("fall" if self.contact_wake else "skin")
                         return True
                 if other_loc.size:
                     d3 = ((x[other_loc] - x0[other_loc]) ** 2).sum(axis=1)
@@ -521,7 +518,7 @@ class ActiveSetDeposition:
                 near = near[self.store.released[self.node_fibre[near]]]
                 # in 3D: a touched node wakes what lies around it, not the column of mat
                 # under it
-                if near.size and CONTACT_WAKE:
+                if near.size and self.contact_wake:
                     d, _ = cKDTree(self.store.x[woken]).query(
                         self.store.x[near], distance_upper_bound=0.5 * opt.reach)
                     near = near[np.isfinite(d)]
@@ -543,7 +540,7 @@ class ActiveSetDeposition:
         """1.0 for the falling nodes farther than reach/2 (x–z) from every falling
         fibre end, else 0.0: the weight of their vertical motion in the skin test
         (0.0 for all without the 3D window: the x–z column is active at every depth)."""
-        if not (WINDOW_3D and CONTACT_WAKE):
+        if not (WINDOW_3D and self.contact_wake):
             return np.zeros(falling.size)
         ends = falling[self.is_end[falling]]
         if falling.size == 0 or ends.size == 0:
@@ -638,17 +635,30 @@ class ActiveSetDeposition:
         finish_ramps(self.ramps, group, st.x, self.y_sub, self.radius_f, self.blocked)
         t_start = st.t
         t_max = opt.final_settle_time if last else opt.settle_time
-        if last and CONTACT_WAKE:
+        if last and self.contact_wake:
             # the paper's final rest: the whole network settles together (linear cost:
             # one phase of the whole model), so that what slept while still moving a
             # little comes to rest with the rest of the mat
             active = np.arange(self.model.n_nodes)
-        active = self._phase(active, falling, t_start + t_max, (t_start, 0.1 * opt.settle_time))
+        rest = (t_start, 0.1 * opt.settle_time)
+        x_w, t_w = None, 0.0
+        win = opt.sleep_window
+        if win > 0.0 and t_max > win:
+            active = self._phase(active, falling, t_start + t_max - win, rest)
+            if st.t < t_start + t_max - win - 0.5 * self.dt:
+                t_max = st.t - t_start  # at rest: the stage ends here
+            else:
+                x_w, t_w = st.x.copy(), st.t
+        if st.t < t_start + t_max - 0.5 * self.dt:
+            active = self._phase(active, falling, t_start + t_max, rest)
         self.last_active = active
         # who stays awake: nodes still moving
         r_node = self.radius_f[self.node_fibre[active]]
-        speed = np.maximum(np.linalg.norm(st.v[active], axis=1),
-                           np.linalg.norm(st.w[active], axis=1) * r_node)
+        if x_w is not None and st.t > t_w:
+            speed = np.linalg.norm(st.x[active] - x_w[active], axis=1) / (st.t - t_w)
+        else:
+            speed = np.maximum(np.linalg.norm(st.v[active], axis=1),
+                               np.linalg.norm(st.w[active], axis=1) * r_node)
         moving = speed > opt.sleep_speed
         if speed.size:
             self._trace.update(speed_p50=float(np.median(speed)),
@@ -723,8 +733,8 @@ class _Monitor:
     test of :meth:`ActiveSetDeposition._phase` instead."""
 
     def __init__(self, ends: list[tuple[int, _EndRamp]], watch: np.ndarray,
-                 block: float) -> None:
-        self.ends, self.watch, self.block = ends, watch, block
+                 block: float, contact: bool = True) -> None:
+        self.ends, self.watch, self.block, self.contact = ends, watch, block, contact
         self.base: np.ndarray | None = None
         self.woken_nodes = np.zeros(0, dtype=np.int64)
 
@@ -746,7 +756,7 @@ class _Monitor:
 
     def _force(self, s: Simulation) -> np.ndarray:
         st = s.state
-        return st.f_con[self.watch, :3] if CONTACT_WAKE else st.react[self.watch, :3]
+        return st.f_con[self.watch, :3] if self.contact else st.react[self.watch, :3]
 
     def woken(self, s: Simulation, limit: float) -> bool:
         if self.base is None:

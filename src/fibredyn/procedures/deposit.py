@@ -52,7 +52,10 @@ class DepositionConfig(Section):
     """The deposition stage, the ``[deposition]`` table (units µm, µs).
 
     velocity : speed at which fibre ends are pulled down, µm/µs (= m/s).
-    damping : mass-proportional damping α during deposition, 1/µs.
+    damping : mass-proportional damping α during deposition, 1/µs. 2.0 (0.5 until
+        issue 14's held ends) is near critical for the slowest bending modes of a 100 µm
+        fibre (ω ≈ 0.6 /µs); with it the active set needs 25 % fewer node-steps at 30
+        fibres (docs/performance.md). The geometry is all the deposition keeps.
     settle_time : time each fibre is left to come to rest after its ends arrive, µs
         (the geometry is rebased stress-free afterwards, so residual motion of earlier
         fibres only carries on into the next stage).
@@ -77,20 +80,32 @@ class DepositionConfig(Section):
     reach : x–z distance from a falling fibre within which deposited fibres are
         integrated, µm (≥ one element plus both diameters: the collar of fixed
         obstacles around the integrated part must be reached by nothing that falls).
-    sleep_speed : after a stage, nodes slower than this (µm/µs = m/s) fall asleep
-        (held, velocity 0) until a stage reaches or wakes them (with
-        ``active_set.CONTACT_WAKE`` the last stage settles the whole network). Damped at ``damping`` α, a node at this speed would still
-        travel v/α (0.02 µm = 0.03 D at the defaults). The stages end at
-        ``settle_time`` before the mat is at rest (median node speed 0.04–0.4 m/s), and
-        the mat creeps: whole fibres slide sideways. Putting nodes to sleep at 0.1 or
-        0.5 m/s froze that creep and moved the deposited fibres by 0.6 D on average
-        (30 fibres; 90–94 % of the contact pairs of the full integration), so the
-        default stays 0.01 m/s (0.21 D, 96 %: docs/performance.md).
-    wake_force : a sleeping node next to the integrated part wakes when the force
-        needed to hold it changes by more than this, mN (the default is a quarter of
-        the collector pull on one 2 µm element at the default attraction); with
-        ``active_set.CONTACT_WAKE`` the contact force on it, and along a fibre a
-        sleeping node wakes when its active neighbour has moved 0.1 µm
+    sleep_speed : after a stage, nodes whose mean speed over the last ``sleep_window``
+        of its settling is below this (µm/µs = m/s) fall asleep (held, velocity 0) until
+        a stage reaches or wakes them; the last stage settles the whole network. The
+        stages end at ``settle_time`` before the mat is at rest; most of what still
+        moves then rings about a fixed place (short spans and contact springs, periods
+        well below 0.2 µs), which the window's mean filters out, while slow drift stays
+        awake (docs/performance.md: 30 fibres, 0.05 m/s against the full integration).
+    sleep_window : the time over which the sleep test's mean speed is taken, µs
+        (0: the speed at the end of the stage).
+    wake : the rule that wakes a sleeping node (with ``wake_force``): "contact" (the
+        default) — the contact force on it changed, i.e. something touches it; it wakes
+        with what lies within reach/2 of it in 3D, the window is a 3D ball, and the last
+        stage settles the whole network; "holding" — the first version: the force
+        holding it changed (any motion of an active fibre neighbour does that, so the
+        active part spreads along every fibre it touches), x–z column window.
+    end_slide : an end pulled down may also slide along its cell side (the earlier
+        behaviour). False (the default) is the paper's displacement boundary condition:
+        an end moves only down, and stays at its x–z place on the cell boundary, where
+        the tensile test ties it to the frame. Sliding ends let whole fibres creep
+        sideways between stages and make the deposition chaotic (round-off moves nodes
+        by 0.3–1 D; held ends: 0.03 D, docs/performance.md).
+    wake_force : a sleeping node next to the integrated part wakes when the contact
+        force on it (``wake = "contact"``) or the force needed to hold it
+        (``"holding"``) changes by more than this, mN (a quarter of the collector pull
+        on one 2 µm element at the default attraction); with ``"contact"``, along a
+        fibre a sleeping node also wakes when its active neighbour has moved 0.1 µm
         (``active_set.WAKE_MOVE``).
     batch : fibres whose footprints lie more than 2·reach apart fall in one stage.
     """
@@ -103,7 +118,7 @@ class DepositionConfig(Section):
                     "\"simultaneous\" (faster variant)")
     velocity: PosFloat = Field(default=5.0,
                                description="speed of the fibre ends pulled down, m/s")
-    damping: NonNegFloat = Field(default=0.5, description="mass-proportional damping, 1/µs")
+    damping: NonNegFloat = Field(default=2.0, description="mass-proportional damping, 1/µs")
     settle_time: PosFloat = Field(default=1.0, description="settling after each fibre, µs")
     final_settle_time: NonNegFloat = Field(default=5.0,
                                            description="settling after the last fibre, µs")
@@ -131,8 +146,18 @@ class DepositionConfig(Section):
         description="sequential mode: integrate only what can move (linear cost); "
                     "false steps the whole network at every stage")
     reach: PosFloat = Field(default=5.0, description="x–z reach of a falling fibre into the mat, µm")
-    sleep_speed: PosFloat = Field(default=1e-2,
-                                  description="nodes slower than this after a stage sleep, m/s")
+    sleep_speed: PosFloat = Field(
+        default=0.05, description="nodes whose mean speed over sleep_window is below this "
+                                  "after a stage sleep, m/s")
+    sleep_window: NonNegFloat = Field(
+        default=0.2, description="time of the sleep test's mean speed, µs (0 = end speed)")
+    wake: Literal["contact", "holding"] = Field(
+        default="contact",
+        description="a sleeping node wakes when the contact force on it changes "
+                    "(\"contact\") or the force holding it (\"holding\", the first version)")
+    end_slide: bool = Field(
+        default=False, description="fibre ends may slide along their cell side while "
+                                   "pulled down (false: the paper's, ends move only down)")
     wake_force: PosFloat = Field(default=1e-5,
                                  description="a sleeping node wakes when its holding force "
                                              "changes by more than this, mN")
@@ -215,12 +240,15 @@ def pushed_end_watch(ends, block: float) -> tuple[np.ndarray, np.ndarray, np.nda
     return n, np.ones(n.size, dtype=np.int64), np.full(n.size, -block)
 
 
-def end_side_dof(network: Network, node: int) -> str:
-    """The horizontal DOF held at a fibre end: an end may slide along its cell side
-    (so it can slip off a fibre lying under it near the boundary) but not across it."""
+def end_held_dofs(network: Network, node: int, slide: bool) -> tuple[str, ...]:
+    """The horizontal DOFs held at a fibre end while it is pulled down: both (the
+    paper's displacement boundary condition, ``slide=False``), or only the one across
+    its cell side, so that it may slide along the side (``slide=True``)."""
+    if not slide:
+        return ("x", "z")
     px, pz = network.points[node, 0], network.points[node, 2]
     Lx, Lz = float(network.cell[0]), float(network.cell[1])
-    return "x" if min(abs(px), abs(Lx - px)) <= min(abs(pz), abs(Lz - pz)) else "z"
+    return ("x",) if min(abs(px), abs(Lx - px)) <= min(abs(pz), abs(Lz - pz)) else ("z",)
 
 
 def prelower_shift(foot: np.ndarray, pts: np.ndarray, rr: np.ndarray, r_f: float,
@@ -319,7 +347,7 @@ def _deposit_full(network: Network, materials: list[ElastoPlastic], opt: Deposit
     for f in range(F):
         nodes_f = np.arange(model.fibre_nodes[f], model.fibre_nodes[f + 1])
         for k, e in enumerate(ends[f]):
-            constraints.append(NodalMotion([e], dofs=end_side_dof(network, e),
+            constraints.append(NodalMotion([e], dofs=end_held_dofs(network, e, opt.end_slide),
                                            name=f"end_side_{f}_{k}"))
         for k, e in enumerate(ends[f]):
             constraints.append(NodalMotion([e], dofs="y", velocity=0.0, name=f"ends_y_{f}_{k}"))
