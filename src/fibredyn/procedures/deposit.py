@@ -52,10 +52,9 @@ class DepositionConfig(Section):
     """The deposition stage, the ``[deposition]`` table (units µm, µs).
 
     velocity : speed at which fibre ends are pulled down, µm/µs (= m/s).
-    damping : mass-proportional damping α during deposition, 1/µs. 2.0 (0.5 until
-        issue 14's held ends) is near critical for the slowest bending modes of a 100 µm
-        fibre (ω ≈ 0.6 /µs); with it the active set needs 25 % fewer node-steps at 30
-        fibres (docs/performance.md). The geometry is all the deposition keeps.
+    damping : mass-proportional damping α during deposition, 1/µs (2.0, near critical
+        for a 100 µm fibre's slowest bending modes, helped at 30 fibres and kept a
+        growing mat awake longer: docs/performance.md).
     settle_time : time each fibre is left to come to rest after its ends arrive, µs
         (the geometry is rebased stress-free afterwards, so residual motion of earlier
         fibres only carries on into the next stage).
@@ -118,7 +117,7 @@ class DepositionConfig(Section):
                     "\"simultaneous\" (faster variant)")
     velocity: PosFloat = Field(default=5.0,
                                description="speed of the fibre ends pulled down, m/s")
-    damping: NonNegFloat = Field(default=2.0, description="mass-proportional damping, 1/µs")
+    damping: NonNegFloat = Field(default=0.5, description="mass-proportional damping, 1/µs")
     settle_time: PosFloat = Field(default=1.0, description="settling after each fibre, µs")
     final_settle_time: NonNegFloat = Field(default=5.0,
                                            description="settling after the last fibre, µs")
