@@ -45,7 +45,7 @@ def test_summary_and_curve(smoke):
     s = json.loads((out / "summary.json").read_text())
     assert set(SUMMARY_KEYS) <= set(s)
     assert s["n_fibres"] == 4
-    assert s["quasi_static_warning"] == (s["max_kinetic_to_internal_energy"] > 0.05)
+    assert s["quasi_static_warning"] == (s["max_kinetic_to_internal_energy"] > case_mod.QUASI_STATIC_LIMIT)
     assert s["max_force_mN"] > 0
     curve = res.curve
     assert isinstance(curve, pd.DataFrame)

@@ -100,14 +100,16 @@ __all__ = [
 #: a running test rewrites curve.csv at least this often (wall-clock seconds), so that
 #: ``fibredyn plot DIR`` can draw a run that is still going
 CURVE_FLUSH_WALL_S = 10.0
-#: kinetic-to-internal energy ratio above which a run is not quasi-static
-QUASI_STATIC_LIMIT = 0.05
+#: kinetic-to-internal energy ratio above which a run is not quasi-static: in the
+#: quasi-static study (docs/performance.md) runs up to 5.6 % matched 4–8× slower runs
+#: within 1.6 %, runs at 8–12 % (0.4 /µs) changed by up to 9 %
+QUASI_STATIC_LIMIT = 0.08
 #: contact gap tolerance of the network statistics, as a fraction of the mean diameter
 CONTACT_GAP_FRACTION = 0.05
 
 
 class QuasiStaticWarning(UserWarning):
-    """The kinetic energy exceeded 5 % of the internal energy during the test."""
+    """The kinetic energy exceeded QUASI_STATIC_LIMIT (8 %) of the internal energy during the test."""
 
 
 # ============================================================================ results

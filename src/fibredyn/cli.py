@@ -79,6 +79,13 @@ def arguments(add: Callable[[argparse.ArgumentParser], None]) -> Callable:
     return deco
 
 
+def _qs_limit() -> float:
+    """The quasi-static limit of the kinetic/internal energy ratio (case.py)."""
+    from fibredyn.case import QUASI_STATIC_LIMIT
+
+    return QUASI_STATIC_LIMIT
+
+
 def _eprint(*a: Any) -> None:
     print(*a, file=sys.stderr, flush=True)
 
@@ -252,8 +259,8 @@ def format_summary(result: Any) -> str:
         ("fibre breaks", _fmt(s.get("n_breaks"))),
         ("absorbed energy", _fmt(s.get("absorbed_energy_nJ"), "nJ")),
         ("max kinetic/internal", _fmt(s.get("max_kinetic_to_internal_energy"), "", 3)
-         + ("  WARNING: not quasi-static (> 5 %)" if s.get("quasi_static_warning") else
-            "  (quasi-static: < 5 %)")),
+         + (f"  WARNING: not quasi-static (> {_qs_limit():.0%})"
+            if s.get("quasi_static_warning") else f"  (quasi-static: < {_qs_limit():.0%})")),
         ("energy-balance error", _fmt(s.get("final_energy_error"), "", 3)),
     ]
     if cfg.test.load == "tension" and cfg.test.failure:

@@ -749,7 +749,7 @@ _ENERGY_COLUMNS = (
 def energies_figure(curve: Mapping[str, Any], *, warn_ratio: float = 0.05,
                     title: str | None = None, info: RunInfo | None = None) -> Figure:
     """Energies (nJ) vs strain, and below the kinetic-to-internal energy ratio with the
-    quasi-static limit ``warn_ratio`` (5 %) and the energy-balance error."""
+    quasi-static limit ``warn_ratio`` (``case.QUASI_STATIC_LIMIT``, 8 %) and the energy-balance error."""
     info = info or RunInfo()
     eps = _col(curve, "strain")
     fig = _new_figure((7.2, 7.0))

@@ -91,12 +91,12 @@ class TestConfig(Section):
     max_strain : stop at this engineering strain.
     stop_at_failure : also stop once the network has failed completely (force below
         2 % of its peak for a further strain of 0.05).
-    strain_rate : engineering strain rate, 1/µs (default 0.1 = 10 m/s on the paper's
-        100 µm cell). 0.2 is the fastest setting of the quasi-static study (issue 14
-        item 2, case 2, 3 seeds) whose max force, strain at max force and total failure
-        strain stay within 2 % of an 8× slower unscaled run (worst 0.86 %); 0.4 and mass
-        scaling were beyond (docs/performance.md). The default stays 0.1 until the
-        README's published runs are regenerated at 0.2.
+    strain_rate : engineering strain rate, 1/µs (default 0.2 = 20 m/s on the paper's
+        100 µm cell; 0.1 until this version). 0.2 is the fastest setting of the
+        quasi-static study (issue 14 item 2) whose max force, strain at max force and
+        total failure strain stay within 2 % of a 4–8× slower unscaled run: case 2,
+        3 seeds, worst 0.86 % against 0.025 /µs; 30-fibre mats, 3 seeds, worst 1.59 %
+        against 0.05 /µs; 0.4 and mass scaling were beyond (docs/performance.md).
     velocity : frame speed, µm/µs (= m/s); when given it overrides strain_rate.
     ramp_strain : strain over which the speed ramps up smoothly from 0.
     damping : mass-proportional damping α, 1/µs (0 = none).
@@ -137,9 +137,9 @@ class TestConfig(Section):
     stop_at_failure: bool = Field(default=True,
                                   description="also stop once the network has failed")
     strain_rate: PosFloat = Field(
-        default=0.1,
-        description="engineering strain rate, 1/µs (0.1 = 10 m/s on a 100 µm cell; 0.2 "
-        "passes the quasi-static study, docs/performance.md)")
+        default=0.2,
+        description="engineering strain rate, 1/µs (0.2 = 20 m/s on a 100 µm cell; "
+        "the quasi-static study, docs/performance.md)")
     velocity: PosFloat | None = Field(
         default=None,
         description="frame speed, m/s (= µm/µs); overrides strain_rate (\"none\" = from "
