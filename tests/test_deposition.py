@@ -122,9 +122,9 @@ def _compare(a, b, diameter):
 
 def _equivalence(net, mats, opt):
     """(active set, full integration, full integration of the network moved by a random
-    1e-9 µm): the procedure is chaotic (frictional stick–slip, end blocking), so the
-    third run measures how far two full integrations that differ only by round-off
-    drift apart."""
+    1e-9 µm): the third run measures how far two full integrations that differ only by
+    round-off drift apart (with sliding ends the procedure was chaotic, 0.3–1 D; with
+    the ends held it is not)."""
 
     act = deposit(net, mats, opt)
     fopt = opt.replace(active_set=False)
@@ -345,3 +345,45 @@ def test_constant_forces_book_their_work_as_stored_energy():
     assert sim.timings["compiled_steps"] >= 49
     with pytest.raises(ValueError, match="dof"):
         ConstantForces(np.array([1]), 4, np.array([1.0]))
+
+
+@pytest.mark.slow
+def test_pinned_earlier_deposition_is_the_published_one():
+    """The pins of the published study files (sliding ends, holding-force wake, sleep on
+    the end speed) give the earlier default deposition of case 2 bit for bit: the points
+    md5 and step count recorded in docs/performance.md (compiled blocks section)."""
+    import hashlib
+
+    net, mats, opt = _default_case()
+    res = deposit(net, mats, opt.replace(end_slide=True, wake="holding", sleep_speed=0.01,
+                                         sleep_window=0.0))
+    assert res.n_steps == 33600
+    assert hashlib.md5(res.network.points.tobytes()).hexdigest().startswith("6200d2ae")
+
+
+def test_published_study_files_pin_the_earlier_deposition():
+    """Every study file whose results are published (docs/paper.md, README) pins the
+    deposition and test rate they were made with; the five realizations of case 2 are
+    redrawn with the current defaults (docs/make_images.py) and pin nothing."""
+    from pathlib import Path
+
+    from fibredyn.study import load_study
+
+    root = Path(__file__).resolve().parents[1] / "examples"
+    pinned = ["density_study", "paper_break_refinement", "paper_break_refinement_pinned",
+              "paper_calibration", "paper_calibration_refine", "paper_fragments",
+              "paper_grips", "paper_orientations", "paper_table2", "paper_table2_positions",
+              "quasistatic_study", "convergence"]
+    for name in pinned:
+        for run in load_study(root / f"{name}.toml").runs():
+            d, t = run.config.deposition, run.config.test
+            assert (d.end_slide, d.wake, d.sleep_speed, d.sleep_window) == \
+                (True, "holding", 0.01, 0.0), name
+            if name != "quasistatic_study":  # which compares rates up to 0.4 /µs
+                assert t.strain_rate <= 0.1, name
+    from fibredyn.procedures.deposit import DepositionConfig
+    from fibredyn.procedures.tensile import TestConfig
+
+    for run in load_study(root / "paper_realizations.toml").runs():
+        assert run.config.deposition == DepositionConfig()
+        assert run.config.test.strain_rate == TestConfig().strain_rate

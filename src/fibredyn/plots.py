@@ -746,10 +746,15 @@ _ENERGY_COLUMNS = (
 )
 
 
-def energies_figure(curve: Mapping[str, Any], *, warn_ratio: float = 0.05,
+def energies_figure(curve: Mapping[str, Any], *, warn_ratio: float | None = None,
                     title: str | None = None, info: RunInfo | None = None) -> Figure:
     """Energies (nJ) vs strain, and below the kinetic-to-internal energy ratio with the
-    quasi-static limit ``warn_ratio`` (``case.QUASI_STATIC_LIMIT``, 8 %) and the energy-balance error."""
+    quasi-static limit ``warn_ratio`` (default ``case.QUASI_STATIC_LIMIT``, 8 %) and the
+    energy-balance error."""
+    if warn_ratio is None:
+        from .case import QUASI_STATIC_LIMIT
+
+        warn_ratio = QUASI_STATIC_LIMIT
     info = info or RunInfo()
     eps = _col(curve, "strain")
     fig = _new_figure((7.2, 7.0))

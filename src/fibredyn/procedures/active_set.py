@@ -14,8 +14,9 @@ below and docs/performance.md)
 * the *active* nodes: the falling fibre(s); the nodes of deposited fibres they can
   reach (:meth:`ActiveSetDeposition.window`: within ``reach`` µm of a falling node in
   3D, and at every depth within ``reach`` (x–z) of a falling fibre's ends, which are
-  pulled down through the mat); nodes still moving after earlier stages (awake:
-  faster than ``sleep_speed``); and nodes woken during the stage, and
+  pulled down through the mat); nodes still moving after earlier stages (awake: a
+  mean speed over the last ``sleep_window`` of the settling above ``sleep_speed``);
+  and nodes woken during the stage, and
 * a *collar* of sleeping nodes held fixed (all 6 DOF): the fibre neighbours of active
   nodes (so every active node has all its elements) and the elements that an active
   element could touch (midpoints within one element length + both diameters + a
@@ -50,7 +51,7 @@ neighbour (10⁻⁵ mN is 0.05 nm of bending), so the active part spread along e
 fibre it touched and over the whole mat (30 fibres: 1 380 of 1 438 nodes within 20
 stages); and the window was the whole x–z column of mat under the falling fibre. The
 other cause: a stage ends at ``settle_time`` with the mat still moving (median node
-speed 0.3–0.9 m/s at the end of a stage), so few nodes fell below a speed limit. Most
+speed 0.25–0.4 m/s at the end of a stage, 30 fibres), so few nodes fell below a speed limit. Most
 of that is ringing about a fixed place (over the last 0.2 µs the median node moves
 0.015–0.02 D, a fifth of speed × time), so the sleep test takes the mean speed over
 the last ``sleep_window`` of the settling; and with the ends held (the paper's
@@ -441,10 +442,11 @@ class ActiveSetDeposition:
 
     # ------------------------------------------------------------------ phases
     def _phase(self, active: np.ndarray, falling: np.ndarray, t_end: float,
-               rest: tuple | None) -> np.ndarray:
+               rest: tuple | None, window_start: bool = False) -> np.ndarray:
         """Step the active set until ``t_end`` (µs) or, with ``rest = (t_start, t_min)``,
         until the network is at rest; wake and rebuild on the way. Returns the final
-        active set (sorted global node ids)."""
+        active set (sorted global node ids). ``window_start``: ``t_end`` is the start of
+        the sleep test's window, not the settle cap (the trace's "window")."""
         opt = self.opt
         while True:
             b = self._build(active)
@@ -500,7 +502,8 @@ class ActiveSetDeposition:
             n0, w0 = sim.state.step, time.perf_counter()
             sim.run(t_end=t_end, until=check, check_every=WAKE_CHECK)
             self._trace_run(b, sim.state.step - n0, time.perf_counter() - w0,
-                            why[0] if why else "time", rest is not None)
+                            why[0] if why else ("window" if window_start else "time"),
+                            rest is not None)
             self._copy_back(b)
             if not why or why[0] == "rest":
                 return active
@@ -510,9 +513,9 @@ class ActiveSetDeposition:
                 self.n_wakes += 1
                 woken = gn[mon.woken_nodes]
                 if why[0] == "edge" and WAKE_WHOLE_FIBRE:
-                    # a fibre dragged along wakes whole: its rigid sliding (ends free
-                    # along their cell sides, only friction resists) is a mode that a
-                    # piece held at both sides cannot follow
+                    # a fibre dragged along wakes whole (with sliding ends,
+                    # end_slide, its rigid sliding is a mode that a piece held at both
+                    # sides cannot follow)
                     woken = self.fibre_nodes_of(np.unique(self.node_fibre[woken]))
                 near = self.nodes_near(self.store.x[woken][:, [0, 2]], 0.5 * opt.reach)
                 near = near[self.store.released[self.node_fibre[near]]]
@@ -641,25 +644,34 @@ class ActiveSetDeposition:
             # little comes to rest with the rest of the mat
             active = np.arange(self.model.n_nodes)
         rest = (t_start, 0.1 * opt.settle_time)
-        x_w, t_w = None, 0.0
-        win = opt.sleep_window
-        if win > 0.0 and t_max > win:
-            active = self._phase(active, falling, t_start + t_max - win, rest)
-            if st.t < t_start + t_max - win - 0.5 * self.dt:
-                t_max = st.t - t_start  # at rest: the stage ends here
+        # the sleep test's window: the last sleep_window µs of the settling (all of it
+        # when it is shorter); its start is a sub-model restart
+        win = min(opt.sleep_window, t_max)
+        x_w, t_w, in_w = None, 0.0, np.zeros(0, dtype=np.int64)
+        if win > 0.0:
+            if t_max > win:
+                active = self._phase(active, falling, t_start + t_max - win, rest,
+                                     window_start=True)
+            if st.t >= t_start + t_max - win - 0.5 * self.dt:
+                x_w, t_w, in_w = st.x.copy(), st.t, active
             else:
-                x_w, t_w = st.x.copy(), st.t
+                t_max = st.t - t_start  # at rest before the window: the stage ends here
         if st.t < t_start + t_max - 0.5 * self.dt:
             active = self._phase(active, falling, t_start + t_max, rest)
         self.last_active = active
         # who stays awake: nodes still moving
         r_node = self.radius_f[self.node_fibre[active]]
         if x_w is not None and st.t > t_w:
+            # mean (translational) speed over the window; what ringing does about a
+            # fixed place averages out, drift does not
             speed = np.linalg.norm(st.x[active] - x_w[active], axis=1) / (st.t - t_w)
         else:
             speed = np.maximum(np.linalg.norm(st.v[active], axis=1),
                                np.linalg.norm(st.w[active], axis=1) * r_node)
         moving = speed > opt.sleep_speed
+        if x_w is not None:
+            # woken during the window: moved only for part of it, stays awake
+            moving |= ~np.isin(active, in_w)
         if speed.size:
             self._trace.update(speed_p50=float(np.median(speed)),
                                speed_p90=float(np.quantile(speed, 0.9)),

@@ -52,9 +52,9 @@ class DepositionConfig(Section):
     """The deposition stage, the ``[deposition]`` table (units µm, µs).
 
     velocity : speed at which fibre ends are pulled down, µm/µs (= m/s).
-    damping : mass-proportional damping α during deposition, 1/µs (2.0, near critical
-        for a 100 µm fibre's slowest bending modes, helped at 30 fibres and kept a
-        growing mat awake longer: docs/performance.md).
+    damping : mass-proportional damping α during deposition, 1/µs. (A larger one, 2.0,
+        near critical for a 100 µm fibre's slowest bending modes, was faster at 30
+        fibres but kept a growing mat awake longer: docs/performance.md.)
     settle_time : time each fibre is left to come to rest after its ends arrive, µs
         (the geometry is rebased stress-free afterwards, so residual motion of earlier
         fibres only carries on into the next stage).
@@ -158,7 +158,7 @@ class DepositionConfig(Section):
         default=False, description="fibre ends may slide along their cell side while "
                                    "pulled down (false: the paper's, ends move only down)")
     wake_force: PosFloat = Field(default=1e-5,
-                                 description="a sleeping node wakes when its holding force "
+                                 description="a sleeping node wakes when the force on it (see wake) "
                                              "changes by more than this, mN")
     batch: bool = Field(default=True,
                         description="fibres whose footprints cannot meet fall in one stage")
