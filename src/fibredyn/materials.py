@@ -40,7 +40,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import ConfigDict, Field, model_validator
 
-from .schema import Section, field_error
+from .schema import Section, apply_rules
 
 #: plastic strain of the second point of a bilinear table (any large value works:
 #: the last segment's slope is extrapolated beyond it)
@@ -126,10 +126,7 @@ class ElastoPlastic(Section):
 
     @model_validator(mode="after")
     def _rules(self) -> ElastoPlastic:
-        try:
-            self._validate()
-        except MaterialError as exc:
-            raise field_error(exc.field, exc.value, exc.allowed) from None
+        apply_rules(self._validate, MaterialError)
         return self
 
     def _validate(self) -> None:

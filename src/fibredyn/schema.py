@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import cache
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Union
 
@@ -69,6 +69,15 @@ def field_error(field: str, value: Any, allowed: str) -> PydanticCustomError:
     formatter prefixes the section path (``test.ramp_strain = ...: must be ...``)."""
     return PydanticCustomError("fibredyn", "{field} = {value}: {allowed}",
                                {"field": field, "value": show(value), "allowed": allowed})
+
+
+def apply_rules(check: Callable[[], None], error: type[Exception]) -> None:
+    """Run a record's rules between fields (``check``); an ``error`` it raises (with
+    ``field``, ``value`` and ``allowed``) becomes the configuration's field error."""
+    try:
+        check()
+    except error as exc:
+        raise field_error(exc.field, exc.value, exc.allowed) from None  # type: ignore[attr-defined]
 
 
 def _nullable(annotation: Any) -> bool:

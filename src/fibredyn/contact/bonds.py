@@ -13,7 +13,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..schema import NonNegFloat, PosFloat, Section, field_error
+from ..schema import NonNegFloat, PosFloat, Section, apply_rules
 
 #: bonding rules: "contact" welds every element pair at its first contact (the
 #: deposited crossings at the test's first step and any contact made later; today's
@@ -132,10 +132,7 @@ class BondLaw(Section):
 
     @model_validator(mode="after")
     def _rules(self) -> BondLaw:
-        try:
-            self._check()
-        except BondLawError as exc:
-            raise field_error(exc.field, exc.value, exc.allowed) from None
+        apply_rules(self._check, BondLawError)
         return self
 
     def _check(self) -> None:
