@@ -141,8 +141,10 @@ def _check_equivalence(net, mats, opt):
     d0, shared0, _, _ = _compare(pert, full, D)
     mean = float(np.linalg.norm(act.network.points - full.network.points, axis=1).mean()) / D
     # with the ends held (the paper's boundary condition) the procedure is no longer
-    # chaotic: round-off moves nodes by 0.02-0.05 D (with sliding ends 0.3-1 D)
-    assert d0 <= 0.1, f"round-off moved nodes by {d0:.3f} D: the deposition is chaotic"
+    # chaotic: round-off moves nodes by 0.02-0.05 D with viscous damping alone and by
+    # 0.11-0.14 D with the local damping (its sign switch at f·v = 0 lets a round-off
+    # difference pick another step of the path; with sliding ends 0.3-1 D)
+    assert d0 <= 0.2, f"round-off moved nodes by {d0:.3f} D: the deposition is chaotic"
     # the brief's 0.1 D holds for the mean; the largest distance, 0.13-0.35 D measured
     # (docs/performance.md), comes from the held collar even when nothing sleeps
     assert mean <= 0.1, f"active set: mean node distance {mean:.3f} D from full"
@@ -178,6 +180,28 @@ def test_active_set_matches_full_integration_30_fibres_and_tensile():
     topt = cfg.to_tensile_options()
     fa = tensile_test(act.network, mats, topt).summary["max_force_mN"]
     fb = tensile_test(full.network, mats, topt).summary["max_force_mN"]
+    assert abs(fa - fb) <= 0.02 * abs(fb), f"max force {fa:.4g} vs {fb:.4g} mN"
+
+
+@pytest.mark.slow
+def test_local_damping_and_faster_pull_keep_the_tensile_result():
+    """The defaults since the local damping (λ = 0.5, ends at 20 m/s) against the
+    deposition before it (no local damping, 5 m/s), 30 fibres: another path to rest,
+    so other node positions (mean 0.12 D measured), but the same mat — tensile max
+    force within 2 % and the contacts within 5 % (docs/performance.md: +0.13 %)."""
+    from fibredyn.config import CaseConfig
+    from fibredyn.procedures.tensile import tensile_test
+
+    cfg = CaseConfig.model_validate({"network": {"n_fibres": 30}})
+    net, mats, opt = cfg.generate_network(), cfg.to_materials(), cfg.to_deposition_options()
+    assert opt.local_damping == 0.5 and opt.velocity == 20.0
+    new = deposit(net, mats, opt)
+    old = deposit(net, mats, opt.replace(local_damping=0.0, velocity=5.0))
+    assert new.n_steps < 0.5 * old.n_steps
+    assert abs(new.n_contacts - old.n_contacts) <= 0.05 * old.n_contacts
+    topt = cfg.to_tensile_options()
+    fa = tensile_test(new.network, mats, topt).summary["max_force_mN"]
+    fb = tensile_test(old.network, mats, topt).summary["max_force_mN"]
     assert abs(fa - fb) <= 0.02 * abs(fb), f"max force {fa:.4g} vs {fb:.4g} mN"
 
 
@@ -356,7 +380,7 @@ def test_pinned_earlier_deposition_is_the_published_one():
 
     net, mats, opt = _default_case()
     res = deposit(net, mats, opt.replace(end_slide=True, wake="holding", sleep_speed=0.01,
-                                         sleep_window=0.0))
+                                         sleep_window=0.0, local_damping=0.0, velocity=5.0))
     assert res.n_steps == 33600
     assert hashlib.md5(res.network.points.tobytes()).hexdigest().startswith("6200d2ae")
 
@@ -377,13 +401,17 @@ def test_published_study_files_pin_the_earlier_deposition():
     for name in pinned:
         for run in load_study(root / f"{name}.toml").runs():
             d, t = run.config.deposition, run.config.test
-            assert (d.end_slide, d.wake, d.sleep_speed, d.sleep_window) == \
-                (True, "holding", 0.01, 0.0), name
+            assert (d.end_slide, d.wake, d.sleep_speed, d.sleep_window, d.local_damping,
+                    d.velocity) == (True, "holding", 0.01, 0.0, 0.0, 5.0), name
             if name != "quasistatic_study":  # which compares rates up to 0.4 /µs
                 assert t.strain_rate <= 0.1, name
     from fibredyn.procedures.deposit import DepositionConfig
     from fibredyn.procedures.tensile import TestConfig
 
+    # made with held ends and the window-mean sleep, before the local damping
+    for run in load_study(root / "quasistatic_study_30.toml").runs():
+        d = run.config.deposition
+        assert (d.end_slide, d.local_damping, d.velocity) == (False, 0.0, 5.0)
     for run in load_study(root / "paper_realizations.toml").runs():
         assert run.config.deposition == DepositionConfig()
         assert run.config.test.strain_rate == TestConfig().strain_rate

@@ -269,9 +269,9 @@ def test_initial_velocity_enters_energy_reference():
 
 
 # ------------------------------------------------------------------ kinetic damping
-def _kinetic_damping_run(safety):
+def _tip_load_run(integrator, n_periods):
     """Cantilever L/D = 50 (10 elements) under a suddenly applied dead tip load
-    PL²/EI = 1, settled by kinetic damping for 3 first-mode periods."""
+    PL²/EI = 1, run for ``n_periods`` first-mode periods; (simulation, elastica tip)."""
     from fibredyn.bc import Fixed, PointLoad
     from fibredyn.verify import references as vr
 
@@ -281,11 +281,15 @@ def _kinetic_damping_run(safety):
     m.add_fibre(np.array([[0.0, 0.0, 0.0], [L, 0.0, 0.0]]), D,
                 ElastoPlastic.elastic(E, poisson=NU), element_length=L / n)
     T1 = 1.0 / vr.cantilever_first_frequency(E, 1.18e-6, D, L)
-    sim = Simulation(m, CentralDifference(safety=safety, kinetic_damping=True),
-                     constraints=[Fixed([0])], loads=[PointLoad([n], "y", EI / L**2)],
-                     failure=False, history_every=20)
-    sim.run(t_end=3.0 * T1)
+    sim = Simulation(m, integrator, constraints=[Fixed([0])],
+                     loads=[PointLoad([n], "y", EI / L**2)], failure=False, history_every=20)
+    sim.run(t_end=n_periods * T1)
     return sim, vr.elastica_cantilever_tip(1.0)
+
+
+def _kinetic_damping_run(safety):
+    """The tip-loaded cantilever settled by kinetic damping for 3 first-mode periods."""
+    return _tip_load_run(CentralDifference(safety=safety, kinetic_damping=True), 3.0)
 
 
 def test_kinetic_damping_is_dissipative_and_settles():
@@ -302,3 +306,84 @@ def test_kinetic_damping_is_dissipative_and_settles():
 def test_kinetic_damping_stable_at_default_safety():
     sim, (u_ref, w_ref) = _kinetic_damping_run(safety=0.9)
     assert sim.state.x[-1, 1] / 50.0 == pytest.approx(w_ref, rel=5e-3)
+
+
+# ------------------------------------------------------------------ local damping
+def test_local_damping_force_opposes_motion_with_a_share_of_the_unbalanced_force():
+    from fibredyn._integrator_kernels import local_damping_force
+
+    assert local_damping_force(2.0, 1.0, 0.5) == -1.0    # accelerating: force cut
+    assert local_damping_force(-2.0, 1.0, 0.5) == -1.0   # decelerating: force raised
+    assert local_damping_force(-2.0, -1.0, 0.5) == 1.0
+    assert local_damping_force(2.0, 0.0, 0.5) == 0.0     # at rest: nothing
+    assert local_damping_force(0.0, 3.0, 0.5) == 0.0     # steady motion: nothing
+
+
+def _local_damping_run(local, damping=0.0, n_periods=3.0):
+    return _tip_load_run(CentralDifference(damping=damping, local_damping=local), n_periods)
+
+
+def test_local_damping_books_its_work_and_settles_to_the_static_solution():
+    """A suddenly applied dead tip load PL²/EI = 1: with λ = 0.5 alone the cantilever
+    comes to rest at the elastica within 6 first-mode periods, the energy balance
+    (the local damping's work in damping_work) closes, and nothing is created."""
+    sim, (u_ref, w_ref) = _local_damping_run(0.5, n_periods=6.0)
+    h = sim.histories()
+    # 2e-7: the pairing of KE_n with U(x_n+1) while it still moved (undamped: 3e-4)
+    assert sim.energy_error() < 1e-6
+    assert np.all(h["kinetic"] + h["strain"] <= h["external_work"] * (1 + 1e-3) + 1e-18)
+    assert sim.state.energy["damping_work"] > 0.5 * sim.state.energy["external_work"] - \
+        sim.state.energy["strain"] - 1e-18
+    assert sim.state.energy["kinetic"] < 1e-6 * sim.state.energy["strain"]
+    assert sim.state.x[-1, 1] / 50.0 == pytest.approx(w_ref, rel=5e-3)
+    # without it the same run still rings with most of the load's surplus work
+    und, _ = _local_damping_run(0.0, n_periods=6.0)
+    assert und.state.energy["kinetic"] > 1e3 * sim.state.energy["kinetic"]
+
+
+def test_local_damping_off_is_the_undamped_integrator_bit_for_bit():
+    a, _ = _local_damping_run(0.0, damping=0.3, n_periods=0.5)
+    m = a.model
+    b = Simulation(m, CentralDifference(damping=0.3), constraints=[a.constraints[0]],
+                   loads=a.loads, failure=False, history_every=20)
+    b.run(t_end=a.state.t - 0.5 * a.dt)
+    assert b.state.step == a.state.step
+    assert np.array_equal(a.state.x, b.state.x)
+
+
+def test_local_damping_out_of_range_is_refused():
+    with pytest.raises(ValueError, match="local_damping"):
+        CentralDifference(local_damping=1.0)
+    with pytest.raises(ValueError, match="local_damping"):
+        CentralDifference(local_damping=-0.1)
+
+
+# ------------------------------------------------------------------ held elements left out
+def test_skipping_held_elements_changes_nothing_that_moves():
+    """A fibre clamped over its first half (all 6 DOFs of those nodes held) and pulled
+    sideways at the tip: leaving the clamped part's own elements out of the beam forces
+    gives the free nodes the same motion bit for bit; the strain energy lacks only the
+    (constant) energy of the left-out elements."""
+    from fibredyn.bc import Fixed, PointLoad
+
+    def run(skip):
+        m = Model()
+        m.add_fibre(np.array([[0.0, 0.0, 0.0], [20.0, 0.0, 0.0]]), 0.6,
+                    ElastoPlastic.elastic(E, poisson=NU), element_length=2.0)
+        held = np.arange(6)
+        sim = Simulation(m, CentralDifference(damping=0.2),
+                         constraints=[Fixed(held, name="asleep")],
+                         loads=[PointLoad([m.n_nodes - 1], "z", 1e-3)], failure=False)
+        if skip:
+            assert sim.skip_held_elements("asleep") == 5
+        sim.run(n_steps=400)
+        return sim
+
+    a, b = run(False), run(True)
+    assert np.array_equal(a.state.x, b.state.x)
+    assert np.array_equal(a.state.R, b.state.R)
+    assert b.state.energy["strain"] == pytest.approx(a.state.energy["strain"], rel=1e-12)
+    with pytest.raises(ValueError, match="failure"):
+        m = a.model
+        Simulation(m, CentralDifference(), constraints=[Fixed([0, 1], name="asleep")],
+                   failure=True).skip_held_elements("asleep")

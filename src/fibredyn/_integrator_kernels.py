@@ -24,10 +24,27 @@ from .rotations import rotvec_to_matrix, update_rotations
 
 
 @njit(cache=True)
-def velocity_update(v, w, f_int, f_con, f_ext, m, J, dt, alpha, v0, w0):
+def local_damping_force(f, v, local):
+    """The local (non-viscous) damping force on one DOF, mN or mN·µm:
+    ``−λ |f| sign(f·v)`` for the unbalanced force ``f`` and the half-step velocity ``v``
+    (Cundall 1987; Potyondy & Cundall 2004 eq. 7; YADE's NewtonIntegrator). It opposes
+    the motion with a fixed fraction λ of the unbalanced force whatever the frequency,
+    so every mode of a quasi-static settling loses the same share of its energy per
+    cycle, and a body moving steadily (f = 0) is not damped."""
+    fv = f * v
+    if fv > 0.0:
+        return -local * f
+    if fv < 0.0:
+        return local * f
+    return 0.0
+
+
+@njit(cache=True)
+def velocity_update(v, w, f_int, f_con, f_ext, m, J, dt, alpha, local, v0, w0):
     """In place: v, w (N, 3) from half step n−½ to n+½ under the applied forces
-    ``f_ext + f_con − f_int`` (N, 6); m, J (N,) translational/rotary masses.
-    The old velocities are copied into v0, w0."""
+    ``f_ext + f_con − f_int`` (N, 6); m, J (N,) translational/rotary masses; α the
+    mass-proportional damping (1/µs), ``local`` λ the local damping fraction
+    (:func:`local_damping_force`, 0 = off). The old velocities are copied into v0, w0."""
     c = 0.5 * alpha * dt
     inv = 1.0 / (1.0 + c)
     for n in range(v.shape[0]):
@@ -37,14 +54,19 @@ def velocity_update(v, w, f_int, f_con, f_ext, m, J, dt, alpha, v0, w0):
             v0[n, k] = v[n, k]
             w0[n, k] = w[n, k]
             fa = f_ext[n, k] + f_con[n, k] - f_int[n, k]
-            v[n, k] = ((1.0 - c) * v[n, k] + im * fa) * inv
             fr = f_ext[n, 3 + k] + f_con[n, 3 + k] - f_int[n, 3 + k]
+            if local > 0.0:
+                fa += local_damping_force(fa, v[n, k], local)
+                fr += local_damping_force(fr, w[n, k], local)
+            v[n, k] = ((1.0 - c) * v[n, k] + im * fa) * inv
             w[n, k] = ((1.0 - c) * w[n, k] + iJ * fr) * inv
 
 
 @njit(cache=True)
-def energy_increments(v0, w0, v, w, f_int, f_con, f_ext, m, J, dt, alpha, cmask, react):
-    """Work increments of the step and constraint reactions.
+def energy_increments(v0, w0, v, w, f_int, f_con, f_ext, m, J, dt, alpha, local, cmask,
+                      react):
+    """Work increments of the step and constraint reactions (``dW_damp``: the work of
+    the mass-proportional damping α and of the local damping λ on the free DOFs).
 
     v0, w0 : velocities at n−½; v, w : at n+½ (after constraints), (N, 3).
     cmask : (N, 6) bool, True where a DOF is prescribed. react : (N, 6) out, the
@@ -79,6 +101,9 @@ def energy_increments(v0, w0, v, w, f_int, f_con, f_ext, m, J, dt, alpha, cmask,
             else:
                 react[n, k] = 0.0
                 dWd += dt * alpha * mm * vb * vb
+                if local > 0.0:
+                    fk = f_ext[n, k] + f_con[n, k] - f_int[n, k]
+                    dWd -= dt * local_damping_force(fk, a, local) * vb
     return dWi, dWc, dWe, dWr, dWd, ke
 
 
@@ -203,7 +228,7 @@ def _kinetic_damping(v, w, v0, w0, m, J, cmask, ke_half_prev):
 
 
 @njit(cache=True)
-def leapfrog_step(x, v, w, R, f_int, f_con, f_ext, m, J, dt, alpha, v0, w0,
+def leapfrog_step(x, v, w, R, f_int, f_con, f_ext, m, J, dt, alpha, local, v0, w0,
                   c_node, c_dof, c_group, g_val, g_kind, cmask, react, g_centre, impulse,
                   rb_group, rb_ptr, rb_nodes, rb_V, rb_c, kinetic_damping, ke_half_prev):
     """One whole central-difference step of the state, in the order of the solver:
@@ -217,7 +242,7 @@ def leapfrog_step(x, v, w, R, f_int, f_con, f_ext, m, J, dt, alpha, v0, w0,
     Returns ``(dW_int, dW_con, dW_ext, dW_react, dW_damp, KE, removed, ke_half)``, nJ:
     ``removed`` is the kinetic-damping reset's energy, ``ke_half`` the half-step kinetic
     energy for the next reset test (``ke_half_prev`` when kinetic damping is off)."""
-    velocity_update(v, w, f_int, f_con, f_ext, m, J, dt, alpha, v0, w0)
+    velocity_update(v, w, f_int, f_con, f_ext, m, J, dt, alpha, local, v0, w0)
     apply_prescribed(v, w, c_node, c_dof, c_group, g_val, g_kind)
     _rigid_velocities(x, v, w, rb_ptr, rb_nodes, rb_V, rb_c, dt)
     removed = 0.0
@@ -225,7 +250,7 @@ def leapfrog_step(x, v, w, R, f_int, f_con, f_ext, m, J, dt, alpha, v0, w0,
     if kinetic_damping:
         removed, ke_half = _kinetic_damping(v, w, v0, w0, m, J, cmask, ke_half_prev)
     dWi, dWc, dWe, dWr, dWd, ke = energy_increments(
-        v0, w0, v, w, f_int, f_con, f_ext, m, J, dt, alpha, cmask, react)
+        v0, w0, v, w, f_int, f_con, f_ext, m, J, dt, alpha, local, cmask, react)
     for b in range(rb_group.shape[0]):
         g = rb_group[b]
         g_centre[g, 0] = rb_c[b, 0]
@@ -265,7 +290,7 @@ BLOCK_DONE, BLOCK_TAIL, BLOCK_CONTACT = 0, 1, 2
 
 @njit(cache=True)
 def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J, dt, alpha,
-              v0, w0, c_node, c_dof, c_group, g_val, g_kind, cmask, g_centre, impulse,
+              local, v0, w0, c_node, c_dof, c_group, g_val, g_kind, cmask, g_centre, impulse,
               rb_group, rb_ptr, rb_nodes, rb_V, rb_c, kinetic_damping,
               dyn_g, val_g, dyn_rb, dyn_rd, val_rb, beam, es, en, pot, sc, si,
               has_contact, c_arr, c_cs, c_ci, has_plane, p_arr, p_cs, p_ci,
@@ -284,7 +309,9 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
     µm/µs or rad/µs) and ``rb_V[dyn_rb[j], dyn_rd[j]] = val_rb[i, j]`` (rigid bodies).
     ``beam``: the arrays of :meth:`fibredyn.elements.beam.BeamForces.compute` (conn, e0,
     L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, w1, w2, part) followed by
-    ``check_fail`` (erosion on/off); ``es``: the element state (eps_p, alpha, yielded,
+    ``check_fail`` (erosion on/off) and the element kernel's ``active`` flags
+    (:meth:`~fibredyn.elements.beam.BeamForces.kernel_active`: the state's, or a copy
+    without skipped elements; contact uses the state's); ``es``: the element state (eps_p, alpha, yielded,
     active, f_el, el_out). ``en`` (11,): the energies (nJ, E_* indices); ``pot`` (5,):
     strain energy, plastic work, contact stored, friction and contact damping work at
     the start of the step's forces; ``sc``/``si``: the S_*/I_* scalars; all updated in
@@ -303,7 +330,7 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
     (:class:`fibredyn.solver.WatchedOutput`). Other arrays as for
     :func:`leapfrog_step`."""
     (b_conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, w1, w2, part,
-     check_fail) = beam
+     check_fail, b_active) = beam
     eps_p, alpha_s, yielded, active, f_el, el_out = es
     q_node, q_dof, q_f, q_x0 = pull
     w_node, w_dof, w_bound = watch
@@ -315,7 +342,7 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
         for j in range(dyn_rb.shape[0]):
             rb_V[dyn_rb[j], dyn_rd[j]] = val_rb[k, j]
         dWi, dWc, dWe, dWr, dWd, ke, removed, ke_half = leapfrog_step(
-            x, v, w, R, f_int, f_con, f_ext, m, J, dt, alpha, v0, w0, c_node, c_dof,
+            x, v, w, R, f_int, f_con, f_ext, m, J, dt, alpha, local, v0, w0, c_node, c_dof,
             c_group, g_val, g_kind, cmask, react, g_centre, impulse, rb_group, rb_ptr,
             rb_nodes, rb_V, rb_c, kinetic_damping, sc[S_KE_HALF])
         sc[S_KE_HALF] = ke_half
@@ -338,11 +365,13 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
         if chunked:
             U, dWp, nf = beam_internal_forces(
                 x, R, b_conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw,
-                eps_p, alpha_s, yielded, active, check_fail, f_el, el_out, w1, w2, part, f_int)
+                eps_p, alpha_s, yielded, b_active, check_fail, f_el, el_out, w1, w2, part,
+                f_int)
         else:
             U, dWp, nf = beam_internal_forces_serial(
                 x, R, b_conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw,
-                eps_p, alpha_s, yielded, active, check_fail, f_el, el_out, w1, w2, part, f_int)
+                eps_p, alpha_s, yielded, b_active, check_fail, f_el, el_out, w1, w2, part,
+                f_int)
         en[E_STRAIN] = U
         en[E_PLASTIC] += dWp
         si[I_NF] = nf

@@ -199,12 +199,19 @@ class CentralDifference:
     kinetic_damping : bool
         Dynamic relaxation: zero all velocities whenever the kinetic energy passes a
         peak (for quasi-static settling stages).
+    local_damping : float
+        Local (non-viscous) damping λ, 0 ≤ λ < 1: on every free DOF a force
+        −λ |f| sign(f·v) against the unbalanced force f (Cundall 1987; the damping of
+        PFC and YADE for quasi-static assemblies). Frequency-independent, so ringing
+        of short spans dies as fast as slow sway; a steady motion is not damped. For
+        quasi-static stages only (the deposition); 0 = off.
     """
 
     dt: float | None = None
     safety: float = DEFAULT_SAFETY
     damping: float = 0.0
     kinetic_damping: bool = False
+    local_damping: float = 0.0
 
     def __post_init__(self) -> None:
         self.safety = float(_schema.check(Fraction, self.safety, "integrator.safety"))
@@ -212,6 +219,9 @@ class CentralDifference:
             raise ValueError(f"integrator.dt = {self.dt!r} µs: must be positive and finite")
         if not (np.isfinite(self.damping) and self.damping >= 0):
             raise ValueError(f"integrator.damping = {self.damping!r} 1/µs: must be >= 0")
+        if not (np.isfinite(self.local_damping) and 0.0 <= self.local_damping < 1.0):
+            raise ValueError(f"integrator.local_damping = {self.local_damping!r}: "
+                             "must be >= 0 and < 1")
 
     def time_step(self, dt_crit: float) -> float:
         if self.dt is None:
@@ -470,6 +480,24 @@ class Simulation:
         raise KeyError(f"no constraint named {name!r}; have {self.constraint_names}")
 
     # ------------------------------------------------------------------ constraint API
+    def skip_held_elements(self, name: str) -> int:
+        """Leave out the internal forces of the elements whose two nodes both belong to
+        the :class:`NodalMotion` ``name``, which must hold all 6 DOFs at rest (velocity
+        0, no displacement history): they act only on held DOFs. Contact still sees
+        those elements; their (constant) strain energy is not in ``energy["strain"]``.
+        For sub-models with a held collar (the active-set deposition); needs failure
+        off. Returns the number of elements left out."""
+        c = self.constraint(name)
+        if not (isinstance(c, NodalMotion) and len(c.dofs) == 6 and c.displacement is None
+                and np.all(np.asarray(c.velocity) == 0.0)):
+            raise ValueError(f"skip_held_elements: {name!r} does not hold all 6 DOFs at rest")
+        held = np.zeros(self.model.n_nodes, dtype=np.bool_)
+        held[c.nodes] = True
+        conn = self.beams.conn
+        mask = held[conn[:, 0]] & held[conn[:, 1]]
+        self.beams.skip(mask)
+        return int(mask.sum())
+
     def constraint(self, name: str) -> NodalMotion | RigidBody:
         """The constraint called ``name``."""
         for c in self.constraints:
@@ -677,7 +705,7 @@ class Simulation:
         self._prescribed_values(s.t, dt)
         dWi, dWc, dWe, dWr, dWd, ke, removed, ke_half = leapfrog_step(
             s.x, s.v, s.w, s.R, s.f_int, s.f_con, s.f_ext, self.m, self.J, dt, integ.damping,
-            self._v0, self._w0, self._c_node, self._c_dof, self._c_group, self._g_val,
+            integ.local_damping, self._v0, self._w0, self._c_node, self._c_dof, self._c_group, self._g_val,
             self._g_kind, self.cmask, s.react, self._g_centre, self._impulse, self._rb_group,
             self._rb_ptr, self._rb_nodes, self._rb_V, self._rb_c, integ.kinetic_damping,
             self._ke_half_prev)
@@ -812,12 +840,14 @@ class Simulation:
         integ = self.integrator
         args = (
             k, self.history_every, s.x, s.v, s.w, s.R, s.f_int, s.f_con, s.f_ext, s.react,
-            self.m, self.J, self.dt, integ.damping, self._v0, self._w0, self._c_node,
+            self.m, self.J, self.dt, integ.damping, integ.local_damping, self._v0, self._w0,
+            self._c_node,
             self._c_dof, self._c_group, self._g_val, self._g_kind, self.cmask,
             self._g_centre, self._impulse, self._rb_group, self._rb_ptr, self._rb_nodes,
             self._rb_V, self._rb_c, integ.kinetic_damping, dyn_g, val_g, dyn_rb, dyn_rd,
             val_rb, (b.conn, b.e0, b.L0, b.radius, b.mat, b.props, b.table, b.ntab,
-                     b.shear_k, b.qy, b.qz, b.qw, b._w1, b._w2, b._part, b.failure),
+                     b.shear_k, b.qy, b.qz, b.qw, b._w1, b._w2, b._part, b.failure,
+                     b.kernel_active(es)),
             (es["eps_p"], es["alpha"], es["yielded"], es["active"], es["f_el"],
              es["el_out"]), en, pot, sc, si, bc is not None, *crec, plane is not None,
             *prec, val_l, self._l_node, self._l_dof, self._l_load, l_prev, qrec, watch)

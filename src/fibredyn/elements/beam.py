@@ -58,6 +58,28 @@ class BeamForces:
         self._w1 = np.zeros((n_chunks, 40 + 2 * self.table.shape[1] + 2 * self.qw.shape[0]))
         self._w2 = np.zeros((n_chunks, 4, 3, 3))
         self._part = np.zeros((n_chunks, 3))
+        #: (E,) bool or None: elements not computed (:meth:`skip`)
+        self.skipped: np.ndarray | None = None
+
+    def skip(self, elements: np.ndarray) -> None:
+        """Leave the internal forces of ``elements`` (an (E,) bool mask) out: for
+        elements whose two nodes are held in all DOFs, whose forces act only on held
+        DOFs. Their strain energy is then not in ``U``; contact still sees them (it
+        uses the state's ``active`` flags). Only without failure (erosion would mark
+        the kernel's flags, not the state's)."""
+        if self.failure:
+            raise ValueError("skip: elements can be left out only with failure off")
+        mask = np.asarray(elements, dtype=np.bool_)
+        if mask.shape != self.L0.shape:
+            raise ValueError(f"skip: a mask of shape {self.L0.shape} is needed, got {mask.shape}")
+        self.skipped = mask if mask.any() else None
+
+    def kernel_active(self, es: dict[str, np.ndarray]) -> np.ndarray:
+        """(E,) the ``active`` flags the element kernel gets: the state's, or (elements
+        skipped) a copy without the skipped ones."""
+        if self.skipped is None:
+            return es["active"]
+        return es["active"] & ~self.skipped
 
     # ------------------------------------------------------------------ state
     def init_state(self) -> dict[str, np.ndarray]:
@@ -84,7 +106,7 @@ class BeamForces:
         return kern(
             x, R, self.conn, self.e0, self.L0, self.radius, self.mat, self.props,
             self.table, self.ntab, self.shear_k, self.qy, self.qz, self.qw,
-            es["eps_p"], es["alpha"], es["yielded"], es["active"], self.failure,
+            es["eps_p"], es["alpha"], es["yielded"], self.kernel_active(es), self.failure,
             es["f_el"], es["el_out"], self._w1, self._w2, self._part, f_int)
 
     # ------------------------------------------------------------------ inertia

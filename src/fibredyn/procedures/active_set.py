@@ -19,8 +19,8 @@ below and docs/performance.md)
   and nodes woken during the stage, and
 * a *collar* of sleeping nodes held fixed (all 6 DOF): the fibre neighbours of active
   nodes (so every active node has all its elements) and the elements that an active
-  element could touch (midpoints within one element length + both diameters + a
-  margin, in 3D) — present as contact obstacles,
+  element could touch (midpoints within one element length + both diameters (+ the
+  adhesion range) + a margin, in 3D) — present as contact obstacles,
 
 with the global reference geometry of those fibres (pieces of fibres become fibres of
 the sub-model), the global time step, masses and damping, the substrate plane, the
@@ -69,6 +69,7 @@ Units: µm, µs, µg, mN, nJ.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -83,7 +84,7 @@ from ..materials import ElastoPlastic
 from ..model import Model
 from ..network.types import Network
 from ..nodal_forces import ConstantForces
-from ..solver import CentralDifference, MassOptions, Simulation
+from ..solver import MassOptions, Simulation
 from .deposit import (
     DepositionOptions,
     DepositionResult,
@@ -104,6 +105,9 @@ WAKE_CHECK = 20
 #: clearance (µm) of the collar beyond the contact distance; the sub-model is rebuilt
 #: when an active node has moved half of it (falling nodes: horizontally)
 MARGIN = 1.0
+#: the x–z tree of :meth:`ActiveSetDeposition.nodes_near` is rebuilt from the current
+#: positions once a node has moved this far from where it was built, µm
+TREE_REFRESH = 1.0
 #: sleeping-node gaps of up to this many nodes inside a fibre are filled (one piece)
 GAP_FILL = 2
 #: an active node whose fibre neighbour sleeps wakes that neighbour (and what lies
@@ -201,7 +205,7 @@ class ActiveSetDeposition:
         self.L_max = float(L.max())
         self.r_max = float(model.radius.max())
         # the full model once, for the global time step and the initial state
-        self.integrator = CentralDifference(damping=opt.damping, safety=opt.safety)
+        self.integrator = opt.integrator()
         full = Simulation(model, self.integrator, failure=False,
                           mass=MassOptions(target_dt=opt.target_dt))
         self.dt = full.dt
@@ -230,6 +234,14 @@ class ActiveSetDeposition:
         self._fall_skin = max(0.5 * MARGIN,
                               0.5 * (opt.reach - self.L_max - 4.0 * self.r_max - MARGIN))
         self.fingerprint = _fingerprint(network, materials, opt, self.y_sub)
+        # two elements can touch when their midpoints are closer than half of each
+        # length plus the contact distance (both radii, plus the adhesion range when it
+        # attracts); the collar takes both diameters (a margin kept: a collar of the
+        # radii alone changed the 30-fibre deposition by 0.26 D, twice round-off, and
+        # saved 12 %); MARGIN is what an active node may move before the rebuild
+        c = opt.contact
+        rng = c.adhesion_range if c.work_of_adhesion_J_per_m2 > 0 else 0.0
+        self._collar_reach = self.L_max + 4.0 * self.r_max + rng + MARGIN
 
     # ------------------------------------------------------------------ geometry
     def nodes_near(self, pts_xz: np.ndarray, radius: float) -> np.ndarray:
@@ -238,12 +250,22 @@ class ActiveSetDeposition:
         the radius grown by the largest displacement so far, then an exact test)."""
         if pts_xz.shape[0] == 0:
             return np.zeros(0, dtype=np.int64)
+        if self.dmax > TREE_REFRESH:
+            self._refresh_tree()
         cand = self.tree0.query_ball_point(pts_xz, r=radius + self.dmax + 1e-9)
-        c = np.unique(np.fromiter((i for q in cand for i in q), dtype=np.int64))
+        c = np.unique(np.fromiter(itertools.chain.from_iterable(cand), dtype=np.int64))
         if c.size == 0:
             return c
         d, _ = cKDTree(pts_xz).query(self.store.x[c][:, [0, 2]], distance_upper_bound=radius)
         return c[np.isfinite(d)]
+
+    def _refresh_tree(self) -> None:
+        """Rebuild the x–z tree from the current positions (the candidates of
+        :meth:`nodes_near` grow with ``dmax``; its exact test makes the result the same
+        with any tree)."""
+        self.xz0 = self.store.x[:, [0, 2]].copy()
+        self.tree0 = cKDTree(self.xz0)
+        self.dmax = 0.0
 
     def window(self, falling: np.ndarray) -> np.ndarray:
         """Nodes of released fibres (sorted) that the falling nodes can reach: within
@@ -289,7 +311,7 @@ class ActiveSetDeposition:
         nb = np.concatenate([active - 1, active + 1])
         f = np.concatenate([self.node_fibre[active]] * 2)
         nb = nb[(nb >= self.fn[f]) & (nb < self.fn[f + 1])]
-        reach = self.L_max + 4.0 * self.r_max + MARGIN
+        reach = self._collar_reach
         a_el = self._elements_of_nodes(active)
         cand_nodes = self.nodes_near(x[active][:, [0, 2]], reach)
         cand_el = np.setdiff1d(self._elements_of_nodes(cand_nodes), a_el, assume_unique=True)
@@ -361,12 +383,15 @@ class ActiveSetDeposition:
             if pull.any():
                 providers.append(_Pull(np.nonzero(pull)[0],
                                        -opt.attraction * self.le_f[f[pull]]))
-        integ = CentralDifference(dt=self.dt, damping=opt.damping, safety=opt.safety)
+        integ = opt.integrator(self.dt)
         # runaway guard off in sub-models (their energy books restart at every build;
         # the NaN and contact-penetration guards stay): see notes/deposit-readme.md
         sim = Simulation(sub, integ, contact=providers, constraints=cons, failure=False,
                          mass=MassOptions(target_dt=opt.target_dt), history_every=10**9,
                          runaway_factor=np.inf)
+        if frozen.size:
+            # the collar's own elements move nothing: only their contact is needed
+            sim.skip_held_elements("asleep")
         s = sim.state
         s.x[:] = st.x[gn]
         s.R[:] = st.R[gn]
@@ -402,7 +427,9 @@ class ActiveSetDeposition:
         mon = _Monitor(ends_here, watch, opt.end_block_force, self.contact_wake)
         sim.outputs.append(mon)
         el_act = is_act[conn[:, 0]] | is_act[conn[:, 1]]
-        u_out = float(st.es["el_out"][:, 3].sum() - st.es["el_out"][ge, 3].sum())
+        # stored strain energy outside what the sub-model computes (the collar's own
+        # elements are left out of its beam forces)
+        u_out = float(st.es["el_out"][:, 3].sum() - st.es["el_out"][ge[el_act], 3].sum())
         self.n_builds += 1
         return {"sim": sim, "gn": gn, "ge": ge, "act": np.nonzero(is_act)[0], "el_act": el_act,
                 "contact": contact, "plane": plane, "mon": mon, "u_out": u_out,
@@ -711,7 +738,8 @@ class ActiveSetDeposition:
                 "options; remove it or run without resume")
         self.store.load(arr)
         self.store.t, self.store.step = float(meta["t"]), int(meta["step"])
-        self.dmax, self.rr_dep = float(meta["dmax"]), float(meta["rr_dep"])
+        self.rr_dep = float(meta["rr_dep"])
+        self._refresh_tree()   # the tree of the restored positions (dmax = 0)
         self.max_pen = float(meta["max_pen"])
         self.blocked = list(meta["blocked"])
         self.stages = list(meta["stages"])
@@ -722,7 +750,7 @@ class ActiveSetDeposition:
         """The whole network in its final state, its contacts evaluated once."""
         opt, st = self.opt, self.store
         contact, plane = contact_providers(opt, self.y_sub)
-        integ = CentralDifference(dt=self.dt, damping=opt.damping, safety=opt.safety)
+        integ = opt.integrator(self.dt)
         sim = Simulation(self.model, integ, contact=[contact, plane], failure=False,
                          mass=MassOptions(target_dt=opt.target_dt), history_every=10**9)
         s = sim.state

@@ -51,10 +51,23 @@ from ..solver import DEFAULT_SAFETY, CentralDifference, MassOptions, Simulation
 class DepositionConfig(Section):
     """The deposition stage, the ``[deposition]`` table (units µm, µs).
 
-    velocity : speed at which fibre ends are pulled down, µm/µs (= m/s).
+    velocity : speed at which fibre ends are pulled down, µm/µs (= m/s). The paper
+        gives none; 20 m/s (since the local damping; 5 before) is still slow against
+        the fibre's waves (axial 4 200 m/s) and, with ``local_damping``, gives the
+        tensile results of the 5 m/s deposition (docs/performance.md).
     damping : mass-proportional damping α during deposition, 1/µs. (A larger one, 2.0,
         near critical for a 100 µm fibre's slowest bending modes, was faster at 30
         fibres but kept a growing mat awake longer: docs/performance.md.)
+    local_damping : local (non-viscous) damping λ, 0 ≤ λ < 1 (Cundall 1987; the
+        damping of PFC and YADE for quasi-static assemblies): on every free DOF a
+        force −λ|f| sign(f·v) against the unbalanced force f
+        (:func:`fibredyn._integrator_kernels.local_damping_force`). Mass-proportional
+        damping hardly touches the ringing of short spans and contact springs
+        (ζ = α/2ω < 1 % above 30 /µs), which kept stages from coming to rest; the
+        local damping takes the same share of every mode's energy per cycle, so a
+        stage ends at rest after a few hundred steps instead of at ``settle_time``.
+        It changes the path, not the static solution (``fibredyn verify``,
+        ``elastica_deposition_damping``). 0 = off (the earlier deposition).
     settle_time : time each fibre is left to come to rest after its ends arrive, µs
         (the geometry is rebased stress-free afterwards, so residual motion of earlier
         fibres only carries on into the next stage).
@@ -115,7 +128,7 @@ class DepositionConfig(Section):
         default="sequential",
         description="\"sequential\" (the paper's: one fibre after the other) or "
                     "\"simultaneous\" (faster variant)")
-    velocity: PosFloat = Field(default=5.0,
+    velocity: PosFloat = Field(default=20.0,
                                description="speed of the fibre ends pulled down, m/s")
     damping: NonNegFloat = Field(default=0.5, description="mass-proportional damping, 1/µs")
     settle_time: PosFloat = Field(default=1.0, description="settling after each fibre, µs")
@@ -162,6 +175,16 @@ class DepositionConfig(Section):
                                              "changes by more than this, mN")
     batch: bool = Field(default=True,
                         description="fibres whose footprints cannot meet fall in one stage")
+    local_damping: float = Field(
+        default=0.5, ge=0.0, lt=1.0,
+        description="local (non-viscous) damping fraction λ of the unbalanced force, "
+                    "0 <= λ < 1 (0 = off)")
+
+    def integrator(self, dt: float | None = None) -> CentralDifference:
+        """The time integration of the deposition (its damping and safety; ``dt`` µs:
+        a fixed step, as the sub-models of the active set take the full model's)."""
+        return CentralDifference(dt=dt, damping=self.damping, safety=self.safety,
+                                 local_damping=self.local_damping)
 
 
 class DepositionOptions(DepositionConfig):
@@ -371,7 +394,7 @@ def _deposit_full(network: Network, materials: list[ElastoPlastic], opt: Deposit
             loads.append(PointLoad(interior, "y", -opt.attraction * le, history=hist,
                                    name=f"attraction_{f}"))
     contact, plane = contact_providers(opt, y_sub)
-    sim = Simulation(model, CentralDifference(damping=opt.damping, safety=opt.safety), contact=[contact, plane],
+    sim = Simulation(model, opt.integrator(), contact=[contact, plane],
                      constraints=constraints, loads=loads, failure=False,
                      mass=MassOptions(target_dt=opt.target_dt), history_every=500)
     # elements of the fibres already down (waiting fibres stay in contact as obstacles,

@@ -43,6 +43,7 @@ CASES: list[tuple[str, Callable[..., CaseResult]]] = [
     ("elastica_1", beams.case_elastica_1),
     ("elastica_3", beams.case_elastica_3),
     ("elastica_10", beams.case_elastica_10),
+    ("elastica_deposition_damping", beams.case_elastica_deposition_damping),
     ("circle_rollup", beams.case_circle_rollup),
     ("tension_curve", plasticity.case_tension_curve),
     ("tension_break", plasticity.case_tension_break),

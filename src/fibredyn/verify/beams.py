@@ -33,6 +33,7 @@ TOLERANCES: dict[str, float] = {
     "cantilever_frequency": 0.02,
     "elastica_1": 0.015,
     "elastica_3": 0.015,
+    "elastica_deposition_damping": 0.015,
     "elastica_10": 0.015,
     "circle_rollup": 0.01,
     "energy_balance": 0.01,
@@ -265,12 +266,13 @@ def case_energy_conservation(quick: bool = False) -> CaseResult:
 # ---------------------------------------------------------------------------- 3. elastica
 def _static_cantilever(L: float, D: float, n: int, loads_fn, ramp_periods: float,
                        tol: float, material: ElastoPlastic | None = None,
+                       integrator: CentralDifference | None = None,
                        ) -> tuple[Simulation, dict]:
     """Cantilever (clamped at X = 0) under loads ``loads_fn(tip, history)`` ramped
     smoothly over ``ramp_periods`` first-mode periods with mass-proportional damping
-    α = 2ω1 (critical for mode 1; it does not change the static solution), then
-    settled until the tip moves less than ``tol`` µm per half period and no node
-    faster than ``tol`` per half period (see :func:`_settle`)."""
+    α = 2ω1 (critical for mode 1; it does not change the static solution) or the
+    given ``integrator``, then settled until the tip moves less than ``tol`` µm per
+    half period and no node faster than ``tol`` per half period (see :func:`_settle`)."""
     mat = material or pan_elastic()
     model = straight_fibre(L, D, n, mat)
     tip = model.n_nodes - 1
@@ -279,7 +281,7 @@ def _static_cantilever(L: float, D: float, n: int, loads_fn, ramp_periods: float
     Tr = ramp_periods * T1
     hist = lambda t: _smoothstep(t / Tr)  # noqa: E731
     loads = loads_fn(tip, hist)
-    sim = Simulation(model, CentralDifference(damping=2.0 * w1),
+    sim = Simulation(model, integrator or CentralDifference(damping=2.0 * w1),
                      constraints=[Fixed([0], name="root")], loads=loads, failure=False,
                      history_every=500)
     sim.run(t_end=Tr)
@@ -288,7 +290,8 @@ def _static_cantilever(L: float, D: float, n: int, loads_fn, ramp_periods: float
     return sim, {"converged": ok, "chunks": k, "tip": tip, "T1": T1}
 
 
-def _case_elastica(lam: float, quick: bool) -> CaseResult:
+def _case_elastica(lam: float, quick: bool, name: str | None = None,
+                   integrator: CentralDifference | None = None) -> CaseResult:
     L, D = 50.0, 1.0
     n = 12 if quick else 20
     A, I, _ = _section_props(D)
@@ -297,7 +300,7 @@ def _case_elastica(lam: float, quick: bool) -> CaseResult:
     u_ref, w_ref = vr.elastica_cantilever_tip(lam)
     sim, info = _static_cantilever(
         L, D, n, lambda tip, h: [PointLoad([tip], "y", P, history=h, name="P")],
-        ramp_periods=2.0, tol=1e-6 * L)
+        ramp_periods=2.0, tol=1e-6 * L, integrator=integrator)
     x = sim.state.x[info["tip"]]
     u = (L - x[0]) / L
     w = x[1] / L
@@ -311,7 +314,8 @@ def _case_elastica(lam: float, quick: bool) -> CaseResult:
             f"err {eu:.2%}), w/L={w:.5f} (ref {w_ref:.5f}, err {ew:.2%}); row shows {which}")
     if not info["converged"]:
         note += "; NOT settled"
-    res = result(f"elastica_{lam:g}", ref, comp, TOLERANCES[f"elastica_{lam:g}"], note,
+    name = name or f"elastica_{lam:g}"
+    res = result(name, ref, comp, TOLERANCES[name], note,
                   rel_error=max(eu, ew), u=u, w=w, u_ref=u_ref, w_ref=w_ref, err_u=eu,
                   err_w=ew)
     res.passed = res.passed and info["converged"]
@@ -331,6 +335,17 @@ def case_elastica_3(quick: bool = False) -> CaseResult:
 def case_elastica_10(quick: bool = False) -> CaseResult:
     """Large-deflection cantilever under a dead tip load PL²/EI = 10 vs the elastica."""
     return _case_elastica(10.0, quick)
+
+
+def case_elastica_deposition_damping(quick: bool = False) -> CaseResult:
+    """The elastica at PL²/EI = 3 settled with the deposition's damping as the pipeline
+    sets it (``DepositionConfig()``: mass-proportional α and the local damping λ, at
+    the deposition's safety): the damping that ends every deposition stage must leave
+    the static solution where it is."""
+    from ..procedures.deposit import DepositionConfig
+
+    return _case_elastica(3.0, quick, "elastica_deposition_damping",
+                          DepositionConfig().integrator())
 
 
 # ---------------------------------------------------------------------------- 4. roll-up
