@@ -415,3 +415,18 @@ def test_published_study_files_pin_the_earlier_deposition():
     for run in load_study(root / "paper_realizations.toml").runs():
         assert run.config.deposition == DepositionConfig()
         assert run.config.test.strain_rate == TestConfig().strain_rate
+
+
+def test_xz_grid_candidates_cover_every_node_in_reach_once():
+    from fibredyn.procedures._xz_grid import XZGrid
+
+    rng = np.random.default_rng(4)
+    xz = rng.uniform(-20.0, 120.0, (3000, 2))
+    grid = XZGrid(xz, 2.5)
+    for radius in (0.7, 2.5, 5.0, 11.0):
+        pts = rng.uniform(0.0, 100.0, (int(rng.integers(1, 60)), 2))
+        c = grid.candidates(pts, radius)
+        assert np.unique(c).size == c.size
+        d = np.linalg.norm(xz[:, None, :] - pts[None], axis=2).min(axis=1)
+        assert set(np.nonzero(d <= radius)[0]) <= set(c.tolist())
+    assert grid.candidates(np.array([[1e4, 1e4]]), 1.0).size == 0

@@ -57,9 +57,10 @@ of that is ringing about a fixed place (over the last 0.2 µs the median node mo
 the last ``sleep_window`` of the settling; and with the ends held (the paper's
 boundary condition, ``end_slide = False``) whole fibres no longer creep sideways.
 
-Setup cost per stage: the candidate nodes come from a k-d tree of the *initial* x–z
-positions queried with the radius grown by the largest horizontal displacement so
-far, so building a sub-model is O(active log N). The settling criterion is the full
+Setup cost per stage: the candidate nodes come from a uniform x–z grid of the positions
+at its last binning (:mod:`._xz_grid`; rebinned once a node has moved ``TREE_REFRESH``
+µm) queried with the radius grown by the largest horizontal displacement since, so
+building a sub-model costs O(active + candidates), not O(N). The settling criterion is the full
 network's: kinetic energy of the sub-model (the sleeping rest has none) against the
 strain energy of the sub-model plus the stored strain energy of everything else.
 
@@ -69,7 +70,6 @@ Units: µm, µs, µg, mN, nJ.
 from __future__ import annotations
 
 import hashlib
-import itertools
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -78,13 +78,14 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..bc import NodalMotion
+from ..bc import NodalMotion, parse_dofs
 from ..io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from ..materials import ElastoPlastic
 from ..model import Model
 from ..network.types import Network
 from ..nodal_forces import ConstantForces
 from ..solver import MassOptions, Simulation
+from ._xz_grid import XZGrid
 from .deposit import (
     DepositionOptions,
     DepositionResult,
@@ -105,9 +106,11 @@ WAKE_CHECK = 20
 #: clearance (µm) of the collar beyond the contact distance; the sub-model is rebuilt
 #: when an active node has moved half of it (falling nodes: horizontally)
 MARGIN = 1.0
-#: the x–z tree of :meth:`ActiveSetDeposition.nodes_near` is rebuilt from the current
-#: positions once a node has moved this far from where it was built, µm
+#: the x–z grid of :meth:`ActiveSetDeposition.nodes_near` (cells of GRID_CELL µm) is
+#: rebinned at the current positions once a node has moved TREE_REFRESH µm from where
+#: it was binned
 TREE_REFRESH = 1.0
+GRID_CELL = 2.5
 #: sleeping-node gaps of up to this many nodes inside a fibre are filled (one piece)
 GAP_FILL = 2
 #: an active node whose fibre neighbour sleeps wakes that neighbour (and what lies
@@ -218,7 +221,7 @@ class ActiveSetDeposition:
         self.is_end = np.zeros(model.n_nodes, dtype=np.bool_)
         self.is_end[self.ends.ravel()] = True
         self.xz0 = network.points[:, [0, 2]].copy()
-        self.tree0 = cKDTree(self.xz0)
+        self.grid0 = XZGrid(self.xz0, GRID_CELL)
         self.dmax = 0.0           # largest horizontal displacement of any node so far, µm
         self.rr_dep = 0.0         # largest radius of the deposited fibres, µm
         self.max_pen = 0.0
@@ -246,25 +249,24 @@ class ActiveSetDeposition:
     # ------------------------------------------------------------------ geometry
     def nodes_near(self, pts_xz: np.ndarray, radius: float) -> np.ndarray:
         """Sorted ids of the nodes whose current x–z position lies within ``radius`` µm
-        of one of ``pts_xz`` (O(result log N): the initial-position tree, queried with
-        the radius grown by the largest displacement so far, then an exact test)."""
+        of one of ``pts_xz`` (the x–z grid of the positions at its last binning, queried
+        with the radius grown by the largest displacement since, then an exact test)."""
         if pts_xz.shape[0] == 0:
             return np.zeros(0, dtype=np.int64)
         if self.dmax > TREE_REFRESH:
             self._refresh_tree()
-        cand = self.tree0.query_ball_point(pts_xz, r=radius + self.dmax + 1e-9)
-        c = np.unique(np.fromiter(itertools.chain.from_iterable(cand), dtype=np.int64))
+        c = self.grid0.candidates(pts_xz, radius + self.dmax + 1e-9)
         if c.size == 0:
             return c
         d, _ = cKDTree(pts_xz).query(self.store.x[c][:, [0, 2]], distance_upper_bound=radius)
-        return c[np.isfinite(d)]
+        return np.sort(c[np.isfinite(d)])
 
     def _refresh_tree(self) -> None:
-        """Rebuild the x–z tree from the current positions (the candidates of
+        """Rebin the x–z grid at the current positions (the candidates of
         :meth:`nodes_near` grow with ``dmax``; its exact test makes the result the same
-        with any tree)."""
+        with any binning)."""
         self.xz0 = self.store.x[:, [0, 2]].copy()
-        self.tree0 = cKDTree(self.xz0)
+        self.grid0 = XZGrid(self.xz0, GRID_CELL)
         self.dmax = 0.0
 
     def window(self, falling: np.ndarray) -> np.ndarray:
@@ -366,9 +368,10 @@ class ActiveSetDeposition:
         if frozen.size:
             cons.append(NodalMotion(frozen, "all", name="asleep"))
         ends_here: list[tuple[int, _EndRamp]] = []
+        sides: dict[tuple, list[int]] = {}   # the ends held across (or in) their side
         for loc in np.nonzero(is_act & self.is_end[gn])[0]:
             e = int(gn[loc])
-            cons.append(NodalMotion([loc], dofs=self.side[e], name=f"side_{e}"))
+            sides.setdefault(tuple(parse_dofs(self.side[e])), []).append(int(loc))
             fe_ = int(self.node_fibre[e])
             k = 0 if e == self.ends[fe_, 0] else 1
             ramp = self.ramps.get((fe_, k))
@@ -376,6 +379,8 @@ class ActiveSetDeposition:
                                     displacement=None if ramp is None else ramp[1]))
             if ramp is not None:
                 ends_here.append((int(loc), ramp[1]))
+        for k, (dofs, locs) in enumerate(sorted(sides.items())):
+            cons.append(NodalMotion(locs, dofs=dofs, name=f"sides_{k}"))
         contact, plane = contact_providers(opt, self.y_sub)
         providers: list[Any] = [contact, plane]
         if opt.attraction > 0:
