@@ -26,8 +26,14 @@ from .rotations import rotvec_to_matrix, update_rotations
 @njit(cache=True)
 def local_damping_force(f, v, local):
     """The local (non-viscous) damping force on one DOF, mN or mN·µm:
-    ``−λ |f| sign(f·v)`` for the unbalanced force ``f`` and the half-step velocity ``v``
-    (Cundall 1987; Potyondy & Cundall 2004 eq. 7; YADE's NewtonIntegrator). It opposes
+    ``−λ |f| sign(f·v)`` for the unbalanced force ``f`` and the velocity ``v`` at the
+    force's time, applied per DOF component (Cundall 1987; as in PFC, YADE and
+    LAMMPS's ``fix damping/cundall``). The callers take v at step n as
+    ``v⁻ + ½Δt f/m`` (YADE's second-order form): with the half-step velocity v⁻ alone
+    the sign lags by half a step, which near the stability limit (ωΔt → 2, the
+    highest axial modes at safety 0.8) pumps a node on its frictional support into an
+    odd–even oscillation (measured: one node at 4 m/s for the whole final settle of a
+    10-fibre deposition). It opposes
     the motion with a fixed fraction λ of the unbalanced force whatever the frequency,
     so every mode of a quasi-static settling loses the same share of its energy per
     cycle, and a body moving steadily (f = 0) is not damped."""
@@ -56,8 +62,8 @@ def velocity_update(v, w, f_int, f_con, f_ext, m, J, dt, alpha, local, v0, w0):
             fa = f_ext[n, k] + f_con[n, k] - f_int[n, k]
             fr = f_ext[n, 3 + k] + f_con[n, 3 + k] - f_int[n, 3 + k]
             if local > 0.0:
-                fa += local_damping_force(fa, v[n, k], local)
-                fr += local_damping_force(fr, w[n, k], local)
+                fa += local_damping_force(fa, v[n, k] + 0.5 * im * fa, local)
+                fr += local_damping_force(fr, w[n, k] + 0.5 * iJ * fr, local)
             v[n, k] = ((1.0 - c) * v[n, k] + im * fa) * inv
             w[n, k] = ((1.0 - c) * w[n, k] + iJ * fr) * inv
 
@@ -103,7 +109,9 @@ def energy_increments(v0, w0, v, w, f_int, f_con, f_ext, m, J, dt, alpha, local,
                 dWd += dt * alpha * mm * vb * vb
                 if local > 0.0:
                     fk = f_ext[n, k] + f_con[n, k] - f_int[n, k]
-                    dWd -= dt * local_damping_force(fk, a, local) * vb
+                    # the velocity of the sign as in velocity_update (same operations)
+                    vt = a + 0.5 * (dt / mm) * fk
+                    dWd -= dt * local_damping_force(fk, vt, local) * vb
     return dWi, dWc, dWe, dWr, dWd, ke
 
 
