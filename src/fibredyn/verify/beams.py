@@ -339,9 +339,9 @@ def case_elastica_10(quick: bool = False) -> CaseResult:
 
 def case_elastica_deposition_damping(quick: bool = False) -> CaseResult:
     """The elastica at PL²/EI = 3 settled with the deposition's damping as the pipeline
-    sets it (``DepositionConfig()``: mass-proportional α and the local damping λ, at
-    the deposition's safety): the damping that ends every deposition stage must leave
-    the static solution where it is."""
+    sets it, mass-proportional α and local damping λ at the deposition's safety. The
+    damping that ends every deposition stage (``DepositionConfig().integrator()``) must
+    leave the static solution where it is."""
     from ..procedures.deposit import DepositionConfig
 
     return _case_elastica(3.0, quick, "elastica_deposition_damping",
