@@ -33,8 +33,11 @@ def test_interrupt_in_c_callback_is_raised_at_the_next_safe_point():
 
 
 def test_without_install_python_swallows_it():
-    """The control: the same script without install() loses the interrupt."""
-    script = SCRIPT.replace("interrupt.install()", "")
+    """The control: the same script without install() loses the interrupt (Python's
+    own handler set explicitly: a process started in the background of a
+    non-interactive shell inherits SIGINT ignored, and then nothing is raised at all)."""
+    script = SCRIPT.replace("interrupt.install()",
+                            "signal.signal(signal.SIGINT, signal.default_int_handler)")
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 0 and "swallowed: False" in p.stdout
