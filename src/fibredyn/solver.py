@@ -201,8 +201,9 @@ class CentralDifference:
         peak (for quasi-static settling stages).
     local_damping : float
         Local (non-viscous) damping λ, 0 ≤ λ < 1: on every free DOF a force
-        −λ |f| sign(f·v) against the unbalanced force f (Cundall 1987; the damping of
-        PFC and YADE for quasi-static assemblies). Frequency-independent, so ringing
+        −λ |f| sign(f·v) against the unbalanced force f, v taken at the force's time
+        (Cundall 1987; the damping of PFC and YADE for quasi-static assemblies;
+        :func:`fibredyn._integrator_kernels.local_damping_force`). Frequency-independent, so ringing
         of short spans dies as fast as slow sway; a steady motion is not damped. For
         quasi-static stages only (the deposition); 0 = off.
     """
