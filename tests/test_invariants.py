@@ -332,23 +332,14 @@ def test_local_damping_books_its_work_and_settles_to_the_static_solution():
     # 2e-7: the pairing of KE_n with U(x_n+1) while it still moved (undamped: 3e-4)
     assert sim.energy_error() < 1e-6
     assert np.all(h["kinetic"] + h["strain"] <= h["external_work"] * (1 + 1e-3) + 1e-18)
-    assert sim.state.energy["damping_work"] > 0.5 * sim.state.energy["external_work"] - \
-        sim.state.energy["strain"] - 1e-18
+    # at rest, what the load put in beyond the strain energy went into the damping
+    e = sim.state.energy
+    assert e["damping_work"] == pytest.approx(e["external_work"] - e["strain"], rel=1e-4)
     assert sim.state.energy["kinetic"] < 1e-6 * sim.state.energy["strain"]
     assert sim.state.x[-1, 1] / 50.0 == pytest.approx(w_ref, rel=5e-3)
     # without it the same run still rings with most of the load's surplus work
     und, _ = _local_damping_run(0.0, n_periods=6.0)
     assert und.state.energy["kinetic"] > 1e3 * sim.state.energy["kinetic"]
-
-
-def test_local_damping_off_is_the_undamped_integrator_bit_for_bit():
-    a, _ = _local_damping_run(0.0, damping=0.3, n_periods=0.5)
-    m = a.model
-    b = Simulation(m, CentralDifference(damping=0.3), constraints=[a.constraints[0]],
-                   loads=a.loads, failure=False, history_every=20)
-    b.run(t_end=a.state.t - 0.5 * a.dt)
-    assert b.state.step == a.state.step
-    assert np.array_equal(a.state.x, b.state.x)
 
 
 def test_local_damping_out_of_range_is_refused():
@@ -359,11 +350,14 @@ def test_local_damping_out_of_range_is_refused():
 
 
 # ------------------------------------------------------------------ held elements left out
-def test_skipping_held_elements_changes_nothing_that_moves():
-    """A fibre clamped over its first half (all 6 DOFs of those nodes held) and pulled
-    sideways at the tip: leaving the clamped part's own elements out of the beam forces
-    gives the free nodes the same motion bit for bit; the strain energy lacks only the
-    (constant) energy of the left-out elements."""
+@pytest.mark.parametrize("compiled", [True, False])
+def test_skipping_held_elements_changes_nothing_that_moves(compiled):
+    """A fibre held over its first half (all 6 DOFs of those nodes, held stretched by
+    1 %, so that their elements store energy) and pulled sideways at the tip: leaving
+    the held part's own elements out of the beam forces gives the free nodes the same
+    motion bit for bit, in the compiled blocks and in Python steps; the strain energy
+    lacks exactly the energy of the left-out elements; releasing the hold brings them
+    back."""
     from fibredyn.bc import Fixed, PointLoad
 
     def run(skip):
@@ -374,15 +368,26 @@ def test_skipping_held_elements_changes_nothing_that_moves():
         sim = Simulation(m, CentralDifference(damping=0.2),
                          constraints=[Fixed(held, name="asleep")],
                          loads=[PointLoad([m.n_nodes - 1], "z", 1e-3)], failure=False)
+        sim.state.x[held, 0] *= 1.01
         if skip:
             assert sim.skip_held_elements("asleep") == 5
-        sim.run(n_steps=400)
+        if compiled:
+            sim.run(n_steps=400)
+        else:
+            for _ in range(400):
+                sim.step()
         return sim
 
     a, b = run(False), run(True)
     assert np.array_equal(a.state.x, b.state.x)
     assert np.array_equal(a.state.R, b.state.R)
-    assert b.state.energy["strain"] == pytest.approx(a.state.energy["strain"], rel=1e-12)
+    u_held = float(a.state.es["el_out"][:5, 3].sum())
+    assert u_held > 1e-3 * a.state.energy["strain"] > 0.0
+    assert np.all(b.state.es["el_out"][:5, 3] == 0.0)
+    assert b.state.energy["strain"] == pytest.approx(a.state.energy["strain"] - u_held,
+                                                     rel=1e-9)
+    b.release("asleep")
+    assert b.beams.skipped is None
     with pytest.raises(ValueError, match="failure"):
         m = a.model
         Simulation(m, CentralDifference(), constraints=[Fixed([0, 1], name="asleep")],

@@ -26,12 +26,13 @@ from .rotations import rotvec_to_matrix, update_rotations
 @njit(cache=True)
 def local_damping_force(f, v, local):
     """The local (non-viscous) damping force on one DOF, mN or mN·µm:
-    ``−λ |f| sign(f·v)`` for the unbalanced force ``f`` and the velocity ``v`` at the
+    ``−λ |f| sign(v)`` (= −λ f sign(f·v)) for the unbalanced force ``f`` and the velocity ``v`` at the
     force's time, applied per DOF component (Cundall 1987; as in PFC, YADE and
     LAMMPS's ``fix damping/cundall``). The callers take v at step n as
     ``v⁻ + ½Δt f/m`` (YADE's second-order form): with the half-step velocity v⁻ alone
-    the sign lags by half a step, which near the stability limit (ωΔt → 2, the
-    highest axial modes at safety 0.8) pumps a node on its frictional support into an
+    the sign lags by half a step, which near the stability limit (the highest axial
+    modes run at ωΔt ≈ 1.6 at safety 0.8, and the damping raises the restoring force by
+    1 + λ while a node decelerates) pumps a node on its frictional support into an
     odd–even oscillation (measured: one node at 4 m/s for the whole final settle of a
     10-fibre deposition). It opposes
     the motion with a fixed fraction λ of the unbalanced force whatever the frequency,

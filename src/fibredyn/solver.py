@@ -201,7 +201,7 @@ class CentralDifference:
         peak (for quasi-static settling stages).
     local_damping : float
         Local (non-viscous) damping λ, 0 ≤ λ < 1: on every free DOF a force
-        −λ |f| sign(f·v) against the unbalanced force f, v taken at the force's time
+        −λ |f| sign(v) against the unbalanced force f (opposing the motion), v taken at the force's time
         (Cundall 1987; the damping of PFC and YADE for quasi-static assemblies;
         :func:`fibredyn._integrator_kernels.local_damping_force`). Frequency-independent, so ringing
         of short spans dies as fast as slow sway; a steady motion is not damped. For
@@ -350,6 +350,8 @@ class Simulation:
         self._tuner: _threads.ThreadTuner | None = None
         #: potential terms of the energy balance at the last step (_save_potentials)
         self._pot: tuple[float, ...] = (0.0,) * 5
+        #: the constraint whose elements skip_held_elements left out (or None)
+        self._skip_name: str | None = None
 
     # ------------------------------------------------------------------ setup
     def _setup_masses(self) -> None:
@@ -476,9 +478,17 @@ class Simulation:
         for c in self.constraints:
             if c.name == name:
                 c._released = True
+                self._unskip(name)
                 self._compile_constraints()
                 return
         raise KeyError(f"no constraint named {name!r}; have {self.constraint_names}")
+
+    def _unskip(self, name: str) -> None:
+        """The elements left out by :meth:`skip_held_elements` come back when the
+        constraint that held them changes."""
+        if self._skip_name == name:
+            self.beams.skipped = None
+            self._skip_name = None
 
     # ------------------------------------------------------------------ constraint API
     def skip_held_elements(self, name: str) -> int:
@@ -490,8 +500,11 @@ class Simulation:
         off. Returns the number of elements left out."""
         c = self.constraint(name)
         if not (isinstance(c, NodalMotion) and len(c.dofs) == 6 and c.displacement is None
-                and np.all(np.asarray(c.velocity) == 0.0)):
-            raise ValueError(f"skip_held_elements: {name!r} does not hold all 6 DOFs at rest")
+                and np.all(np.asarray(c.velocity) == 0.0) and c.until is None
+                and not c._released):
+            raise ValueError(f"skip_held_elements: {name!r} does not hold all 6 DOFs at "
+                             "rest for the whole run")
+        self._skip_name = name
         held = np.zeros(self.model.n_nodes, dtype=np.bool_)
         held[c.nodes] = True
         conn = self.beams.conn
@@ -519,6 +532,7 @@ class Simulation:
                 raise ValueError(f"set_motions: {name!r}: a callable u(t) (µm) or None "
                                  f"is required, got {type(u).__name__}")
             c.displacement = u
+            self._unskip(name)
         self._compile_constraints()
 
     def translate_nodes(self, nodes: np.ndarray, shift: Sequence[float]) -> None:

@@ -58,9 +58,10 @@ the last ``sleep_window`` of the settling; and with the ends held (the paper's
 boundary condition, ``end_slide = False``) whole fibres no longer creep sideways.
 
 Setup cost per stage: the candidate nodes come from a uniform x–z grid of the positions
-at its last binning (:mod:`._xz_grid`; rebinned once a node has moved ``TREE_REFRESH``
+at its last binning (:mod:`._xz_grid`; rebinned once a node has moved ``GRID_REFRESH``
 µm) queried with the radius grown by the largest horizontal displacement since, so
-building a sub-model costs O(active + candidates), not O(N). The settling criterion is the full
+the queries of a build cost O(active + candidates), not O(N) (a few sums of a
+build still run over all elements and stored contacts). The settling criterion is the full
 network's: kinetic energy of the sub-model (the sleeping rest has none) against the
 strain energy of the sub-model plus the stored strain energy of everything else.
 
@@ -107,9 +108,9 @@ WAKE_CHECK = 20
 #: when an active node has moved half of it (falling nodes: horizontally)
 MARGIN = 1.0
 #: the x–z grid of :meth:`ActiveSetDeposition.nodes_near` (cells of GRID_CELL µm) is
-#: rebinned at the current positions once a node has moved TREE_REFRESH µm from where
+#: rebinned at the current positions once a node has moved GRID_REFRESH µm from where
 #: it was binned
-TREE_REFRESH = 1.0
+GRID_REFRESH = 1.0
 GRID_CELL = 2.5
 #: sleeping-node gaps of up to this many nodes inside a fibre are filled (one piece)
 GAP_FILL = 2
@@ -222,7 +223,7 @@ class ActiveSetDeposition:
         self.is_end[self.ends.ravel()] = True
         self.xz0 = network.points[:, [0, 2]].copy()
         self.grid0 = XZGrid(self.xz0, GRID_CELL)
-        self.dmax = 0.0           # largest horizontal displacement of any node so far, µm
+        self.dmax = 0.0           # largest horizontal displacement since the binning, µm
         self.rr_dep = 0.0         # largest radius of the deposited fibres, µm
         self.max_pen = 0.0
         self.ramps: dict[tuple[int, int], tuple[int, _EndRamp]] = {}
@@ -240,8 +241,8 @@ class ActiveSetDeposition:
         # two elements can touch when their midpoints are closer than half of each
         # length plus the contact distance (both radii, plus the adhesion range when it
         # attracts); the collar takes both diameters (a margin kept: a collar of the
-        # radii alone changed the 30-fibre deposition by 0.26 D, twice round-off, and
-        # saved 12 %); MARGIN is what an active node may move before the rebuild
+        # radii alone moved the 30-fibre deposition by up to 0.26 D, round-off then
+        # 0.14 D, and saved 12 %); MARGIN is what an active node may move before the rebuild
         c = opt.contact
         rng = c.adhesion_range if c.work_of_adhesion_J_per_m2 > 0 else 0.0
         self._collar_reach = self.L_max + 4.0 * self.r_max + rng + MARGIN
@@ -253,15 +254,15 @@ class ActiveSetDeposition:
         with the radius grown by the largest displacement since, then an exact test)."""
         if pts_xz.shape[0] == 0:
             return np.zeros(0, dtype=np.int64)
-        if self.dmax > TREE_REFRESH:
-            self._refresh_tree()
+        if self.dmax > GRID_REFRESH:
+            self._rebin_grid()
         c = self.grid0.candidates(pts_xz, radius + self.dmax + 1e-9)
         if c.size == 0:
             return c
         d, _ = cKDTree(pts_xz).query(self.store.x[c][:, [0, 2]], distance_upper_bound=radius)
         return np.sort(c[np.isfinite(d)])
 
-    def _refresh_tree(self) -> None:
+    def _rebin_grid(self) -> None:
         """Rebin the x–z grid at the current positions (the candidates of
         :meth:`nodes_near` grow with ``dmax``; its exact test makes the result the same
         with any binning)."""
@@ -744,7 +745,7 @@ class ActiveSetDeposition:
         self.store.load(arr)
         self.store.t, self.store.step = float(meta["t"]), int(meta["step"])
         self.rr_dep = float(meta["rr_dep"])
-        self._refresh_tree()   # the tree of the restored positions (dmax = 0)
+        self._rebin_grid()   # the grid of the restored positions (dmax = 0)
         self.max_pen = float(meta["max_pen"])
         self.blocked = list(meta["blocked"])
         self.stages = list(meta["stages"])

@@ -60,7 +60,7 @@ class DepositionConfig(Section):
         fibres but kept a growing mat awake longer: docs/performance.md.)
     local_damping : local (non-viscous) damping λ, 0 ≤ λ < 1 (Cundall 1987; the
         damping of PFC and YADE for quasi-static assemblies): on every free DOF a
-        force −λ|f| sign(f·v) against the unbalanced force f
+        force −λ|f| sign(v) against the unbalanced force f (it opposes the motion)
         (:func:`fibredyn._integrator_kernels.local_damping_force`). Mass-proportional
         damping hardly touches the ringing of short spans and contact springs
         (ζ = α/2ω < 1 % above 30 /µs), which kept stages from coming to rest; the
