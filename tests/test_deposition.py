@@ -318,17 +318,21 @@ def test_trace_accounts_for_every_step(variant):
         assert res.trace[-1]["active_nodes"] == net.n_points  # the last stage settles all
 
 
+@pytest.mark.parametrize("rule,block", [("contact", 0.02), ("reaction", 0.002)])
 @pytest.mark.parametrize("active_set", [True, False])
-def test_compiled_blocks_give_the_same_deposition(monkeypatch, active_set):
+def test_compiled_blocks_give_the_same_deposition(monkeypatch, active_set, rule, block):
     """The deposition in compiled blocks (the collector pull applied inside them, the
-    end-block watch ending a block at the step an end is pushed) gives the same bits as
-    the step-by-step deposition, ends blocked at the same steps; the active set
-    (``_Pull``, ``_Monitor``) and the full integration (point loads, ``_Watch``)."""
+    end-block watch ending a block at the step an end is pushed: its contact force or
+    its reaction) gives the same bits as the step-by-step deposition, ends blocked at
+    the same steps; the active set (``_Pull``, ``_Monitor``) and the full integration
+    (point loads, ``_Watch``)."""
     from fibredyn import solver
 
     net, mats, opt = _small()
-    # a low blocking threshold, so that ends are blocked on the way
-    opt = opt.replace(active_set=active_set, end_block_force=0.002)
+    if rule == "contact":  # ends that land on other ends at the default threshold
+        net = generate_network(cell=(20.0, 20.0), n_fibres=8, element_length=2.0, seed=1)
+    # (the reaction rule: a low threshold, so that ends are blocked on the way)
+    opt = opt.replace(active_set=active_set, end_block=rule, end_block_force=block)
     steps: list[int] = []
     real = solver.run_steps
 
@@ -385,7 +389,8 @@ def test_pinned_earlier_deposition_is_the_published_one():
 
     net, mats, opt = _default_case()
     res = deposit(net, mats, opt.replace(end_slide=True, wake="holding", sleep_speed=0.01,
-                                         sleep_window=0.0, local_damping=0.0, velocity=5.0))
+                                         sleep_window=0.0, local_damping=0.0, velocity=5.0,
+                                         end_block="reaction"))
     assert res.n_steps == 33600
     assert hashlib.md5(res.network.points.tobytes()).hexdigest().startswith("6200d2ae")
 
@@ -407,7 +412,8 @@ def test_published_study_files_pin_the_earlier_deposition():
         for run in load_study(root / f"{name}.toml").runs():
             d, t = run.config.deposition, run.config.test
             assert (d.end_slide, d.wake, d.sleep_speed, d.sleep_window, d.local_damping,
-                    d.velocity) == (True, "holding", 0.01, 0.0, 0.0, 5.0), name
+                    d.velocity, d.end_block) == (True, "holding", 0.01, 0.0, 0.0, 5.0,
+                                                 "reaction"), name
             if name != "quasistatic_study":  # which compares rates up to 0.4 /µs
                 assert t.strain_rate <= 0.1, name
     from fibredyn.procedures.deposit import DepositionConfig
@@ -416,7 +422,11 @@ def test_published_study_files_pin_the_earlier_deposition():
     # made with held ends and the window-mean sleep, before the local damping
     for run in load_study(root / "quasistatic_study_30.toml").runs():
         d = run.config.deposition
-        assert (d.end_slide, d.local_damping, d.velocity) == (False, 0.0, 5.0)
+        assert (d.end_slide, d.local_damping, d.velocity, d.end_block) == (False, 0.0, 5.0,
+                                                                          "reaction")
+    # made with local damping and 20 m/s, before the contact end-block rule
+    for run in load_study(root / "quasistatic_study_300.toml").runs():
+        assert run.config.deposition.end_block == "reaction"
     for run in load_study(root / "paper_realizations.toml").runs():
         assert run.config.deposition == DepositionConfig()
         assert run.config.test.strain_rate == TestConfig().strain_rate
@@ -435,3 +445,26 @@ def test_xz_grid_candidates_cover_every_node_in_reach_once():
         d = np.linalg.norm(xz[:, None, :] - pts[None], axis=2).min(axis=1)
         assert set(np.nonzero(d <= radius)[0]) <= set(c.tolist())
     assert grid.candidates(np.array([[1e4, 1e4]]), 1.0).size == 0
+
+
+def test_ends_are_not_blocked_by_their_own_inertia():
+    """At 20 m/s the force that starts an end moving (its inertia and the fibre's wave
+    resistance, about 0.02 mN) trips the earlier reaction rule once the time step is
+    a little smaller (here: safety 0.6; a 1 000-fibre model's 3.2e-4 µs did it at the
+    default safety): the second fibre's ends stop where they start, above the
+    substrate, though nothing is under them. The contact rule (the default) pulls
+    them down to the lowest plane."""
+    net = generate_network(cell=(40.0, 40.0), n_fibres=2, element_length=2.0, seed=3)
+    opt = DepositionOptions(settle_time=0.3, final_settle_time=0.5, safety=0.6)
+    assert opt.end_block == "contact" and opt.velocity == 20.0
+    heights = {}
+    for rule in ("contact", "reaction"):
+        res = deposit(net, [pan_table1()], opt.replace(end_block=rule))
+        d = res.network
+        heights[rule] = np.array([d.fibre_points(f)[k][1] - 0.5 * d.diameter[f]
+                                  for f in range(d.n_fibres) for k in (0, -1)])
+        heights[rule] -= d.meta["y_substrate"]
+        if rule == "contact":
+            assert res.blocked_ends == []
+    assert np.abs(heights["contact"]).max() < 0.03          # all four on the plane
+    assert heights["reaction"].max() > 0.5                   # the earlier rule: stuck

@@ -334,15 +334,16 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
     assembled ones). ``pull`` = (nodes, dofs, forces, x_start) (Q,): constant nodal
     forces after the plane (:func:`fibredyn.nodal_forces.add_constant_forces`, a
     :class:`~fibredyn.nodal_forces.ConstantForces` provider; their work is stored
-    energy). ``watch`` = (nodes, dofs, bounds) (W,): the block stops after a step at
-    which ``react[nodes[k], dofs[k]] < bounds[k]`` (mN, mN·µm) for some k
+    energy). ``watch`` = (nodes, dofs, bounds, sources) (W,): the block stops after a
+    step at which ``react[nodes[k], dofs[k]]`` (source 0) or ``−f_con[nodes[k],
+    dofs[k]]`` (source 1) is below ``bounds[k]`` (mN, mN·µm) for some k
     (:class:`fibredyn.solver.WatchedOutput`). Other arrays as for
     :func:`leapfrog_step`."""
     (b_conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, w1, w2, part,
      check_fail, b_active) = beam
     eps_p, alpha_s, yielded, active, f_el, el_out = es
     q_node, q_dof, q_f, q_x0 = pull
-    w_node, w_dof, w_bound = watch
+    w_node, w_dof, w_bound, w_src = watch
     chunked = w1.shape[0] > 1
     k = 0
     while k < n_max:
@@ -427,7 +428,11 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
         if has_contact and c_ci[CI_ALARM] != 0:
             return k, BLOCK_TAIL
         for j in range(w_node.shape[0]):
-            if react[w_node[j], w_dof[j]] < w_bound[j]:
+            if w_src[j] == 0:
+                wv = react[w_node[j], w_dof[j]]
+            else:  # the contact force, negated
+                wv = -f_con[w_node[j], w_dof[j]]
+            if wv < w_bound[j]:
                 return k, BLOCK_TAIL
         if si[I_STEP] % history_every == 0:
             return k, BLOCK_TAIL

@@ -125,17 +125,24 @@ class SampledOutput(Output, Protocol):
     every_step: bool
 
 
+#: what a watched DOF of :class:`WatchedOutput` tests: its reaction (``react``) or its
+#: contact force negated (``−f_con``)
+WATCH_REACTION, WATCH_CONTACT = 0, 1
+
+
 @runtime_checkable
 class WatchedOutput(SampledOutput, Protocol):
-    """A :class:`SampledOutput` that also watches reactions of single DOFs:
-    ``watched_reactions(sim)`` returns ``(nodes, dofs, bounds)`` (int64 (W,), int64 (W,),
-    float64 (W,) in mN or mN·µm), and the output is called as well after every step at
-    which ``react[nodes[k], dofs[k]] < bounds[k]`` for some k (a compiled block ends
-    after that step); ``None`` when it must see the next step (that step then runs in
-    Python). It is asked again before every block."""
+    """A :class:`SampledOutput` that also watches forces of single DOFs:
+    ``watched_reactions(sim)`` returns ``(nodes, dofs, bounds)`` or ``(nodes, dofs,
+    bounds, sources)`` (int64 (W,), int64 (W,), float64 (W,) in mN or mN·µm, int64
+    (W,)), and the output is called as well after every step at which the watched
+    value of some k is below ``bounds[k]`` (a compiled block ends after that step):
+    ``react[nodes[k], dofs[k]]`` (source :data:`WATCH_REACTION`, the default) or
+    ``−f_con[nodes[k], dofs[k]]`` (:data:`WATCH_CONTACT`); ``None`` when it must see
+    the next step (that step then runs in Python). It is asked again before every
+    block."""
 
-    def watched_reactions(self, sim: Simulation) -> tuple[np.ndarray, np.ndarray,
-                                                            np.ndarray] | None: ...
+    def watched_reactions(self, sim: Simulation) -> tuple[np.ndarray, ...] | None: ...
 
 
 @dataclass
@@ -769,21 +776,24 @@ class Simulation:
         watched = [o for o in self.outputs if isinstance(o, WatchedOutput)]
         return bc, plane, pull, watched
 
-    def _watches(self, watched: list) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """The reactions watched by the ``watched`` outputs, concatenated
-        ``(nodes, dofs, bounds)``; None when one of them must see the next step."""
+    def _watches(self, watched: list) -> tuple[np.ndarray, ...] | None:
+        """The forces watched by the ``watched`` outputs, concatenated
+        ``(nodes, dofs, bounds, sources)``; None when one of them must see the next
+        step."""
         parts = []
         for o in watched:
             w = o.watched_reactions(self)
             if w is None:
                 return None
-            parts.append(w)
+            src = w[3] if len(w) > 3 else np.full(len(w[0]), WATCH_REACTION)
+            parts.append((w[0], w[1], w[2], src))
         if not parts:
             z = np.zeros(0, dtype=np.int64)
-            return z, z, np.zeros(0)
+            return z, z, np.zeros(0), z
         return (np.concatenate([np.asarray(p[0], dtype=np.int64) for p in parts]),
                 np.concatenate([np.asarray(p[1], dtype=np.int64) for p in parts]),
-                np.concatenate([np.asarray(p[2], dtype=np.float64) for p in parts]))
+                np.concatenate([np.asarray(p[2], dtype=np.float64) for p in parts]),
+                np.concatenate([np.asarray(p[3], dtype=np.int64) for p in parts]))
 
     def _prescribed_tables(self, n: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray,
                                                   np.ndarray, np.ndarray, np.ndarray]:

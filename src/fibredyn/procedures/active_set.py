@@ -430,7 +430,8 @@ class ActiveSetDeposition:
                            "nl_n_pairs": 0, "nl_n_builds": 0, "nl_n_grows": 0})
         # wake test only on sleeping nodes of deposited fibres (waiting fibres are held)
         watch = frozen[released[frozen]]
-        mon = _Monitor(ends_here, watch, opt.end_block_force, self.contact_wake)
+        mon = _Monitor(ends_here, watch, opt.end_block_force, self.contact_wake,
+                       opt.end_block)
         sim.outputs.append(mon)
         el_act = is_act[conn[:, 0]] | is_act[conn[:, 1]]
         # stored strain energy outside what the sub-model computes (the collar's own
@@ -779,8 +780,9 @@ class _Monitor:
     test of :meth:`ActiveSetDeposition._phase` instead."""
 
     def __init__(self, ends: list[tuple[int, _EndRamp]], watch: np.ndarray,
-                 block: float, contact: bool = True) -> None:
+                 block: float, contact: bool = True, rule: str = "contact") -> None:
         self.ends, self.watch, self.block, self.contact = ends, watch, block, contact
+        self.rule = rule
         self.base: np.ndarray | None = None
         self.woken_nodes = np.zeros(0, dtype=np.int64)
 
@@ -791,14 +793,14 @@ class _Monitor:
     def maybe_record(self, s: Simulation, force: bool = False) -> None:
         if force:
             return
-        block_pushed_ends(self.ends, s.state.react, s.state.t, self.block)
+        block_pushed_ends(self.ends, s.state, s.state.t, self.block, self.rule)
         if self.base is None and self.watch.size:
             self.base = self._force(s).copy()
 
     def watched_reactions(self, s: Simulation) -> tuple | None:
         if self.base is None and self.watch.size:
             return None
-        return pushed_end_watch(self.ends, self.block)
+        return pushed_end_watch(self.ends, self.block, self.rule)
 
     def _force(self, s: Simulation) -> np.ndarray:
         st = s.state

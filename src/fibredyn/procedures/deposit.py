@@ -45,7 +45,14 @@ from ..materials import ElastoPlastic
 from ..model import Model
 from ..network.types import Network
 from ..schema import Fraction, NonNegFloat, PosFloat, Section, field_error
-from ..solver import DEFAULT_SAFETY, CentralDifference, MassOptions, Simulation
+from ..solver import (
+    DEFAULT_SAFETY,
+    WATCH_CONTACT,
+    WATCH_REACTION,
+    CentralDifference,
+    MassOptions,
+    Simulation,
+)
 
 
 class DepositionConfig(Section):
@@ -82,10 +89,17 @@ class DepositionConfig(Section):
         the fibres below instead of resting on them, and crossings are left without
         contact. The default 2e-5 mN/µm sags a 30 µm free span by about 1.6 µm and is
         0.2 % of a fibre's yield force per 100 µm; 0 gives the paper's ends-only pull.
-    end_block_force : an end whose downward pull needs more than this force (mN; about
-        15 % of a fibre's yield force) is blocked by a fibre under it — typically the
-        end of another fibre on the same cell side — and stops where it is instead of
-        being driven through it; such ends are listed in ``blocked_ends``.
+    end_block_force : an end pushed up by a fibre under it — typically the end of
+        another fibre on the same cell side — with more than this force (mN; about 15 %
+        of a fibre's yield force) is blocked and stops where it is instead of being
+        driven through it; such ends are listed in ``blocked_ends``.
+    end_block : the force that ``end_block_force`` bounds: "contact" (the default) —
+        the upward contact force on the end node, i.e. what the fibre under it pushes;
+        "reaction" — the earlier rule: the force the end's constraint needs to pull it
+        down, which also holds the end's own inertia and the fibre's bending and wave
+        resistance. At the default 20 m/s that part alone is about 0.02 mN: at the
+        time step of a 1 000-fibre model (3.2e-4 µs) every end stopped after one step
+        and the mat piled up to 84 µm at fibre 692 (issue 14; docs/performance.md).
     target_dt : mass scaling for the (quasi-static) deposition, µs; None = none.
     active_set : integrate only the parts of the mat that can move (sequential mode;
         see the module doc); False steps the whole network at every stage.
@@ -152,7 +166,13 @@ class DepositionConfig(Section):
                     "(0 = the paper's ends-only pull)")
     end_block_force: NonNegFloat = Field(
         default=0.02,
-        description="an end needing more than this pull (mN) rests on the fibre under it")
+        description="an end pushed up by more than this (mN, see end_block) rests on the "
+                    "fibre under it")
+    end_block: Literal["contact", "reaction"] = Field(
+        default="contact",
+        description="what end_block_force bounds: the contact force on the end "
+                    "(\"contact\") or the force pulling it down (\"reaction\", the "
+                    "earlier rule, which inertia trips at 20 m/s)")
     active_set: bool = Field(
         default=True,
         description="sequential mode: integrate only what can move (linear cost); "
@@ -245,21 +265,29 @@ class _EndRamp:
             self.blocked = self(t)
 
 
-def block_pushed_ends(ends, react: np.ndarray, t: float, block: float) -> None:
-    """Block every ramp of ``ends`` ((node, ramp) pairs; node a row of ``react``) whose
-    end is pushed up with more than ``block`` mN (``react[node, 1] < −block``) at time
-    ``t`` (µs): the end rests on a fibre under it."""
+def block_pushed_ends(ends, state, t: float, block: float, rule: str = "contact") -> None:
+    """Block every ramp of ``ends`` ((node, ramp) pairs; node a row of the state's
+    arrays) whose end rests on a fibre under it at time ``t`` (µs): with ``rule =
+    "contact"`` the upward contact force on the end node exceeds ``block`` mN
+    (``f_con[node, 1] > block``); with ``"reaction"`` (the earlier rule) the force
+    needed to pull it down does (``react[node, 1] < −block``) — which also counts the
+    end's own inertia and the fibre's bending and wave resistance (about 0.02 mN at
+    20 m/s, so that at a time step of 3.2e-4 µs every end stopped after one step)."""
     for e, ramp in ends:
-        if ramp.blocked is None and react[e, 1] < -block:
+        if ramp.blocked is None and (state.f_con[e, 1] > block if rule == "contact"
+                                     else state.react[e, 1] < -block):
             ramp.block(t)
 
 
-def pushed_end_watch(ends, block: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The reactions that :func:`block_pushed_ends` tests, for compiled blocks
-    (:class:`~fibredyn.solver.WatchedOutput`): the y reaction of every end not yet
-    blocked, bound −``block``."""
+def pushed_end_watch(ends, block: float, rule: str = "contact") -> tuple[np.ndarray, ...]:
+    """What :func:`block_pushed_ends` tests, for compiled blocks
+    (:class:`~fibredyn.solver.WatchedOutput`): the y contact force (``rule =
+    "contact"``, source 1: ``−f_con < −block``) or the y reaction (``"reaction"``,
+    source 0) of every end not yet blocked, bound −``block``."""
     n = np.array([e for e, ramp in ends if ramp.blocked is None], dtype=np.int64)
-    return n, np.ones(n.size, dtype=np.int64), np.full(n.size, -block)
+    src = WATCH_CONTACT if rule == "contact" else WATCH_REACTION
+    return (n, np.ones(n.size, dtype=np.int64), np.full(n.size, -block),
+            np.full(n.size, src, dtype=np.int64))
 
 
 def end_held_dofs(network: Network, node: int, slide: bool) -> tuple[str, ...]:
@@ -420,10 +448,11 @@ def _deposit_full(network: Network, materials: list[ElastoPlastic], opt: Deposit
         every_step = False  # a WatchedOutput: compiled blocks stop where an end is pushed
 
         def maybe_record(self, s: Simulation, force: bool = False) -> None:
-            block_pushed_ends(ramps.values(), s.state.react, s.state.t, opt.end_block_force)
+            block_pushed_ends(ramps.values(), s.state, s.state.t, opt.end_block_force,
+                              opt.end_block)
 
         def watched_reactions(self, s: Simulation) -> tuple:
-            return pushed_end_watch(ramps.values(), opt.end_block_force)
+            return pushed_end_watch(ramps.values(), opt.end_block_force, opt.end_block)
 
     sim.outputs.append(_Watch())
 
