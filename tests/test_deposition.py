@@ -447,6 +447,60 @@ def test_xz_grid_candidates_cover_every_node_in_reach_once():
     assert grid.candidates(np.array([[1e4, 1e4]]), 1.0).size == 0
 
 
+def test_within_is_the_k_d_tree_test():
+    """The compiled exact test of the active set gives the same set as
+    ``cKDTree.query(..., distance_upper_bound=r)`` (strict: a point at distance r is not
+    within), in 2D and 3D."""
+    from scipy.spatial import cKDTree
+
+    from fibredyn.procedures._near import within
+
+    rng = np.random.default_rng(7)
+    for d in (2, 3):
+        for _ in range(25):
+            pts = rng.uniform(-5.0, 50.0, (int(rng.integers(0, 200)), d))
+            q = rng.uniform(-10.0, 60.0, (int(rng.integers(0, 300)), d))
+            r = float(rng.uniform(0.2, 9.0))
+            ref = (np.isfinite(cKDTree(pts).query(q, distance_upper_bound=r)[0])
+                   if len(pts) else np.zeros(len(q), dtype=bool))
+            assert np.array_equal(within(pts, q, r), ref)
+    assert not within(np.zeros((1, 2)), np.array([[1.0, 0.0]]), 1.0)[0]
+
+
+def test_collar_sees_waiting_fibres_as_the_full_search_does():
+    """The collar of a sub-model, built from the grid of the released fibres and the
+    low waiting fibres (_waiting_near), is the one a search over every node finds
+    (nodes within reach in x–z, then elements whose midpoints are within reach of an
+    active element's in 3D), in the first stages, where waiting fibres are close."""
+    from scipy.spatial import cKDTree
+
+    from fibredyn.procedures.active_set import ActiveSetDeposition
+
+    net = generate_network(cell=(40.0, 40.0), n_fibres=8, element_length=2.0, seed=3)
+    run = ActiveSetDeposition(net, [pan_table1()], DepositionOptions(settle_time=0.3), None)
+    conn, x = run.model.conn, run.store.x
+    checked = 0
+    for _ in range(3):
+        group = run.next_group()
+        run.stage(group, False)
+        active = run.last_active
+        reach = run._collar_reach
+        d, _ = cKDTree(x[active][:, [0, 2]]).query(x[:, [0, 2]], distance_upper_bound=reach)
+        cand = np.nonzero(np.isfinite(d))[0]
+        a_el = run._elements_of_nodes(active)
+        c_el = np.setdiff1d(run._elements_of_nodes(cand), a_el)
+        mid = 0.5 * (x[conn[:, 0]] + x[conn[:, 1]])
+        dm, _ = cKDTree(mid[a_el]).query(mid[c_el], distance_upper_bound=reach)
+        nb = np.concatenate([active - 1, active + 1])
+        f = np.concatenate([run.node_fibre[active]] * 2)
+        nb = nb[(nb >= run.fn[f]) & (nb < run.fn[f + 1])]
+        ref = np.unique(np.concatenate([nb, conn[c_el[np.isfinite(dm)]].ravel()]))
+        got = run._collar(active)
+        assert np.array_equal(got, ref)
+        checked += int((~run.store.released[run.node_fibre[got]]).sum())
+    assert checked > 0  # waiting fibres were in the collar
+
+
 def test_ends_are_not_blocked_by_their_own_inertia():
     """At 20 m/s the force that starts an end moving (its inertia and the fibre's wave
     resistance, about 0.02 mN) trips the earlier reaction rule once the time step is

@@ -19,13 +19,15 @@ _OFF = 1 << 20
 
 
 class XZGrid:
-    """Nodes binned by their x–z position ``xz`` (N, 2) into square cells of ``cell`` µm."""
+    """Nodes binned by their x–z position ``xz`` (N, 2) into square cells of ``cell`` µm;
+    ``ids`` (N,): the node ids that :meth:`candidates` returns (default 0..N−1)."""
 
-    def __init__(self, xz: np.ndarray, cell: float) -> None:
+    def __init__(self, xz: np.ndarray, cell: float, ids: np.ndarray | None = None) -> None:
         self.cell = float(cell)
         keys = self._keys(np.floor(xz / self.cell).astype(np.int64))
-        self.order = np.argsort(keys, kind="stable")
-        self.keys = keys[self.order]
+        order = np.argsort(keys, kind="stable")
+        self.keys = keys[order]
+        self.order = order if ids is None else np.asarray(ids, dtype=np.int64)[order]
 
     @staticmethod
     def _keys(ij: np.ndarray) -> np.ndarray:

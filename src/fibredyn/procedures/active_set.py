@@ -57,11 +57,14 @@ of that is ringing about a fixed place (over the last 0.2 µs the median node mo
 the last ``sleep_window`` of the settling; and with the ends held (the paper's
 boundary condition, ``end_slide = False``) whole fibres no longer creep sideways.
 
-Setup cost per stage: the candidate nodes come from a uniform x–z grid of the positions
-at its last binning (:mod:`._xz_grid`; rebinned once a node has moved ``GRID_REFRESH``
-µm) queried with the radius grown by the largest horizontal displacement since, so
-the queries of a build cost O(active + candidates), not O(N) (a few sums of a
-build still run over all elements and stored contacts). The settling criterion is the full
+Setup cost per stage: the candidate nodes come from a uniform x–z grid of the released
+fibres' nodes at their last binning (:mod:`._xz_grid`; rebinned at every stage and once
+a node has moved ``GRID_REFRESH`` µm) queried with the radius grown by the largest
+horizontal displacement since, with the compiled exact test of :mod:`._near`; the
+waiting fibres (held at their initial heights, obstacles as in the full integration)
+enter the collar only when they are low enough to be reached. So the queries of a
+build cost O(active + candidates), not O(N) (a few sums of a build still run over all
+elements and stored contacts). The settling criterion is the full
 network's: kinetic energy of the sub-model (the sleeping rest has none) against the
 strain energy of the sub-model plus the stored strain energy of everything else.
 
@@ -86,6 +89,7 @@ from ..model import Model
 from ..network.types import Network
 from ..nodal_forces import ConstantForces
 from ..solver import MassOptions, Simulation
+from ._near import within
 from ._xz_grid import XZGrid
 from .deposit import (
     DepositionOptions,
@@ -222,7 +226,9 @@ class ActiveSetDeposition:
         self.is_end = np.zeros(model.n_nodes, dtype=np.bool_)
         self.is_end[self.ends.ravel()] = True
         self.xz0 = network.points[:, [0, 2]].copy()
-        self.grid0 = XZGrid(self.xz0, GRID_CELL)
+        # the grid holds the nodes of released fibres (none yet; rebinned at every
+        # stage): the waiting fibres above are found by _waiting_near
+        self.grid0 = XZGrid(np.zeros((0, 2)), GRID_CELL)
         self.dmax = 0.0           # largest horizontal displacement since the binning, µm
         self.rr_dep = 0.0         # largest radius of the deposited fibres, µm
         self.max_pen = 0.0
@@ -249,9 +255,10 @@ class ActiveSetDeposition:
 
     # ------------------------------------------------------------------ geometry
     def nodes_near(self, pts_xz: np.ndarray, radius: float) -> np.ndarray:
-        """Sorted ids of the nodes whose current x–z position lies within ``radius`` µm
-        of one of ``pts_xz`` (the x–z grid of the positions at its last binning, queried
-        with the radius grown by the largest displacement since, then an exact test)."""
+        """Sorted ids of the nodes of released fibres whose current x–z position lies
+        within ``radius`` µm of one of ``pts_xz`` (the x–z grid of the positions at its
+        last binning, queried with the radius grown by the largest displacement since,
+        then the exact test :func:`._near.within`)."""
         if pts_xz.shape[0] == 0:
             return np.zeros(0, dtype=np.int64)
         if self.dmax > GRID_REFRESH:
@@ -259,15 +266,29 @@ class ActiveSetDeposition:
         c = self.grid0.candidates(pts_xz, radius + self.dmax + 1e-9)
         if c.size == 0:
             return c
-        d, _ = cKDTree(pts_xz).query(self.store.x[c][:, [0, 2]], distance_upper_bound=radius)
-        return np.sort(c[np.isfinite(d)])
+        return np.sort(c[within(pts_xz, self.store.x[c][:, [0, 2]], radius)])
+
+    def _waiting_near(self, pts: np.ndarray, radius: float) -> np.ndarray:
+        """Sorted ids of the nodes of waiting (not released) fibres within ``radius`` µm
+        (x–z) of one of ``pts`` (M, 3), among the fibres low enough that an element of
+        theirs can lie within ``radius`` of an element at ``pts`` in 3D (lowest node at
+        most ``radius + L_max`` above the highest point): the waiting fibres that
+        :meth:`_collar` must see, as obstacles."""
+        st = self.store
+        low = np.minimum.reduceat(st.x[:, 1], self.fn[:-1])
+        fibres = np.nonzero(~st.released & (low <= pts[:, 1].max() + radius + self.L_max))[0]
+        if fibres.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        c = self.fibre_nodes_of(fibres)
+        return c[within(pts[:, [0, 2]], st.x[c][:, [0, 2]], radius)]
 
     def _rebin_grid(self) -> None:
-        """Rebin the x–z grid at the current positions (the candidates of
-        :meth:`nodes_near` grow with ``dmax``; its exact test makes the result the same
-        with any binning)."""
+        """Rebin the x–z grid of the released fibres' nodes at the current positions
+        (the candidates of :meth:`nodes_near` grow with ``dmax``; its exact test makes
+        the result the same with any binning)."""
         self.xz0 = self.store.x[:, [0, 2]].copy()
-        self.grid0 = XZGrid(self.xz0, GRID_CELL)
+        ids = np.nonzero(self.store.released[self.node_fibre])[0]
+        self.grid0 = XZGrid(self.xz0[ids], GRID_CELL, ids)
         self.dmax = 0.0
 
     def window(self, falling: np.ndarray) -> np.ndarray:
@@ -316,7 +337,8 @@ class ActiveSetDeposition:
         nb = nb[(nb >= self.fn[f]) & (nb < self.fn[f + 1])]
         reach = self._collar_reach
         a_el = self._elements_of_nodes(active)
-        cand_nodes = self.nodes_near(x[active][:, [0, 2]], reach)
+        cand_nodes = np.union1d(self.nodes_near(x[active][:, [0, 2]], reach),
+                                self._waiting_near(x[active], reach))
         cand_el = np.setdiff1d(self._elements_of_nodes(cand_nodes), a_el, assume_unique=True)
         extra = np.zeros(0, dtype=np.int64)
         if cand_el.size and a_el.size:
@@ -658,6 +680,7 @@ class ActiveSetDeposition:
                 longest = max(longest, dist / opt.velocity)
             st.done[f] = True   # counted as deposited material from now on
             self.rr_dep = max(self.rr_dep, float(r_f))
+        self._rebin_grid()  # the grid of the released fibres, with the group's
         falling = self.fibre_nodes_of(group)
         near = self.window(falling)
         active = np.union1d(np.union1d(falling, near), st.awake)
