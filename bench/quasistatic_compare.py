@@ -11,7 +11,8 @@ Prints a Markdown table and the worst change per point.
 ``fibredyn sweep`` when its points vary only ``test.*`` keys: each seed's network is
 generated and deposited once and every point's tensile test runs on it (the same
 networks and tests as the sweep's runs, whose depositions repeat per point). Each run
-folder gets ``summary.json`` (plus ``wall_s``) and ``study_run.json`` as the sweep's.
+folder gets ``summary.json`` (plus ``wall_s``) and ``study_run.json`` as the sweep's, and
+``curve.csv`` (the force–strain curve's columns: strain, force_mN, ...).
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ def run_study(toml: str, out: Path) -> None:
     """Run a study whose points vary only ``test.*`` keys (see the module doc)."""
     import time
 
+    import numpy as np
+    import pandas as pd
+
     from fibredyn.procedures.deposit import deposit
     from fibredyn.procedures.tensile import tensile_test
     from fibredyn.study import load_study
@@ -69,6 +73,9 @@ def run_study(toml: str, out: Path) -> None:
             rd.mkdir(parents=True, exist_ok=True)
             summ = {**res.summary, "wall_s": time.perf_counter() - t}
             (rd / "summary.json").write_text(json.dumps(summ, default=float, indent=1))
+            # the curve too (strain, force_mN, ...): where two maxima lie
+            pd.DataFrame({k: np.asarray(v) for k, v in res.curve.items()
+                          if np.ndim(v) == 1}).to_csv(rd / "curve.csv", index=False)
             (rd / "study_run.json").write_text(json.dumps(
                 {"params": r.params, "seed": seed}, default=float, indent=1))
             print(f"{r.run_id} {r.params}: {summ['wall_s']:.1f} s, {summ.get('n_steps')} steps",

@@ -102,14 +102,15 @@ __all__ = [
 CURVE_FLUSH_WALL_S = 10.0
 #: kinetic-to-internal energy ratio above which a run is not quasi-static: in the
 #: quasi-static study (docs/performance.md) runs up to 5.6 % matched 4–8× slower runs
-#: within 1.6 %, runs at 8–12 % (0.4 /µs) changed by up to 9 %
-QUASI_STATIC_LIMIT = 0.08
+#: within 1.6 %; a 300-fibre mat at 7.5 % moved its strain at max force by 9 %, runs
+#: at 8–12 % (0.4 /µs) changed by up to 9 %
+QUASI_STATIC_LIMIT = 0.06
 #: contact gap tolerance of the network statistics, as a fraction of the mean diameter
 CONTACT_GAP_FRACTION = 0.05
 
 
 class QuasiStaticWarning(UserWarning):
-    """The kinetic energy exceeded QUASI_STATIC_LIMIT (8 %) of the internal energy during the test."""
+    """The kinetic energy exceeded QUASI_STATIC_LIMIT (6 %) of the internal energy during the test."""
 
 
 # ============================================================================ results

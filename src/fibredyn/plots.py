@@ -749,7 +749,7 @@ _ENERGY_COLUMNS = (
 def energies_figure(curve: Mapping[str, Any], *, warn_ratio: float | None = None,
                     title: str | None = None, info: RunInfo | None = None) -> Figure:
     """Energies (nJ) vs strain, and below the kinetic-to-internal energy ratio with the
-    quasi-static limit ``warn_ratio`` (default ``case.QUASI_STATIC_LIMIT``, 8 %) and the
+    quasi-static limit ``warn_ratio`` (default ``case.QUASI_STATIC_LIMIT``, 6 %) and the
     energy-balance error."""
     if warn_ratio is None:
         from .case import QUASI_STATIC_LIMIT
