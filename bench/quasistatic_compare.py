@@ -72,12 +72,13 @@ def run_study(toml: str, out: Path) -> None:
             rd = out / "runs" / r.run_id
             rd.mkdir(parents=True, exist_ok=True)
             summ = {**res.summary, "wall_s": time.perf_counter() - t}
-            (rd / "summary.json").write_text(json.dumps(summ, default=float, indent=1))
-            # the curve too (strain, force_mN, ...): where two maxima lie
+            # the curve too (strain, force_mN, ...): where two maxima lie; summary.json
+            # last, as it marks the run finished
             pd.DataFrame({k: np.asarray(v) for k, v in res.curve.items()
                           if np.ndim(v) == 1}).to_csv(rd / "curve.csv", index=False)
             (rd / "study_run.json").write_text(json.dumps(
                 {"params": r.params, "seed": seed}, default=float, indent=1))
+            (rd / "summary.json").write_text(json.dumps(summ, default=float, indent=1))
             print(f"{r.run_id} {r.params}: {summ['wall_s']:.1f} s, {summ.get('n_steps')} steps",
                   flush=True)
 

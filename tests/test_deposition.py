@@ -468,6 +468,15 @@ def test_within_is_the_k_d_tree_test():
                    if len(pts) else np.zeros(len(q), dtype=bool))
             assert np.array_equal(within(pts, q, r), ref)
     assert not within(np.zeros((1, 2)), np.array([[1.0, 0.0]]), 1.0)[0]
+    # closer than r, but x / r rounds to cells two apart (492.8 / 7.7 → 63.99…,
+    # 500.5 / 7.7 → 65.0): the cells are a hair wider than r
+    assert within(np.array([[492.8, 0.0]]), np.array([[500.5, 0.0]]), 7.7)[0]
+    # points on a lattice of the radius's multiples, queried just inside and outside
+    g = np.arange(-20, 21) * 0.7
+    pts = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    q = pts[::7] + np.array([0.7 * (1 - 1e-12), 0.0])
+    ref = np.isfinite(cKDTree(pts).query(q, distance_upper_bound=0.7)[0])
+    assert np.array_equal(within(pts, q, 0.7), ref)
 
 
 def test_collar_sees_waiting_fibres_as_the_full_search_does():
@@ -502,6 +511,24 @@ def test_collar_sees_waiting_fibres_as_the_full_search_does():
         assert np.array_equal(got, ref)
         checked += int((~run.store.released[run.node_fibre[got]]).sum())
     assert checked > 0  # waiting fibres were in the collar
+
+
+@pytest.mark.parametrize("active_set", [True, False])
+def test_ends_arriving_on_the_substrate_are_not_blocked(active_set):
+    """The substrate's force is in the contact force too: its dashpot pushes on an end
+    on the last step of its ramp (here up to 0.0099 mN, half the default threshold).
+    With the contact rule an end lowered the whole way is not tested, so with a
+    threshold below that no end of two fibres that do not lie on each other's ends is
+    listed as blocked, and all four lie on the plane."""
+    net = generate_network(cell=(40.0, 40.0), n_fibres=2, element_length=2.0, seed=4)
+    opt = DepositionOptions(settle_time=0.3, final_settle_time=0.5, end_block_force=1e-3,
+                            safety=0.6, active_set=active_set)
+    res = deposit(net, [pan_table1()], opt)
+    assert res.blocked_ends == []
+    d = res.network
+    h = [d.fibre_points(f)[k][1] - 0.5 * d.diameter[f] - d.meta["y_substrate"]
+         for f in range(d.n_fibres) for k in (0, -1)]
+    assert np.abs(h).max() < 0.03
 
 
 def test_ends_are_not_blocked_by_their_own_inertia():

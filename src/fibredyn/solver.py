@@ -786,6 +786,9 @@ class Simulation:
             if w is None:
                 return None
             src = w[3] if len(w) > 3 else np.full(len(w[0]), WATCH_REACTION)
+            if not np.isin(src, (WATCH_REACTION, WATCH_CONTACT)).all():
+                raise ValueError(f"{type(o).__name__}.watched_reactions: sources must be "
+                                 "WATCH_REACTION (0) or WATCH_CONTACT (1)")
             parts.append((w[0], w[1], w[2], src))
         if not parts:
             z = np.zeros(0, dtype=np.int64)

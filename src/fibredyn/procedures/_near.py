@@ -4,7 +4,8 @@ The active-set deposition filters thousands of candidate nodes or element midpoi
 per sub-model build by their distance to the integrated part (:mod:`.active_set`).
 A k-d tree built on the part and queried with every candidate cost about 0.8 µs per
 candidate (40 ms per build of a 1 000-fibre model); here the points are hashed into
-cubic cells of the radius and each query looks at the 3^d cells around it.
+cubic cells of (a hair more than) the radius and each query looks at the 3^d cells
+around it.
 
 The test is strict, ``|q − p|² < r²`` with the squares summed in axis order, as
 ``scipy.spatial.cKDTree.query(..., distance_upper_bound=r)`` has a neighbour exactly
@@ -40,7 +41,9 @@ def within(points: np.ndarray, queries: np.ndarray, r: float) -> np.ndarray:
     m = points.shape[0]
     if m == 0 or n_q == 0 or not r > 0.0:
         return out
-    inv = 1.0 / r
+    # cells a hair wider than r: two points closer than r then lie in the same or
+    # adjacent cells even where x / r rounds across a cell boundary (|x / r| ≲ 10⁶)
+    inv = 1.0 / (r * (1.0 + 1e-9))
     ci = np.empty((m, d), dtype=np.int64)
     for i in range(m):
         for a in range(d):

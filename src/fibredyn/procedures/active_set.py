@@ -63,8 +63,8 @@ a node has moved ``GRID_REFRESH`` µm) queried with the radius grown by the larg
 horizontal displacement since, with the compiled exact test of :mod:`._near`; the
 waiting fibres (held at their initial heights, obstacles as in the full integration)
 enter the collar only when they are low enough to be reached. So the queries of a
-build cost O(active + candidates), not O(N) (a few sums of a build still run over all
-elements and stored contacts). The settling criterion is the full
+build cost O(active + candidates) (a few sums of a build still run over all nodes,
+elements and stored contacts, and each stage rebins the released nodes). The settling criterion is the full
 network's: kinetic energy of the sub-model (the sleeping rest has none) against the
 strain energy of the sub-model plus the stored strain energy of everything else.
 
@@ -275,6 +275,8 @@ class ActiveSetDeposition:
         most ``radius + L_max`` above the highest point): the waiting fibres that
         :meth:`_collar` must see, as obstacles."""
         st = self.store
+        if pts.shape[0] == 0:
+            return np.zeros(0, dtype=np.int64)
         low = np.minimum.reduceat(st.x[:, 1], self.fn[:-1])
         fibres = np.nonzero(~st.released & (low <= pts[:, 1].max() + radius + self.L_max))[0]
         if fibres.size == 0:
@@ -680,7 +682,10 @@ class ActiveSetDeposition:
                 longest = max(longest, dist / opt.velocity)
             st.done[f] = True   # counted as deposited material from now on
             self.rr_dep = max(self.rr_dep, float(r_f))
-        self._rebin_grid()  # the grid of the released fibres, with the group's
+        # the grid of the released fibres, with the group's (the pre-lowering above
+        # looked for done fibres near each member: the group's own members lie farther
+        # apart than the batch distance, so they need not be in the grid yet)
+        self._rebin_grid()
         falling = self.fibre_nodes_of(group)
         near = self.window(falling)
         active = np.union1d(np.union1d(falling, near), st.awake)
@@ -823,7 +828,7 @@ class _Monitor:
     def watched_reactions(self, s: Simulation) -> tuple | None:
         if self.base is None and self.watch.size:
             return None
-        return pushed_end_watch(self.ends, self.block, self.rule)
+        return pushed_end_watch(self.ends, self.block, self.rule, s.state.t)
 
     def _force(self, s: Simulation) -> np.ndarray:
         st = s.state

@@ -94,7 +94,9 @@ class DepositionConfig(Section):
         of a fibre's yield force) is blocked and stops where it is instead of being
         driven through it; such ends are listed in ``blocked_ends``.
     end_block : the force that ``end_block_force`` bounds: "contact" (the default) —
-        the upward contact force on the end node, i.e. what the fibre under it pushes;
+        the upward contact force on the end node, i.e. what the fibre under it pushes
+        (the end node's share of its element's contacts; an end lowered the whole way
+        rests on the substrate and is not tested);
         "reaction" — the earlier rule: the force the end's constraint needs to pull it
         down, which also holds the end's own inertia and the fibre's bending and wave
         resistance. At the default 20 m/s that part alone is about 0.02 mN: at the
@@ -264,6 +266,10 @@ class _EndRamp:
         if self.blocked is None:
             self.blocked = self(t)
 
+    def arrived(self, t: float) -> bool:
+        """The end has been lowered the whole way (it is at the lowest plane)."""
+        return self.blocked is None and self(t) <= -self.dist
+
 
 def block_pushed_ends(ends, state, t: float, block: float, rule: str = "contact") -> None:
     """Block every ramp of ``ends`` ((node, ramp) pairs; node a row of the state's
@@ -274,17 +280,26 @@ def block_pushed_ends(ends, state, t: float, block: float, rule: str = "contact"
     end's own inertia and the fibre's bending and wave resistance (about 0.02 mN at
     20 m/s, so that at a time step of 3.2e-4 µs every end stopped after one step)."""
     for e, ramp in ends:
-        if ramp.blocked is None and (state.f_con[e, 1] > block if rule == "contact"
-                                     else state.react[e, 1] < -block):
+        if ramp.blocked is not None:
+            continue
+        if rule == "contact":
+            # an end that has arrived rests on the substrate, whose force is in f_con
+            # too (its dashpot pushes on the last step of the ramp): not a block
+            if not ramp.arrived(t) and state.f_con[e, 1] > block:
+                ramp.block(t)
+        elif state.react[e, 1] < -block:
             ramp.block(t)
 
 
-def pushed_end_watch(ends, block: float, rule: str = "contact") -> tuple[np.ndarray, ...]:
+def pushed_end_watch(ends, block: float, rule: str = "contact",
+                     t: float = 0.0) -> tuple[np.ndarray, ...]:
     """What :func:`block_pushed_ends` tests, for compiled blocks
     (:class:`~fibredyn.solver.WatchedOutput`): the y contact force (``rule =
-    "contact"``, source 1: ``−f_con < −block``) or the y reaction (``"reaction"``,
-    source 0) of every end not yet blocked, bound −``block``."""
-    n = np.array([e for e, ramp in ends if ramp.blocked is None], dtype=np.int64)
+    "contact"``, source 1: ``−f_con < −block``; ends not yet arrived at time ``t``) or
+    the y reaction (``"reaction"``, source 0) of every end not yet blocked, bound
+    −``block``."""
+    n = np.array([e for e, ramp in ends if ramp.blocked is None
+                  and not (rule == "contact" and ramp.arrived(t))], dtype=np.int64)
     src = WATCH_CONTACT if rule == "contact" else WATCH_REACTION
     return (n, np.ones(n.size, dtype=np.int64), np.full(n.size, -block),
             np.full(n.size, src, dtype=np.int64))
@@ -452,7 +467,8 @@ def _deposit_full(network: Network, materials: list[ElastoPlastic], opt: Deposit
                               opt.end_block)
 
         def watched_reactions(self, s: Simulation) -> tuple:
-            return pushed_end_watch(ramps.values(), opt.end_block_force, opt.end_block)
+            return pushed_end_watch(ramps.values(), opt.end_block_force, opt.end_block,
+                                    s.state.t)
 
     sim.outputs.append(_Watch())
 
