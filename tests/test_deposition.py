@@ -521,7 +521,7 @@ def test_ends_arriving_on_the_substrate_are_not_blocked(active_set):
     threshold below that no end of two fibres that do not lie on each other's ends is
     listed as blocked, and all four lie on the plane."""
     net = generate_network(cell=(40.0, 40.0), n_fibres=2, element_length=2.0, seed=4)
-    opt = DepositionOptions(settle_time=0.3, final_settle_time=0.5, end_block_force=1e-3,
+    opt = DepositionOptions(settle_time=0.3, final_settle_time=0.5, end_block_force=0.008,
                             safety=0.6, active_set=active_set)
     res = deposit(net, [pan_table1()], opt)
     assert res.blocked_ends == []

@@ -95,8 +95,10 @@ class DepositionConfig(Section):
         driven through it; such ends are listed in ``blocked_ends``.
     end_block : the force that ``end_block_force`` bounds: "contact" (the default) —
         the upward contact force on the end node, i.e. what the fibre under it pushes
-        (the end node's share of its element's contacts; an end lowered the whole way
-        rests on the substrate and is not tested);
+        (the end node's share of its element's contacts), and, five times it
+        (``END_PULL_FACTOR``), the force pulling the end down (a fibre under the part
+        next to the end); an end lowered the whole way rests on the substrate and is
+        not tested;
         "reaction" — the earlier rule: the force the end's constraint needs to pull it
         down, which also holds the end's own inertia and the fibre's bending and wave
         resistance. At the default 20 m/s that part alone is about 0.02 mN: at the
@@ -271,21 +273,34 @@ class _EndRamp:
         return self.blocked is None and self(t) <= -self.dist
 
 
+#: with the contact end-block rule an end also stops when the force pulling it down
+#: exceeds this many times ``end_block_force`` (0.1 mN at the default): the fibre next
+#: to it is pressed onto a fibre that the end node itself does not touch (a 300-fibre
+#: deposition without it bent an end region around a fibre to 50 % penetration,
+#: 0.2 mN). Five times the part that inertia and the fibre's wave resistance alone
+#: give at 20 m/s (about 0.02 mN), which tripped the earlier reaction rule.
+END_PULL_FACTOR = 5.0
+
+
 def block_pushed_ends(ends, state, t: float, block: float, rule: str = "contact") -> None:
     """Block every ramp of ``ends`` ((node, ramp) pairs; node a row of the state's
-    arrays) whose end rests on a fibre under it at time ``t`` (µs): with ``rule =
-    "contact"`` the upward contact force on the end node exceeds ``block`` mN
-    (``f_con[node, 1] > block``); with ``"reaction"`` (the earlier rule) the force
-    needed to pull it down does (``react[node, 1] < −block``) — which also counts the
-    end's own inertia and the fibre's bending and wave resistance (about 0.02 mN at
-    20 m/s, so that at a time step of 3.2e-4 µs every end stopped after one step)."""
+    arrays) whose end rests on a fibre at time ``t`` (µs). ``rule = "contact"``: the
+    upward contact force on the end node exceeds ``block`` mN (``f_con[node, 1] >
+    block``: a fibre under it), or the force needed to pull it down exceeds
+    :data:`END_PULL_FACTOR` × ``block`` (``react[node, 1] < −5 block``: a fibre under
+    the part next to it); an end lowered the whole way rests on the substrate and is
+    not tested. ``"reaction"`` (the earlier rule): the force needed to pull it down
+    exceeds ``block`` (``react[node, 1] < −block``) — which also counts the end's own
+    inertia and the fibre's bending and wave resistance (about 0.02 mN at 20 m/s, so
+    that at a time step of 3.2e-4 µs every end stopped after one step)."""
     for e, ramp in ends:
         if ramp.blocked is not None:
             continue
         if rule == "contact":
             # an end that has arrived rests on the substrate, whose force is in f_con
             # too (its dashpot pushes on the last step of the ramp): not a block
-            if not ramp.arrived(t) and state.f_con[e, 1] > block:
+            if not ramp.arrived(t) and (state.f_con[e, 1] > block or
+                                        state.react[e, 1] < -END_PULL_FACTOR * block):
                 ramp.block(t)
         elif state.react[e, 1] < -block:
             ramp.block(t)
@@ -294,15 +309,21 @@ def block_pushed_ends(ends, state, t: float, block: float, rule: str = "contact"
 def pushed_end_watch(ends, block: float, rule: str = "contact",
                      t: float = 0.0) -> tuple[np.ndarray, ...]:
     """What :func:`block_pushed_ends` tests, for compiled blocks
-    (:class:`~fibredyn.solver.WatchedOutput`): the y contact force (``rule =
-    "contact"``, source 1: ``−f_con < −block``; ends not yet arrived at time ``t``) or
-    the y reaction (``"reaction"``, source 0) of every end not yet blocked, bound
+    (:class:`~fibredyn.solver.WatchedOutput`), for every end not yet blocked:
+    ``rule = "contact"`` (ends not yet arrived at time ``t``): the y contact force
+    (source 1, ``−f_con < −block``) and the y reaction (source 0, bound
+    −:data:`END_PULL_FACTOR` × ``block``); ``"reaction"``: the y reaction, bound
     −``block``."""
-    n = np.array([e for e, ramp in ends if ramp.blocked is None
-                  and not (rule == "contact" and ramp.arrived(t))], dtype=np.int64)
-    src = WATCH_CONTACT if rule == "contact" else WATCH_REACTION
+    if rule == "contact":
+        n = np.array([e for e, ramp in ends if ramp.blocked is None and not ramp.arrived(t)],
+                     dtype=np.int64)
+        k = n.size
+        return (np.concatenate([n, n]), np.ones(2 * k, dtype=np.int64),
+                np.concatenate([np.full(k, -block), np.full(k, -END_PULL_FACTOR * block)]),
+                np.concatenate([np.full(k, WATCH_CONTACT), np.full(k, WATCH_REACTION)]))
+    n = np.array([e for e, ramp in ends if ramp.blocked is None], dtype=np.int64)
     return (n, np.ones(n.size, dtype=np.int64), np.full(n.size, -block),
-            np.full(n.size, src, dtype=np.int64))
+            np.full(n.size, WATCH_REACTION, dtype=np.int64))
 
 
 def end_held_dofs(network: Network, node: int, slide: bool) -> tuple[str, ...]:
