@@ -513,16 +513,40 @@ def test_collar_sees_waiting_fibres_as_the_full_search_does():
     assert checked > 0  # waiting fibres were in the collar
 
 
+def test_end_block_rules():
+    """The contact rule blocks an end pushed up by a contact force above the bound, or
+    pulled down with more than END_PULL_FACTOR times it, but not an end lowered the
+    whole way (the substrate's dashpot pushes on it on arrival: up to 0.0099 mN
+    measured at a 25 % shorter step); the reaction rule bounds the pull alone."""
+    from types import SimpleNamespace
+
+    from fibredyn.procedures.deposit import END_PULL_FACTOR, _EndRamp, block_pushed_ends
+
+    def blocked(rule, f_con_y, react_y, t):
+        st = SimpleNamespace(f_con=np.zeros((1, 6)), react=np.zeros((1, 6)))
+        st.f_con[0, 1], st.react[0, 1] = f_con_y, react_y
+        ramp = _EndRamp(0.0, 1.0, 20.0)       # arrives at t = 0.05 µs
+        block_pushed_ends([(0, ramp)], st, t, 0.02, rule)
+        return ramp.blocked is not None
+
+    assert blocked("contact", 0.021, 0.0, 0.01)
+    assert not blocked("contact", 0.019, 0.0, 0.01)
+    assert not blocked("contact", 0.03, 0.0, 0.06)            # arrived: the substrate
+    assert not blocked("contact", 0.0, -0.03, 0.01)           # the inertial part
+    assert blocked("contact", 0.0, -0.0201 * END_PULL_FACTOR, 0.01)
+    assert blocked("reaction", 0.0, -0.021, 0.01)
+    assert not blocked("reaction", 0.03, -0.019, 0.01)
+
+
 @pytest.mark.parametrize("active_set", [True, False])
 def test_ends_arriving_on_the_substrate_are_not_blocked(active_set):
-    """The substrate's force is in the contact force too: its dashpot pushes on an end
-    on the last step of its ramp (here up to 0.0099 mN, half the default threshold).
-    With the contact rule an end lowered the whole way is not tested, so with a
-    threshold below that no end of two fibres that do not lie on each other's ends is
-    listed as blocked, and all four lie on the plane."""
+    """Two fibres that do not lie on each other's ends, at a 25 % shorter step (the
+    substrate's dashpot pushes arriving ends with up to 0.0099 mN there, the start
+    of a ramp needs about 0.027 mN): with the default thresholds no end is listed as
+    blocked and all four lie on the plane."""
     net = generate_network(cell=(40.0, 40.0), n_fibres=2, element_length=2.0, seed=4)
-    opt = DepositionOptions(settle_time=0.3, final_settle_time=0.5, end_block_force=0.008,
-                            safety=0.6, active_set=active_set)
+    opt = DepositionOptions(settle_time=0.3, final_settle_time=0.5, safety=0.6,
+                            active_set=active_set)
     res = deposit(net, [pan_table1()], opt)
     assert res.blocked_ends == []
     d = res.network

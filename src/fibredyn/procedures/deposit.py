@@ -95,9 +95,9 @@ class DepositionConfig(Section):
         driven through it; such ends are listed in ``blocked_ends``.
     end_block : the force that ``end_block_force`` bounds: "contact" (the default) —
         the upward contact force on the end node, i.e. what the fibre under it pushes
-        (the end node's share of its element's contacts), and, five times it
+        (the end node's share of its element's contacts), and, 2.5 times it
         (``END_PULL_FACTOR``), the force pulling the end down (a fibre under the part
-        next to the end); an end lowered the whole way rests on the substrate and is
+        near the end); an end lowered the whole way rests on the substrate and is
         not tested;
         "reaction" — the earlier rule: the force the end's constraint needs to pull it
         down, which also holds the end's own inertia and the fibre's bending and wave
@@ -274,12 +274,14 @@ class _EndRamp:
 
 
 #: with the contact end-block rule an end also stops when the force pulling it down
-#: exceeds this many times ``end_block_force`` (0.1 mN at the default): the fibre next
-#: to it is pressed onto a fibre that the end node itself does not touch (a 300-fibre
-#: deposition without it bent an end region around a fibre to 50 % penetration,
-#: 0.2 mN). Five times the part that inertia and the fibre's wave resistance alone
-#: give at 20 m/s (about 0.02 mN), which tripped the earlier reaction rule.
-END_PULL_FACTOR = 5.0
+#: exceeds this many times ``end_block_force`` (0.05 mN at the default): the fibre
+#: near it is pressed onto a fibre that the end node itself does not touch — a fibre
+#: pulled down at both ends over a fibre under its body presses on it with the sum of
+#: its ends' pulls. 300-fibre depositions without this bound, and with 5×, drove such
+#: a contact to 50 % penetration (0.205 mN, the guard's limit). 2.5 × is above the
+#: part that inertia and the fibre's wave resistance alone give at 20 m/s (about
+#: 0.02 mN), which tripped the earlier reaction rule.
+END_PULL_FACTOR = 2.5
 
 
 def block_pushed_ends(ends, state, t: float, block: float, rule: str = "contact") -> None:
@@ -287,7 +289,7 @@ def block_pushed_ends(ends, state, t: float, block: float, rule: str = "contact"
     arrays) whose end rests on a fibre at time ``t`` (µs). ``rule = "contact"``: the
     upward contact force on the end node exceeds ``block`` mN (``f_con[node, 1] >
     block``: a fibre under it), or the force needed to pull it down exceeds
-    :data:`END_PULL_FACTOR` × ``block`` (``react[node, 1] < −5 block``: a fibre under
+    :data:`END_PULL_FACTOR` × ``block`` (``react[node, 1] < −2.5 block``: a fibre under
     the part next to it); an end lowered the whole way rests on the substrate and is
     not tested. ``"reaction"`` (the earlier rule): the force needed to pull it down
     exceeds ``block`` (``react[node, 1] < −block``) — which also counts the end's own
