@@ -102,7 +102,8 @@ def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: i
             / max(sum(steps[:len(tr) // 2]), 1),
             "ms_per_step_late": 1e3 * sum(t["wall_s"] for t in tr[len(tr) // 2:-1])
             / max(sum(steps[len(tr) // 2:-1]), 1),
-            "last_stage_s": tr[-1]["stage_wall_s"], "last_stage_steps": steps[-1]}
+            "last_stage_s": tr[-1]["stage_wall_s"], "last_stage_steps": steps[-1],
+            "fifths": _fifths(tr[:-1])}
     row["deposit_peak_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     if "test" in stages:
         from fibredyn.procedures.tensile import tensile_test
@@ -115,6 +116,28 @@ def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: i
         row["max_force_mN"] = float(res.summary.get("max_force_mN", float("nan")))
         row["test_peak_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return row
+
+
+def _fifths(tr: list[dict]) -> list[dict]:
+    """How a stage's cost grows with the mat: per fifth of the stages (the last one, which
+    settles the whole network, left out) the mean fall and settle steps, the mean
+    sub-model nodes per step, builds and wakes per stage and the wall time per stage (s)."""
+    out = []
+    n = len(tr)
+    for k in range(5):
+        part = tr[k * n // 5:(k + 1) * n // 5]
+        if not part:
+            continue
+        steps = sum(t["steps_fall"] + t["steps_settle"] for t in part)
+        out.append({
+            "stages": len(part),
+            "fall_steps": sum(t["steps_fall"] for t in part) / len(part),
+            "settle_steps": sum(t["steps_settle"] for t in part) / len(part),
+            "sub_nodes": sum(t["node_steps"] for t in part) / max(steps, 1),
+            "builds": sum(t["builds"] for t in part) / len(part),
+            "wakes": sum(t["wakes"] for t in part) / len(part),
+            "stage_s": sum(t["stage_wall_s"] for t in part) / len(part)})
+    return out
 
 
 def _slope(xs: list[float], ys: list[float]) -> float:
@@ -134,18 +157,24 @@ def _rate(row: dict, stage: str) -> float:
 
 
 def table(rows: list[dict]) -> str:
-    """Markdown table of the rows and the fitted slopes per family and stage."""
-    out = ["| family | fibres | elements | cell µm | deposit s | steps | M el-steps/s | "
-           "contacts | test s | steps | M el-steps/s | breaks | peak MiB |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    """Markdown table of the rows, the fitted slopes per family and stage, and how the
+    deposition's stages grow (the ``fifths`` of the trace)."""
+    out = ["| family | fibres | elements | cell µm | deposit s | steps | sub-model nodes "
+           "per step | M el-steps/s | contacts | test s | steps | M el-steps/s | breaks | "
+           "peak MiB | load |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in rows:
         peak = max(r.get("deposit_peak_mib", 0.0), r.get("test_peak_mib", 0.0))
         test = (f"{r['test_s']:.1f} | {r['test_steps']} | {_rate(r, 'test'):.2f} | {r['breaks']}"
                 if "test_s" in r else "— | — | — | —")
         fam = r["family"] + "".join(f", {k}={v}" for k, v in r.get("set", {}).items())
+        sub = r.get("trace", {}).get("mean_sub_nodes")
+        load = "–".join(f"{r[k]:.1f}" for k in ("load_start", "load_average")
+                        if r.get(k) is not None)
         out.append(f"| {fam} | {r['n_fibres']} | {r['n_elements']} | {r['cell_um']:.0f} | "
-                   f"{r['deposit_s']:.1f} | {r['deposit_steps']} | {_rate(r, 'deposit'):.2f} | "
-                   f"{r['contacts']} | {test} | {peak:.0f} |")
+                   f"{r['deposit_s']:.1f} | {r['deposit_steps']} | "
+                   f"{'—' if sub is None else f'{sub:.0f}'} | {_rate(r, 'deposit'):.2f} | "
+                   f"{r['contacts']} | {test} | {peak:.0f} | {load} |")
     out.append("")
     for fam in sorted({r["family"] for r in rows}):
         for stage in ("deposit", "test"):
@@ -156,6 +185,16 @@ def table(rows: list[dict]) -> str:
                            f"{_slope([r['n_fibres'] for r in rs], [r[f'{stage}_s'] for r in rs]):.2f}, "
                            f"against elements "
                            f"{_slope([r['n_elements'] for r in rs], [r[f'{stage}_s'] for r in rs]):.2f}")
+    for r in rows:
+        fifths = r.get("trace", {}).get("fifths")
+        if not fifths:
+            continue
+        out += ["", f"{r['family']}, {r['n_fibres']} fibres, per fifth of the stages: "
+                "fall / settle steps per stage, sub-model nodes per step, builds / wakes "
+                "per stage, s per stage", ""]
+        out += [f"- {k + 1}: {f['fall_steps']:.0f} / {f['settle_steps']:.0f}, "
+                f"{f['sub_nodes']:.0f}, {f['builds']:.1f} / {f['wakes']:.1f}, "
+                f"{f['stage_s']:.2f}" for k, f in enumerate(fifths)]
     return "\n".join(out)
 
 
@@ -241,6 +280,7 @@ def main(argv: list[str] | None = None) -> None:
                 cmd += ["--max-strain", str(a.max_strain)]
             for kv in a.set:
                 cmd += ["--set", kv]
+            load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
             try:
                 p = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout)
             except subprocess.TimeoutExpired:
@@ -251,6 +291,7 @@ def main(argv: list[str] | None = None) -> None:
                 break
             row = json.loads(p.stdout.strip().splitlines()[-1])
             row["date"] = datetime.date.today().isoformat()
+            row["load_start"] = load0  # load average before and after the row
             row["load_average"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
             rows.append(row)
             with path.open("a") as fh:

@@ -2,9 +2,12 @@
 
 Run: ``python bench/quasistatic_compare.py STUDY_DIR [--metrics ...]`` on the output of
 ``fibredyn sweep examples/quasistatic_study.toml``. The reference of each seed is the
-run with the smallest ``test.strain_rate`` and no mass scaling; every other run of the
-same seed is compared with it: relative change of each metric (target < 2 %), plus the
+run with the smallest ``test.strain_rate`` and no mass scaling (with ``--ratio k``: the
+unscaled run of the seed at 1/k of the run's rate, the issue's "4× slower" with k = 4);
+every other run of the same seed is compared with it: relative change of each metric (target < 2 %), plus the
 run's added-mass fraction and peak kinetic/internal energy ratio from summary.json.
+With ``--metrics ... strain_at_95pct_max_force`` also the strain where the force first
+reaches 95 % of its maximum (from curve.csv): where a dense mat's plateau begins.
 Prints a Markdown table and the worst change per point.
 
 ``--run STUDY_TOML`` first runs the study into STUDY_DIR itself, faster than
@@ -12,7 +15,8 @@ Prints a Markdown table and the worst change per point.
 generated and deposited once and every point's tensile test runs on it (the same
 networks and tests as the sweep's runs, whose depositions repeat per point). Each run
 folder gets ``summary.json`` (plus ``wall_s``) and ``study_run.json`` as the sweep's, and
-``curve.csv`` (the force–strain curve's columns: strain, force_mN, ...).
+``curve.csv`` (the force–strain curve's columns: strain, force_mN, ...). ``--seeds 0 1``
+runs only those seeds (one process per seed shares the folder).
 """
 
 from __future__ import annotations
@@ -32,14 +36,37 @@ def _load(study: Path) -> list[dict]:
         if not (s.is_file() and r.is_file()):
             continue
         run = json.loads(r.read_text())
+        summ = json.loads(s.read_text())
+        if (rd / "curve.csv").is_file():
+            summ[PLATEAU] = _plateau_strain(rd / "curve.csv")
         rows.append({"id": rd.name, "params": run.get("params", {}),
                      "seed": run.get("seed", run.get("params", {}).get("network.seed")),
-                     "summary": json.loads(s.read_text())})
+                     "summary": summ})
     return rows
 
 
-def run_study(toml: str, out: Path) -> None:
-    """Run a study whose points vary only ``test.*`` keys (see the module doc)."""
+#: an extra metric, from curve.csv: the first strain at which the force reaches 95 % of
+#: its maximum — where a dense mat's force plateau begins; the strain at the maximum
+#: itself can jump along a flat plateau
+PLATEAU = "strain_at_95pct_max_force"
+
+
+def _plateau_strain(csv: Path) -> float:
+    """First strain of ``csv`` (columns strain, force_mN) with the force ≥ 0.95 × max."""
+    import numpy as np
+    import pandas as pd
+
+    c = pd.read_csv(csv)
+    f = c["force_mN"].to_numpy()
+    if f.size == 0:
+        return math.nan
+    return float(c["strain"].to_numpy()[int(np.argmax(f >= 0.95 * f.max()))])
+
+
+def run_study(toml: str, out: Path, seeds: list[int] | None = None) -> None:
+    """Run a study whose points vary only ``test.*`` keys (see the module doc);
+    ``seeds``: only these network seeds (several processes can share one STUDY_DIR,
+    one seed each)."""
     import time
 
     import numpy as np
@@ -55,7 +82,8 @@ def run_study(toml: str, out: Path) -> None:
         raise SystemExit(f"{toml}: --run needs points that vary only test.* keys, not {bad}")
     by_seed: dict[int, list] = {}
     for spec in st.runs():
-        by_seed.setdefault(spec.seed, []).append(spec)
+        if seeds is None or spec.seed in seeds:
+            by_seed.setdefault(spec.seed, []).append(spec)
     for seed, specs in by_seed.items():
         todo = [r for r in specs if not (out / "runs" / r.run_id / "summary.json").is_file()]
         if not todo:
@@ -93,9 +121,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--metrics", nargs="+", default=list(METRICS))
     ap.add_argument("--run", metavar="STUDY_TOML", default=None,
                     help="run the study into STUDY first (points may vary only test.*)")
+    ap.add_argument("--ratio", type=float, default=None,
+                    help="compare each run with the unscaled run of its seed at 1/RATIO of "
+                         "its rate (default: with the seed's slowest unscaled run)")
+    ap.add_argument("--seeds", type=int, nargs="+", default=None,
+                    help="with --run: only these network seeds")
     a = ap.parse_args(argv)
     if a.run:
-        run_study(a.run, Path(a.study))
+        run_study(a.run, Path(a.study), a.seeds)
     rows = _load(Path(a.study))
     if not rows:
         raise SystemExit(f"{a.study}: no finished runs")
@@ -106,18 +139,30 @@ def main(argv: list[str] | None = None) -> None:
     def scaled(r: dict) -> bool:
         return r["params"].get("test.target_dt") not in (None, "none")
 
-    refs = {}
+    refs: dict = {}
     for r in rows:
         if scaled(r):
             continue
         if r["seed"] not in refs or rate(r) < rate(refs[r["seed"]]):
             refs[r["seed"]] = r
-    print("| point | seed | " + " | ".join(f"Δ {m}" for m in a.metrics)
+    unscaled = {(r["seed"], rate(r)): r for r in rows if not scaled(r)}
+
+    def reference(r: dict) -> dict | None:
+        """The slowest unscaled run of the seed, or (``--ratio k``) the unscaled run of
+        the seed at 1/k of the run's rate (None if there is none)."""
+        if a.ratio is None:
+            return refs.get(r["seed"])
+        want = rate(r) / a.ratio
+        for (seed, rt), ref in unscaled.items():
+            if seed == r["seed"] and math.isclose(rt, want, rel_tol=1e-9):
+                return ref
+        return None
+    print("| point | seed | reference rate /µs | " + " | ".join(f"Δ {m}" for m in a.metrics)
           + " | added mass | max KE/IE | steps | test s |")
-    print("|---|---:|" + "---:|" * len(a.metrics) + "---:|---:|---:|---:|")
+    print("|---|---:|---:|" + "---:|" * len(a.metrics) + "---:|---:|---:|---:|")
     worst: dict[tuple, float] = {}
     for r in sorted(rows, key=lambda r: (repr(_key(r["params"])), r["seed"])):
-        ref = refs.get(r["seed"])
+        ref = reference(r)
         if ref is None or ref is r:
             continue
         ch = []
@@ -130,7 +175,7 @@ def main(argv: list[str] | None = None) -> None:
         am = s.get("added_mass_fraction", s.get("added_mass_ratio", math.nan))
         ke = s.get("max_kinetic_to_internal_energy", math.nan)
         label = ", ".join(f"{k2}={v}" for k2, v in k)
-        print(f"| {label} | {r['seed']} | " + " | ".join(f"{c:+.2%}" for c in ch)
+        print(f"| {label} | {r['seed']} | {rate(ref):g} | " + " | ".join(f"{c:+.2%}" for c in ch)
               + f" | {am:.3g} | {ke:.3g} | {s.get('n_steps', '—')} | "
               + (f"{s['wall_s']:.1f} |" if "wall_s" in s else "— |"))
     print()

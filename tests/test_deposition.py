@@ -428,8 +428,11 @@ def test_published_study_files_pin_the_earlier_deposition():
         assert (d.end_slide, d.local_damping, d.velocity, d.end_block) == (False, 0.0, 5.0,
                                                                           "reaction")
     # made with local damping and 20 m/s, before the contact end-block rule
-    for run in load_study(root / "quasistatic_study_300.toml").runs():
+    for run in load_study(root / "quasistatic_study_300_reaction_rule.toml").runs():
         assert run.config.deposition.end_block == "reaction"
+    # its rerun: every deposition setting at today's default
+    for run in load_study(root / "quasistatic_study_300.toml").runs():
+        assert run.config.deposition == DepositionConfig()
     for run in load_study(root / "paper_realizations.toml").runs():
         assert run.config.deposition == DepositionConfig()
         assert run.config.test.strain_rate == TestConfig().strain_rate

@@ -3,6 +3,8 @@ the same bits for any thread count."""
 
 from __future__ import annotations
 
+import time
+
 import numba
 import numpy as np
 import pytest
@@ -112,7 +114,7 @@ def test_tuner_keeps_the_fastest_count(monkeypatch):
         n, steps = tuner.next_block()
         tuner.record(n, steps, steps * cost[n])
     assert tuner.current == 2
-    assert threads._last_choice[tuner.key] == 2
+    assert threads._last_choice[tuner.key][0] == 2
     # the machine gets busy: two threads slow down; at the next check one thread wins
     cost = {1: 2e-3, 2: 5e-3}
     n, steps = tuner.next_block()
@@ -128,11 +130,38 @@ def test_tuner_keeps_the_fastest_count(monkeypatch):
     assert small.candidates == [1] and small.next_block()[0] == 1
 
 
+def test_new_tuner_reuses_a_recent_timing_of_its_size(monkeypatch):
+    """The deposition builds many short simulations of similar size: a tuner made within
+    RECHECK_S of a timing of its size class keeps that winner without timing again; an
+    older timing is only its first guess."""
+    monkeypatch.setattr(threads, "max_threads", lambda: 2)
+    threads._last_choice.clear()
+    first = threads.ThreadTuner(3000, 2)
+    cost = {1: 1e-3, 2: 2e-3}  # one thread wins
+    while first._queue:
+        n, steps = first.next_block()
+        first.record(n, steps, steps * cost[n])
+    assert first.current == 1
+    again = threads.ThreadTuner(3500, 2)  # the same size class (2^11 .. 2^12)
+    assert again.key == first.key
+    assert again._queue == [] and again.current == 1
+    n, steps = again.next_block()
+    assert n == 1 and steps == 10  # no probe of two threads
+    assert again._next_check == pytest.approx(threads._last_choice[first.key][1]
+                                              + threads.RECHECK_S)
+    threads._last_choice[first.key] = (1, time.perf_counter() - 2 * threads.RECHECK_S)
+    old = threads.ThreadTuner(3500, 2)
+    assert old.current == 1 and old._queue == [1, 2, 1, 2]  # timed again
+    other = threads.ThreadTuner(9000, 2)  # another size class: its own timing
+    assert other._queue
+
+
 def test_automatic_run_switching_threads_gives_the_same_bits(monkeypatch):
     """A tuned run (switching between counts in mid-run) against a one-thread run."""
     if threads.max_threads() < 2:
         pytest.skip("needs 2 Numba threads")
     monkeypatch.setattr(threads, "PROBE_S", 1e-4)  # blocks of 10 steps: many switches
+    threads._last_choice.clear()  # no recent timing of this size to reuse
     a = _mat_sim(1)
     a.run(n_steps=250)
     b = _mat_sim(None)

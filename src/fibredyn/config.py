@@ -266,9 +266,10 @@ class CaseConfig(_Section):
         snaps = set(round(float(s), 12) for s in self.test.snapshot_strains)
         snaps.update(round(float(s), 12) for s in self.frame_strains())
         snaps.update(round(float(s), 12) for s in extra_snapshot_strains)
-        return TensileOptions(**(dict(self.test) | {"snapshot_strains": sorted(snaps)}),
-                              contact=self.contact, bonds=self.junctions.to_bond_law(),
-                              section=self.section.to_section())
+        return TensileOptions.model_validate(
+            dict(self.test) | {"snapshot_strains": sorted(snaps), "contact": self.contact,
+                               "bonds": self.junctions.to_bond_law(),
+                               "section": self.section.to_section()})
 
     def frame_strains(self) -> list[float]:
         """Strains of the ``output.vtk_frames`` ParaView frames: evenly spaced from 0;

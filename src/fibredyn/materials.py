@@ -345,7 +345,7 @@ class ElastoPlastic(Section):
             if self.failure_strain is None:
                 raise ValueError(f"material {self.name!r} has no failure_strain to switch on")
             return self
-        return type(self)(**(dict(self) | {"failure_strain": failure}))
+        return type(self).model_validate(dict(self) | {"failure_strain": failure})
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for TOML/JSON (keys as the config's ``[material]`` table).

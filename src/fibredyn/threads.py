@@ -218,8 +218,11 @@ def use_threads(n: int) -> Iterator[int]:
             numba.set_num_threads(old)
 
 
-#: last winner per model-size class (log2 of the element count), the next tuner's guess
-_last_choice: dict[int, int] = {}
+#: last winner per model-size class (log2 of the element count) and when it was timed
+#: (``time.perf_counter`` s): the next tuner's guess, taken without timing again while
+#: younger than RECHECK_S (the deposition builds a new sub-model simulation every few
+#: hundred steps; each timed the other counts anew, twice, before this)
+_last_choice: dict[int, tuple[int, float]] = {}
 
 
 class ThreadTuner:
@@ -240,7 +243,8 @@ class ThreadTuner:
         self.cap = max(1, min(max_threads(), current_limit() if cap is None else int(cap)))
         top = self.cap
         self.key = max(0, int(n_elements)).bit_length()
-        guess = _last_choice.get(self.key, auto_threads(n_elements, top))
+        last = _last_choice.get(self.key)
+        guess = last[0] if last is not None else auto_threads(n_elements, top)
         if n_elements < TUNE_MIN_ELEMENTS or top <= 1:
             self.candidates = [1]
         else:
@@ -253,6 +257,11 @@ class ThreadTuner:
         self._queue = ([self.current] + others) * 2 if others else []
         self._steps = 0  # steps per block (0: not known yet)
         self._next_check = float("inf")
+        if others and last is not None and last[0] == self.current \
+                and time.perf_counter() < last[1] + RECHECK_S:
+            # a model of this size was timed moments ago: keep its winner until then
+            self._queue = []
+            self._next_check = last[1] + RECHECK_S
 
     def next_block(self) -> tuple[int, int]:
         """(threads, steps) of the next block."""
@@ -281,5 +290,5 @@ class ThreadTuner:
                 if self.current not in probes:
                     probes[self.current] = self.time_per_step[self.current]
                 self.current = min(probes, key=lambda c: (probes[c], c))
-                _last_choice[self.key] = self.current
+                _last_choice[self.key] = (self.current, time.perf_counter())
                 self._next_check = time.perf_counter() + RECHECK_S

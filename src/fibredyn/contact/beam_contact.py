@@ -769,5 +769,6 @@ class RigidSphere:
         # the energy balance as (negative) stored energy of this provider
         self.work_in += -sim.dt * float(self.force @ self.velocity)
         if s.step % sim.history_every == 0:
-            self.history.append((s.t, *map(float, self.force)))
+            fx, fy, fz = (float(c) for c in self.force)
+            self.history.append((float(s.t), fx, fy, fz))
         return stored - self.work_in, dissip, damp

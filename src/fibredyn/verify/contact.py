@@ -10,9 +10,9 @@ docs/verification.md."""
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from ..bc import Fixed, NodalMotion, PointLoad, RigidBody
 from ..contact.beam_contact import BeamContact, Friction, RigidPlane
@@ -332,7 +332,7 @@ def case_end_to_end(quick: bool = False) -> CaseResult:
                    **r)
 
 
-def _sweep(geometry: Callable[[float], Sequence[tuple[ArrayLike, float]]],
+def _sweep(geometry: Callable[[float], Sequence[tuple[Any, float]]],
            offsets: np.ndarray) -> np.ndarray:
     """(K, 4) rows ``[offset, ΣFx, ΣFy, n_contacts]`` on the second fibre for each offset."""
     mat = pan_elastic()
