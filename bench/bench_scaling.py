@@ -199,36 +199,43 @@ def table(rows: list[dict]) -> str:
 
 
 def plot(rows: list[dict], path: str) -> None:
-    """Log–log wall time against fibre count, per family and stage, with slope 1."""
+    """Log–log wall time against fibre count (left) and element count (right), per
+    family and stage, with a line of linear cost; the rows' dates in the title."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.6))
     styles = {("cell", "deposit"): ("C0", "o-"), ("cell", "test"): ("C0", "s--"),
               ("density", "deposit"): ("C1", "o-"), ("density", "test"): ("C1", "s--")}
     label = {"cell": "100 µm cell", "density": "default density"}
-    for (fam, stage), (c, ls) in styles.items():
-        rs = sorted((r for r in rows if r["family"] == fam and f"{stage}_s" in r
-                     and not r.get("set")),
-                    key=lambda r: r["n_fibres"])
-        if not rs:
-            continue
-        n = [r["n_fibres"] for r in rs]
-        t = [r[f"{stage}_s"] for r in rs]
-        sl = f", slope {_slope(n, t):.2f}" if len(rs) >= 2 else ""
-        ax.loglog(n, t, ls, color=c, label=f"{stage}, {label[fam]}{sl}")
-    if rows:
-        n0 = min(r["n_fibres"] for r in rows)
-        t0 = min(r["deposit_s"] for r in rows if r["n_fibres"] == n0)
-        n1 = max(r["n_fibres"] for r in rows)
-        ax.loglog([n0, n1], [t0, t0 * n1 / n0], ":", color="grey", label="linear cost")
-    ax.set_xlabel("fibres")
-    ax.set_ylabel("wall time, s")
-    ax.set_title("Scaling of sequential deposition and tensile test", fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+    for ax, xkey, xname in ((axes[0], "n_fibres", "fibres"), (axes[1], "n_elements", "elements")):
+        for (fam, stage), (c, ls) in styles.items():
+            rs = sorted((r for r in rows if r["family"] == fam and f"{stage}_s" in r
+                         and not r.get("set")),
+                        key=lambda r: r[xkey])
+            if not rs:
+                continue
+            x = [r[xkey] for r in rs]
+            t = [r[f"{stage}_s"] for r in rs]
+            sl = f", slope {_slope(x, t):.2f}" if len(rs) >= 2 else ""
+            ax.loglog(x, t, ls, color=c, label=f"{stage}, {label[fam]}{sl}")
+        dep = [r for r in rows if "deposit_s" in r and not r.get("set")]
+        if dep:
+            r0 = min(dep, key=lambda r: r[xkey])
+            x1 = max(r[xkey] for r in dep)
+            ax.loglog([r0[xkey], x1], [r0["deposit_s"], r0["deposit_s"] * x1 / r0[xkey]], ":",
+                      color="grey", label="linear cost")
+        ax.set_xlabel(xname)
+        ax.set_ylabel("wall time, s")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8, loc="upper left")
+    dates = sorted({r.get("date", "?") for r in rows})
+    threads = sorted({str(r.get("threads", "?")) for r in rows})
+    fig.suptitle("Sequential deposition and tensile test through failure, wall time "
+                 f"(one process per size, {'/'.join(threads)} thread(s), "
+                 f"{', '.join(dates)}; bench/bench_scaling.py)", fontsize=10)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)

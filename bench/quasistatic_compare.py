@@ -13,7 +13,8 @@ Prints a Markdown table and the worst change per point.
 ``--run STUDY_TOML`` first runs the study into STUDY_DIR itself, faster than
 ``fibredyn sweep`` when its points vary only ``test.*`` keys: each seed's network is
 generated and deposited once and every point's tensile test runs on it (the same
-networks and tests as the sweep's runs, whose depositions repeat per point). Each run
+networks and tests as the sweep's runs, whose depositions repeat per point; each
+seed's deposited network is kept as ``deposited_seed<N>.npz`` and read by a rerun). Each run
 folder gets ``summary.json`` (plus ``wall_s``) and ``study_run.json`` as the sweep's, and
 ``curve.csv`` (the force–strain curve's columns: strain, force_mN, ...). ``--seeds 0 1``
 runs only those seeds (one process per seed shares the folder).
@@ -72,6 +73,7 @@ def run_study(toml: str, out: Path, seeds: list[int] | None = None) -> None:
     import numpy as np
     import pandas as pd
 
+    from fibredyn.io.network_file import load_network, save_network
     from fibredyn.procedures.deposit import deposit
     from fibredyn.procedures.tensile import tensile_test
     from fibredyn.study import load_study
@@ -89,13 +91,21 @@ def run_study(toml: str, out: Path, seeds: list[int] | None = None) -> None:
         if not todo:
             continue
         cfg0 = todo[0].config
-        t = time.perf_counter()
-        dep = deposit(cfg0.generate_network(), cfg0.to_materials(),
-                      cfg0.to_deposition_options())
-        print(f"seed {seed}: deposited in {time.perf_counter() - t:.1f} s", flush=True)
+        # the seed's deposited network is kept (a killed study does not deposit again)
+        kept = out / f"deposited_seed{seed}.npz"
+        if kept.is_file():
+            network = load_network(kept)
+            print(f"seed {seed}: deposited network read from {kept}", flush=True)
+        else:
+            t = time.perf_counter()
+            network = deposit(cfg0.generate_network(), cfg0.to_materials(),
+                              cfg0.to_deposition_options()).network
+            out.mkdir(parents=True, exist_ok=True)
+            save_network(kept, network)
+            print(f"seed {seed}: deposited in {time.perf_counter() - t:.1f} s", flush=True)
         for r in todo:
             t = time.perf_counter()
-            res = tensile_test(dep.network, r.config.to_materials(),
+            res = tensile_test(network, r.config.to_materials(),
                                r.config.to_tensile_options())
             rd = out / "runs" / r.run_id
             rd.mkdir(parents=True, exist_ok=True)
