@@ -154,6 +154,17 @@ def test_new_tuner_reuses_a_recent_timing_of_its_size(monkeypatch):
     assert old.current == 1 and old._queue == [1, 2, 1, 2]  # timed again
     other = threads.ThreadTuner(9000, 2)  # another size class: its own timing
     assert other._queue
+    # a winner taken over just before its timing expires: the recheck times it as well
+    threads._last_choice[first.key] = (1, time.perf_counter() - threads.RECHECK_S + 0.05)
+    late = threads.ThreadTuner(3500, 2)
+    assert late._queue == []
+    time.sleep(0.06)
+    seen = []
+    for _ in range(3):
+        n, steps = late.next_block()
+        seen.append(n)
+        late.record(n, steps, steps * cost[n])
+    assert seen == [1, 2, 1] and late.current == 1
 
 
 def test_automatic_run_switching_threads_gives_the_same_bits(monkeypatch):
@@ -161,6 +172,7 @@ def test_automatic_run_switching_threads_gives_the_same_bits(monkeypatch):
     if threads.max_threads() < 2:
         pytest.skip("needs 2 Numba threads")
     monkeypatch.setattr(threads, "PROBE_S", 1e-4)  # blocks of 10 steps: many switches
+    monkeypatch.setattr(threads, "TUNE_MIN_ELEMENTS", 64)  # the small mat is timed too
     threads._last_choice.clear()  # no recent timing of this size to reuse
     a = _mat_sim(1)
     a.run(n_steps=250)

@@ -52,9 +52,14 @@ ENV_VAR = "FIBREDYN_THREADS"
 #: 2-core machine, and lost up to several times on a busy one)
 PARALLEL_MIN_ELEMENTS = 4000
 
-#: smaller models always run on one thread (the verification models, single fibres:
-#: their parallel regions last a few microseconds)
-TUNE_MIN_ELEMENTS = 256
+#: smaller models always run on one thread, untimed (the verification models, single
+#: fibres, the paper's case 2, most deposition sub-models below 100 fibres): on the
+#: 2-core VM one thread was faster at 452 elements idle (2.45 against 2.09 M
+#: element-steps/s) and with a competing program (2.22 against 1.60), two threads only
+#: from ≈ 4 700 elements on an idle machine (docs/performance.md "Threads"); the probe
+#: blocks of two threads cost case 2 23–24 s against 17.8 s on one thread at load 3
+#: (2026-12-23). Was 256.
+TUNE_MIN_ELEMENTS = 1024
 
 #: a tuned run times the other thread counts again this often (wall seconds)
 RECHECK_S = 5.0
@@ -267,6 +272,9 @@ class ThreadTuner:
         """(threads, steps) of the next block."""
         if not self._queue and time.perf_counter() >= self._next_check:
             self._queue = [c for c in self.candidates if c != self.current]
+            if self.current not in self.time_per_step:
+                # a winner taken over from a recent timing, not yet run here: time it too
+                self._queue.insert(0, self.current)
             self._best_probe = {}
         n = self._queue[0] if self._queue else self.current
         if self._steps == 0:
