@@ -17,7 +17,8 @@ networks and tests as the sweep's runs, whose depositions repeat per point; each
 seed's deposited network is kept as ``deposited_seed<N>.npz`` and read by a rerun). Each run
 folder gets ``summary.json`` (plus ``wall_s``) and ``study_run.json`` as the sweep's, and
 ``curve.csv`` (the force–strain curve's columns: strain, force_mN, ...). ``--seeds 0 1``
-runs only those seeds (one process per seed shares the folder).
+runs only those seeds, ``--rates 0.1`` only those points (several processes can share
+the folder, each with its own runs).
 """
 
 from __future__ import annotations
@@ -64,7 +65,8 @@ def _plateau_strain(csv: Path) -> float:
     return float(c["strain"].to_numpy()[int(np.argmax(f >= 0.95 * f.max()))])
 
 
-def run_study(toml: str, out: Path, seeds: list[int] | None = None) -> None:
+def run_study(toml: str, out: Path, seeds: list[int] | None = None,
+              rates: list[float] | None = None) -> None:
     """Run a study whose points vary only ``test.*`` keys (see the module doc);
     ``seeds``: only these network seeds (several processes can share one STUDY_DIR,
     one seed each)."""
@@ -84,7 +86,8 @@ def run_study(toml: str, out: Path, seeds: list[int] | None = None) -> None:
         raise SystemExit(f"{toml}: --run needs points that vary only test.* keys, not {bad}")
     by_seed: dict[int, list] = {}
     for spec in st.runs():
-        if seeds is None or spec.seed in seeds:
+        rate = spec.params.get("test.strain_rate")
+        if (seeds is None or spec.seed in seeds) and (rates is None or rate in rates):
             by_seed.setdefault(spec.seed, []).append(spec)
     for seed, specs in by_seed.items():
         todo = [r for r in specs if not (out / "runs" / r.run_id / "summary.json").is_file()]
@@ -136,9 +139,11 @@ def main(argv: list[str] | None = None) -> None:
                          "its rate (default: with the seed's slowest unscaled run)")
     ap.add_argument("--seeds", type=int, nargs="+", default=None,
                     help="with --run: only these network seeds")
+    ap.add_argument("--rates", type=float, nargs="+", default=None,
+                    help="with --run: only the points of these test.strain_rate values")
     a = ap.parse_args(argv)
     if a.run:
-        run_study(a.run, Path(a.study), a.seeds)
+        run_study(a.run, Path(a.study), a.seeds, a.rates)
     rows = _load(Path(a.study))
     if not rows:
         raise SystemExit(f"{a.study}: no finished runs")
