@@ -103,6 +103,7 @@ from .deposit import (
     prelower_shift,
     pushed_end_watch,
 )
+from .forecast import Forecast
 
 #: the settling criterion is evaluated on steps that are multiples of this (as in the
 #: full integration); wake and skin tests on multiples of WAKE_CHECK
@@ -125,6 +126,9 @@ WAKE_MOVE = 0.1
 #: or as the whole x–z column of mat under it (False, the first version's); measured
 #: against the full integration in docs/performance.md
 WINDOW_3D = True
+#: the deposition bar once :class:`.forecast.Forecast` has its fit: tqdm's
+#: ``{remaining}`` gives way to the forecast in the postfix
+BAR_FORMAT = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}, {rate_fmt}{postfix}]"
 #: a fibre whose sleeping part is dragged along wakes whole (True) or by reach/2 (False)
 WAKE_WHOLE_FIBRE = True
 
@@ -746,7 +750,7 @@ class ActiveSetDeposition:
         rec = {"fibres": [int(f) for f in group], "t_end": st.t, "steps": st.step,
                "contacts": int(st.keys.size), "active_nodes": int(active.size),
                "awake_nodes": int(st.awake.size), "builds": self.n_builds - b0,
-               "wakes": self.n_wakes - w0}
+               "wakes": self.n_wakes - w0, "node_steps": int(self._trace["node_steps"])}
         self.stages.append(rec)
         tr = self._trace
         tr["stage_wall_s"] = time.perf_counter() - w_stage
@@ -856,6 +860,12 @@ def deposit_active(network: Network, materials: list[ElastoPlastic], opt: Deposi
     if path is not None and resume and path.is_file():
         run.restore(path)
     bar = None
+    forecast = Forecast(run.F)
+    done = 0
+    for r in run.stages:     # restored: the shape of the cost so far, not its rate
+        done += len(r["fibres"])
+        if "node_steps" in r:
+            forecast.add(done, r["node_steps"])
     if progress:
         from tqdm.auto import tqdm
         bar = tqdm(total=run.F, initial=int(run.store.done.sum()), desc="deposition",
@@ -872,9 +882,17 @@ def deposit_active(network: Network, materials: list[ElastoPlastic], opt: Deposi
                 last_save = time.perf_counter()
             if on_stage is not None:
                 on_stage(rec)
+            forecast.add(int(run.store.done.sum()), rec["node_steps"],
+                         run.trace[-1]["stage_wall_s"])
             if bar is not None:
+                left = forecast.describe()
+                if left is not None:
+                    # the bar's own ETA (remaining × recent rate) reads far too short
+                    # when the cost per fibre grows: the fitted forecast replaces it
+                    bar.bar_format = BAR_FORMAT
+                active = f"active={rec['active_nodes']}"
+                bar.set_postfix_str(f"{left}, {active}" if left else active, refresh=False)
                 bar.update(len(group))
-                bar.set_postfix(active=rec["active_nodes"], refresh=False)
     finally:
         if bar is not None:
             bar.close()
