@@ -46,9 +46,17 @@ def cell_side_um(n_fibres: int, family: str) -> float:
     return 100.0 * math.sqrt(n_fibres / DEFAULT_DENSITY)
 
 
+class _Budget(Exception):
+    """The deposition ran past ``--deposit-budget``."""
+
+
 def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: int | None,
-            max_strain: float | None, sets: dict | None = None) -> dict:
-    """Generate, deposit and (optionally) test one mat in this process; one result row."""
+            max_strain: float | None, sets: dict | None = None,
+            deposit_budget: float | None = None) -> dict:
+    """Generate, deposit and (optionally) test one mat in this process; one result row.
+    With ``deposit_budget`` (s) a deposition still going after that long is stopped
+    and the row is partial: the fibres deposited, and the forecast of the time left
+    (``procedures.forecast``) at that point."""
     import resource
 
     import numba
@@ -73,9 +81,33 @@ def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: i
     row["generate_s"] = time.perf_counter() - t
     row["n_elements"] = int(net.n_points - net.n_fibres)
     from fibredyn.procedures.deposit import deposit
+    from fibredyn.procedures.forecast import Forecast
 
     t = time.perf_counter()
-    dep = deposit(net, cfg.to_materials(), cfg.to_deposition_options())
+    fc = Forecast(net.n_fibres)
+    seen = {"done": 0, "t": t, "stages": 0, "steps": 0, "contacts": 0}
+
+    def on_stage(rec: dict) -> None:
+        now = time.perf_counter()
+        seen["done"] += len(rec["fibres"])
+        fc.add(seen["done"], rec.get("node_steps", 0), now - seen["t"])
+        seen.update(t=now, stages=seen["stages"] + 1, steps=rec["steps"],
+                    contacts=rec["contacts"])
+        if deposit_budget is not None and now - t > deposit_budget \
+                and seen["done"] < net.n_fibres:
+            raise _Budget
+
+    try:
+        dep = deposit(net, cfg.to_materials(), cfg.to_deposition_options(),
+                      on_stage=on_stage)
+    except _Budget:
+        row.update(partial=True, deposit_s=time.perf_counter() - t,
+                   fibres_deposited=seen["done"], deposit_stages=seen["stages"],
+                   deposit_steps=seen["steps"], contacts=seen["contacts"],
+                   n_nodes=int(net.n_points), forecast_left_s=fc.seconds_left(),
+                   forecast_q=fc.exponent(),
+                   deposit_peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+        return row
     row["deposit_s"] = time.perf_counter() - t
     row["deposit_steps"] = int(dep.n_steps)
     row["deposit_sim_us"] = float(dep.sim_time)
@@ -163,6 +195,8 @@ def table(rows: list[dict]) -> str:
            "per step | M el-steps/s | contacts | test s | steps | M el-steps/s | breaks | "
            "peak MiB | load |",
            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    partial = [r for r in rows if r.get("partial")]
+    rows = [r for r in rows if not r.get("partial")]
     for r in rows:
         peak = max(r.get("deposit_peak_mib", 0.0), r.get("test_peak_mib", 0.0))
         test = (f"{r['test_s']:.1f} | {r['test_steps']} | {_rate(r, 'test'):.2f} | {r['breaks']}"
@@ -176,6 +210,15 @@ def table(rows: list[dict]) -> str:
                    f"{'—' if sub is None else f'{sub:.0f}'} | {_rate(r, 'deposit'):.2f} | "
                    f"{r['contacts']} | {test} | {peak:.0f} | {load} |")
     out.append("")
+    for r in partial:
+        left = r.get("forecast_left_s")
+        out.append(f"- {r['family']}, {r['n_fibres']} fibres ({r['n_elements']} elements): "
+                   f"stopped by the budget after {r['deposit_s']:.0f} s at fibre "
+                   f"{r['fibres_deposited']} ({r['deposit_stages']} stages, "
+                   f"{r['deposit_steps']} steps, {r['contacts']} contacts, peak "
+                   f"{r['deposit_peak_mib']:.0f} MiB); forecast time left "
+                   + ("—" if left is None else
+                      f"{left:.0f} s (cumulative cost ∝ n^{r['forecast_q']:.2f})"))
     for fam in sorted({r["family"] for r in rows}):
         for stage in ("deposit", "test"):
             rs = [r for r in rows if r["family"] == fam and f"{stage}_s" in r
@@ -213,7 +256,7 @@ def plot(rows: list[dict], path: str) -> None:
     for ax, xkey, xname in ((axes[0], "n_fibres", "fibres"), (axes[1], "n_elements", "elements")):
         for (fam, stage), (c, ls) in styles.items():
             rs = sorted((r for r in rows if r["family"] == fam and f"{stage}_s" in r
-                         and not r.get("set")),
+                         and not r.get("set") and not r.get("partial")),
                         key=lambda r: r[xkey])
             if not rs:
                 continue
@@ -221,7 +264,8 @@ def plot(rows: list[dict], path: str) -> None:
             t = [r[f"{stage}_s"] for r in rs]
             sl = f", slope {_slope(x, t):.2f}" if len(rs) >= 2 else ""
             ax.loglog(x, t, ls, color=c, label=f"{stage}, {label[fam]}{sl}")
-        dep = [r for r in rows if "deposit_s" in r and not r.get("set")]
+        dep = [r for r in rows if "deposit_s" in r and not r.get("set")
+               and not r.get("partial")]
         if dep:
             r0 = min(dep, key=lambda r: r[xkey])
             x1 = max(r[xkey] for r in dep)
@@ -258,13 +302,16 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a case override for every size (JSON value), e.g. "
                          "deposition.sleep_speed=0.5; recorded in the row")
+    ap.add_argument("--deposit-budget", type=float, default=None, metavar="S",
+                    help="stop a deposition still going after S s: a partial row with "
+                         "the fibres deposited and the forecast time left (no test)")
     ap.add_argument("--one", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     sets = {k: json.loads(v) for k, v in (kv.split("=", 1) for kv in a.set)}
     if a.one:  # child process: one size, one JSON line on stdout
         fam, n = a.one.split(":")
         print(json.dumps(run_one(int(n), fam, a.stages, a.seed, a.threads, a.max_strain,
-                                 sets)))
+                                 sets, a.deposit_budget)))
         return
     path = Path(a.json)
     if a.plot:
@@ -287,6 +334,8 @@ def main(argv: list[str] | None = None) -> None:
                 cmd += ["--max-strain", str(a.max_strain)]
             for kv in a.set:
                 cmd += ["--set", kv]
+            if a.deposit_budget is not None:
+                cmd += ["--deposit-budget", str(a.deposit_budget)]
             load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
             try:
                 p = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout)
