@@ -99,4 +99,44 @@ def test_the_deposition_bar_shows_the_forecast(monkeypatch):
     assert "left ≈" in out.getvalue()
 
 
+def test_a_resumed_deposition_forecasts_from_its_checkpoint(monkeypatch, tmp_path):
+    """The stages restored from a checkpoint give the forecast its shape: after one
+    stage of the resumed process (the rate) the bar has a forecast, which the three
+    stages of that process alone (min_stages = 4 here) would not give."""
+    import tqdm.auto
+
+    from fibredyn.config import CaseConfig
+    from fibredyn.procedures import forecast as fmod
+    from fibredyn.procedures.deposit import deposit
+
+    monkeypatch.setattr(fmod.Forecast, "__init__",
+                        lambda self, total, min_stages=4: _init(self, total, min_stages))
+    cfg = CaseConfig.model_validate({"network": {"n_fibres": 8, "seed": 2}})
+    net, mats, opt = cfg.generate_network(), cfg.to_materials(), cfg.to_deposition_options()
+    ck = tmp_path / "deposit.ck"
+    seen: list[int] = []
+
+    class Kill(Exception):
+        pass
+
+    def stop_after_5(rec):
+        seen.append(len(rec["fibres"]))
+        if len(seen) == 5:
+            raise Kill
+
+    with pytest.raises(Kill):
+        deposit(net, mats, opt, checkpoint_path=ck, checkpoint_every_s=0.0,
+                on_stage=stop_after_5)
+    assert sum(seen) < 8          # stopped with fibres left
+    out = io.StringIO()
+    real = tqdm.auto.tqdm
+    monkeypatch.setattr(tqdm.auto, "tqdm",
+                        lambda *a, **k: real(*a, **(k | {"file": out, "mininterval": 0})))
+    resumed: list[int] = []
+    deposit(net, mats, opt, progress=True, checkpoint_path=ck, resume=True,
+            on_stage=lambda rec: resumed.append(len(rec["fibres"])))
+    assert len(resumed) < 4       # the resumed process alone would have no fit
+    assert "left ≈" in out.getvalue()
+
+
 _init = Forecast.__init__

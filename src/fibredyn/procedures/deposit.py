@@ -394,7 +394,8 @@ def deposit(network: Network, materials: list[ElastoPlastic],
             on_stage: Callable[[dict], None] | None = None) -> DepositionResult:
     """Run the deposition and return the deposited (stress-free) network.
 
-    progress : a tqdm bar over the fibres (with ETA).
+    progress : a tqdm bar over the fibres; its time left is the forecast of
+        :mod:`.forecast` (fitted to how the cost per fibre grows) once it has a fit.
     checkpoint_path : with the active set, the state is saved there (NPZ + JSON,
         atomic) after a stage when ``checkpoint_every_s`` seconds of wall time have
         passed since the last save (0: after every stage), and removed at the end.
