@@ -216,7 +216,8 @@ def table(rows: list[dict]) -> str:
                    f"stopped by the budget after {r['deposit_s']:.0f} s at fibre "
                    f"{r['fibres_deposited']} ({r['deposit_stages']} stages, "
                    f"{r['deposit_steps']} steps, {r['contacts']} contacts, peak "
-                   f"{r['deposit_peak_mib']:.0f} MiB); forecast time left "
+                   f"{r['deposit_peak_mib']:.0f} MiB, load {r.get('load_start') or 0:.1f}–"
+                   f"{r.get('load_average') or 0:.1f}); forecast time left "
                    + ("—" if left is None else
                       f"{left:.0f} s (cumulative cost ∝ n^{r['forecast_q']:.2f})"))
     for fam in sorted({r["family"] for r in rows}):
