@@ -162,3 +162,18 @@ def test_break_sites_and_grip_elements():
     assert break_sites(m, act) == 3
     g = grip_elements(m, m.fibre_end_nodes().ravel())
     np.testing.assert_array_equal(np.nonzero(g)[0], [0, 4, 5, 9])
+
+
+def test_a_frame_faster_than_the_studied_speed_warns():
+    """The strain rate moves the frame at rate × cell side: above twice the 20 m/s of
+    the quasi-static study the test warns and names the rate to use; not at 20 m/s."""
+    import warnings
+
+    net = generate_network(cell=(60.0, 60.0), n_fibres=4, element_length=2.0, seed=11)
+    opt = TensileOptions(contact="none", failure=False, max_strain=0.0005, ramp_strain=0.0,
+                         strain_rate=1.0, output_points=10)       # 60 m/s on 60 µm
+    with pytest.warns(UserWarning, match=r"frame moves at 60 m/s.*about 0\.333 /µs"):
+        tensile_test(net, [pan_table1()], opt)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tensile_test(net, [pan_table1()], opt.model_copy(update={"strain_rate": 0.3}))

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -68,6 +69,12 @@ from .loads import LOADS, load_named
 FRAGMENTS = ("free", "damp", "delete")
 #: strains of the seed paper's Fig. 6 break counts and the counts it reports there
 FIG6_BREAKS = {0.5: 2, 1.15: 15}
+
+
+#: frame speed (m/s = µm/µs) of the quasi-static study (docs/performance.md,
+#: "Quasi-static test": 0.2 /µs on the paper's 100 µm cell); tensile_test warns above
+#: twice it (a 1 000 µm cell at 200 m/s went unstable, "Scaling")
+STUDIED_FRAME_SPEED = 20.0
 
 
 class TestConfig(Section):
@@ -364,6 +371,14 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     main = lay.main
     L_main = float(lengths[main])
     vel = opt.velocity if opt.velocity is not None else opt.strain_rate * L_main
+    if vel > 2.0 * STUDIED_FRAME_SPEED:
+        warnings.warn(
+            f"test: the frame moves at {vel:.0f} m/s (strain rate × {L_main:.0f} µm): "
+            f"the quasi-static study covers {STUDIED_FRAME_SPEED:.0f} m/s (the paper's "
+            "100 µm cell at 0.2 /µs), and a 1,000 µm cell pulled at 200 m/s went "
+            "unstable; for this cell set test.strain_rate to about "
+            f"{STUDIED_FRAME_SPEED / L_main:.3g} /µs (or test.velocity)",
+            UserWarning, stacklevel=2)
     t_ramp = opt.ramp_strain * L_main / vel
     constraints = []
     for name in fixed:
