@@ -19,7 +19,11 @@ Run::
     python bench/bench_scaling.py --plot docs/images/scaling.png --json bench/scaling.json
 
 Rows are appended to the JSON file as they finish (an interrupted benchmark keeps
-them); ``--plot`` draws the figure from that file.
+them; a size whose test fails or runs past ``--timeout`` keeps its finished deposition
+as a row with ``test_stopped`` saying why); ``--plot`` draws the figure from that file.
+Rows record the test's frame speed and strain rate (``test_velocity_m_per_s``,
+``test_strain_rate_per_us``); rows without them were made at 0.2 /µs in every cell, the
+default before the frame speed became the default (20 m/s in any cell).
 """
 
 from __future__ import annotations
@@ -52,11 +56,13 @@ class _Budget(Exception):
 
 def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: int | None,
             max_strain: float | None, sets: dict | None = None,
-            deposit_budget: float | None = None) -> dict:
+            deposit_budget: float | None = None, emit=None) -> dict:
     """Generate, deposit and (optionally) test one mat in this process; one result row.
     With ``deposit_budget`` (s) a deposition still going after that long is stopped
     and the row is partial: the fibres deposited, and the forecast of the time left
-    (``procedures.forecast``) at that point."""
+    (``procedures.forecast``) at that point. ``emit(row)`` is called with the
+    deposition's row before the test starts (the parent keeps it if the test fails or
+    runs past ``--timeout``: a finished deposition is not lost)."""
     import resource
 
     import numba
@@ -140,9 +146,13 @@ def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: i
     if "test" in stages:
         from fibredyn.procedures.tensile import tensile_test
 
+        if emit is not None:  # the deposition's row, kept if the test fails or times out
+            emit({**row, "test_stopped": "did not finish"})
         t = time.perf_counter()
         res = tensile_test(dep.network, cfg.to_materials(), cfg.to_tensile_options())
         row["test_s"] = time.perf_counter() - t
+        row["test_velocity_m_per_s"] = float(res.summary["velocity_m_per_s"])
+        row["test_strain_rate_per_us"] = float(res.summary["strain_rate_per_us"])
         row["test_steps"] = int(res.summary.get("n_steps", 0))
         row["breaks"] = len(res.breaks)
         row["max_force_mN"] = float(res.summary.get("max_force_mN", float("nan")))
@@ -197,10 +207,14 @@ def table(rows: list[dict]) -> str:
            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     partial = [r for r in rows if r.get("partial")]
     rows = [r for r in rows if not r.get("partial")]
+    stopped: list[str] = []
     for r in rows:
         peak = max(r.get("deposit_peak_mib", 0.0), r.get("test_peak_mib", 0.0))
         test = (f"{r['test_s']:.1f} | {r['test_steps']} | {_rate(r, 'test'):.2f} | {r['breaks']}"
                 if "test_s" in r else "— | — | — | —")
+        if r.get("test_stopped"):
+            stopped.append(f"- {r['family']}, {r['n_fibres']} fibres: the test did not "
+                           f"finish ({r['test_stopped']})")
         fam = r["family"] + "".join(f", {k}={v}" for k, v in r.get("set", {}).items())
         sub = r.get("trace", {}).get("mean_sub_nodes")
         load = "–".join(f"{r[k]:.1f}" for k in ("load_start", "load_average")
@@ -210,6 +224,7 @@ def table(rows: list[dict]) -> str:
                    f"{'—' if sub is None else f'{sub:.0f}'} | {_rate(r, 'deposit'):.2f} | "
                    f"{r['contacts']} | {test} | {peak:.0f} | {load} |")
     out.append("")
+    out += stopped
     for r in partial:
         left = r.get("forecast_left_s")
         out.append(f"- {r['family']}, {r['n_fibres']} fibres ({r['n_elements']} elements): "
@@ -309,10 +324,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--one", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     sets = {k: json.loads(v) for k, v in (kv.split("=", 1) for kv in a.set)}
-    if a.one:  # child process: one size, one JSON line on stdout
+    if a.one:  # child process: one size; its rows as JSON lines on stdout, last = final
         fam, n = a.one.split(":")
-        print(json.dumps(run_one(int(n), fam, a.stages, a.seed, a.threads, a.max_strain,
-                                 sets, a.deposit_budget)))
+
+        def emit(row: dict) -> None:
+            print(json.dumps(row), flush=True)
+        emit(run_one(int(n), fam, a.stages, a.seed, a.threads, a.max_strain, sets,
+                     a.deposit_budget, emit))
         return
     path = Path(a.json)
     if a.plot:
@@ -338,15 +356,23 @@ def main(argv: list[str] | None = None) -> None:
             if a.deposit_budget is not None:
                 cmd += ["--deposit-budget", str(a.deposit_budget)]
             load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+            stop = None
             try:
                 p = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout)
-            except subprocess.TimeoutExpired:
+                out, err = p.stdout, p.stderr
+                if p.returncode != 0:
+                    stop = (err.strip().splitlines() or ["(no message)"])[-1]
+                    print(f"{fam} {n}: failed\n{err[-2000:]}")
+            except subprocess.TimeoutExpired as exc:
+                out = exc.stdout.decode() if isinstance(exc.stdout, bytes) else exc.stdout or ""
+                stop = f"over --timeout {a.timeout:.0f} s"
                 print(f"{fam} {n}: over {a.timeout:.0f} s, stopped (larger sizes skipped)")
+            lines = [s for s in (out or "").strip().splitlines() if s.startswith("{")]
+            if stop is not None and not lines:
                 break
-            if p.returncode != 0:
-                print(f"{fam} {n}: failed\n{p.stderr[-2000:]}")
-                break
-            row = json.loads(p.stdout.strip().splitlines()[-1])
+            row = json.loads(lines[-1])
+            if stop is not None:  # the deposition finished, the test did not
+                row["test_stopped"] = stop[:500]
             row["date"] = datetime.date.today().isoformat()
             row["load_start"] = load0  # load average before and after the row
             row["load_average"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
@@ -354,6 +380,8 @@ def main(argv: list[str] | None = None) -> None:
             with path.open("a") as fh:
                 fh.write(json.dumps(row) + "\n")
             print(json.dumps(row), flush=True)
+            if stop is not None:
+                break
     print(table(rows))
 
 

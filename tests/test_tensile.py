@@ -177,3 +177,23 @@ def test_a_frame_faster_than_the_studied_speed_warns():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         tensile_test(net, [pan_table1()], opt.model_copy(update={"strain_rate": 0.3}))
+
+
+def test_the_default_frame_speed_is_the_same_in_every_cell():
+    """Left at none, the test pulls the frame at the studied 20 m/s whatever the cell
+    (0.2 /µs exactly on the paper's 100 µm cell, as the earlier default rate); a rate
+    scales with the cell, a velocity overrides both; the summary names both."""
+    from fibredyn.procedures.tensile import STUDIED_FRAME_SPEED, TestConfig
+
+    d = TestConfig()
+    assert d.strain_rate is None and d.velocity is None
+    assert d.frame_speed(100.0) == 0.2 * 100.0 == STUDIED_FRAME_SPEED
+    assert d.frame_speed(1000.0) == STUDIED_FRAME_SPEED
+    assert TestConfig(strain_rate=0.1).frame_speed(300.0) == pytest.approx(30.0)
+    assert TestConfig(strain_rate=0.1, velocity=5.0).frame_speed(300.0) == 5.0
+    net = generate_network(cell=(60.0, 60.0), n_fibres=4, element_length=2.0, seed=11)
+    opt = TensileOptions(contact="none", failure=False, max_strain=0.0005, ramp_strain=0.0,
+                         output_points=10)
+    s = tensile_test(net, [pan_table1()], opt).summary
+    assert s["velocity_m_per_s"] == STUDIED_FRAME_SPEED
+    assert s["strain_rate_per_us"] == pytest.approx(STUDIED_FRAME_SPEED / 60.0)

@@ -495,7 +495,7 @@ def tensile_plan(network: Network, materials: Sequence[Any], options: Any) -> Lo
     parts, speeds and times follow ``tensile_test``: ``tension`` pulls the right half
     in +x, ``shear`` moves it in +z, ``biaxial`` pulls the right side in +x and the
     top side in +z (each at its own length × the strain rate); every other DOF of
-    every part is fixed. Speed = ``velocity`` or ``strain_rate`` × Lx, ramp time
+    every part is fixed. Speed = ``options.frame_speed(Lx)``, ramp time
     ``ramp_strain`` × Lx / speed, end time ``max_strain`` × Lx / speed + ramp / 2
     (so the displacement at the end is exactly ``max_strain`` × Lx).
     """
@@ -520,8 +520,7 @@ def tensile_plan(network: Network, materials: Sequence[Any], options: Any) -> Lo
     model = Model.from_network(network, list(materials))
     cell = np.asarray(network.cell, dtype=float)
     Lx, Lz = float(cell[0]), float(cell[1])
-    vel = float(options.velocity) if options.velocity is not None \
-        else float(options.strain_rate) * Lx
+    vel = options.frame_speed(Lx)
     if options.load == "biaxial":
         sides = split_sides(model, model.x0, cell, origin=origin)
         spec = [("left", None, Lx), ("bottom", None, Lz), ("right", 0, Lx), ("top", 2, Lz)]

@@ -72,8 +72,9 @@ FIG6_BREAKS = {0.5: 2, 1.15: 15}
 
 
 #: frame speed (m/s = µm/µs) of the quasi-static study (docs/performance.md,
-#: "Quasi-static test": 0.2 /µs on the paper's 100 µm cell); tensile_test warns above
-#: twice it (a 1 000 µm cell at 200 m/s went unstable, "Scaling")
+#: "Quasi-static test": 0.2 /µs on the paper's 100 µm cell) and of the default test in
+#: any cell (``TestConfig.frame_speed``); tensile_test warns above twice it (a 1 000 µm
+#: cell at 200 m/s went unstable, "Scaling")
 STUDIED_FRAME_SPEED = 20.0
 
 
@@ -98,12 +99,16 @@ class TestConfig(Section):
     max_strain : stop at this engineering strain.
     stop_at_failure : also stop once the network has failed completely (force below
         2 % of its peak for a further strain of 0.05).
-    strain_rate : engineering strain rate, 1/µs (default 0.2 = 20 m/s on the paper's
-        100 µm cell; 0.1 until this version). 0.2 is the fastest setting of the
-        quasi-static study (issue 14 item 2) whose max force, strain at max force and
-        total failure strain stay within 2 % of a 4–8× slower unscaled run: case 2,
+    strain_rate : engineering strain rate, 1/µs; None (the default) = the frame at
+        ``STUDIED_FRAME_SPEED`` = 20 m/s whatever the cell: 0.2 /µs on the paper's
+        100 µm cell (0.1 until version 0.3). 0.2 /µs there is the fastest setting of
+        the quasi-static study (issue 14 item 2) whose max force, strain at max force
+        and total failure strain stay within 2 % of a 4–8× slower unscaled run: case 2,
         3 seeds, worst 0.86 % against 0.025 /µs; 30-fibre mats, 3 seeds, worst 1.59 %
-        against 0.05 /µs; 0.4 and mass scaling were beyond (docs/performance.md).
+        against 0.05 /µs; 0.4 and mass scaling were beyond. What stays quasi-static in
+        a larger cell is the frame speed, not the rate (the wave crosses the cell in
+        side / c while the test lasts strain / rate; a 1 000 µm cell at 0.2 /µs, 200 m/s,
+        went unstable): docs/performance.md, "Quasi-static test".
     velocity : frame speed, µm/µs (= m/s); when given it overrides strain_rate.
     ramp_strain : strain over which the speed ramps up smoothly from 0.
     damping : mass-proportional damping α, 1/µs (0 = none).
@@ -143,10 +148,12 @@ class TestConfig(Section):
     max_strain: PosFloat = Field(default=1.6, description="stop at this engineering strain")
     stop_at_failure: bool = Field(default=True,
                                   description="also stop once the network has failed")
-    strain_rate: PosFloat = Field(
-        default=0.2,
-        description="engineering strain rate, 1/µs (0.2 = 20 m/s on a 100 µm cell; "
-        "the quasi-static study, docs/performance.md)")
+    strain_rate: PosFloat | None = Field(
+        default=None,
+        description="engineering strain rate, 1/µs (\"none\" = the frame at 20 m/s in "
+                    "any cell: 0.2 /µs on the paper's 100 µm cell; the quasi-static "
+                    "study, docs/performance.md)",
+        json_schema_extra={"example": 0.2})
     velocity: PosFloat | None = Field(
         default=None,
         description="frame speed, m/s (= µm/µs); overrides strain_rate (\"none\" = from "
@@ -169,6 +176,16 @@ class TestConfig(Section):
                     "skipped)")
     output_points: Annotated[int, Field(ge=10, le=1_000_000)] = Field(
         default=600, description="points of the force–strain curve")
+
+    def frame_speed(self, length_um: float) -> float:
+        """Speed of the moving frame part, m/s (= µm/µs), for a cell ``length_um`` long
+        in the loading direction: ``velocity``, else ``strain_rate`` × length, else
+        ``STUDIED_FRAME_SPEED`` (the default: the same speed in every cell)."""
+        if self.velocity is not None:
+            return float(self.velocity)
+        if self.strain_rate is not None:
+            return float(self.strain_rate) * float(length_um)
+        return STUDIED_FRAME_SPEED
 
     @model_validator(mode="before")
     @classmethod
@@ -370,14 +387,15 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
                              "the test needs fibres tied to every part of the frame")
     main = lay.main
     L_main = float(lengths[main])
-    vel = opt.velocity if opt.velocity is not None else opt.strain_rate * L_main
+    vel = opt.frame_speed(L_main)
     if vel > 2.0 * STUDIED_FRAME_SPEED:
         warnings.warn(
-            f"test: the frame moves at {vel:.0f} m/s (strain rate × {L_main:.0f} µm): "
-            f"the quasi-static study covers {STUDIED_FRAME_SPEED:.0f} m/s (the paper's "
-            "100 µm cell at 0.2 /µs), and a 1,000 µm cell pulled at 200 m/s went "
-            "unstable; for this cell set test.strain_rate to about "
-            f"{STUDIED_FRAME_SPEED / L_main:.3g} /µs (or test.velocity)",
+            f"test: the frame moves at {vel:.0f} m/s ({L_main:.0f} µm cell): the "
+            f"quasi-static study covers {STUDIED_FRAME_SPEED:.0f} m/s (the paper's 100 µm "
+            "cell at 0.2 /µs), and a 1,000 µm cell pulled at 200 m/s went unstable; "
+            "leave test.strain_rate and test.velocity at none (the frame at "
+            f"{STUDIED_FRAME_SPEED:.0f} m/s in any cell: about "
+            f"{STUDIED_FRAME_SPEED / L_main:.3g} /µs here)",
             UserWarning, stacklevel=2)
     t_ramp = opt.ramp_strain * L_main / vel
     constraints = []
@@ -586,7 +604,8 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
                      "fragment_deleted_work_nJ": drag.work}
                     if isinstance(drag, FragmentDelete) else {}),
                  "gauge_length_um": L_main, "cell_origin_um": list(frame.origin),
-                 "velocity_m_per_s": vel, "dt_us": sim.dt,
+                 "velocity_m_per_s": vel, "strain_rate_per_us": vel / L_main,
+                 "dt_us": sim.dt,
                  "added_mass_fraction": sim.added_mass / sim.physical_mass,
                  "n_steps": sim.state.step, "final_energy_error": sim.energy_error()})
     if bonded:
