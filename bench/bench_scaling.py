@@ -182,6 +182,41 @@ def _fifths(tr: list[dict]) -> list[dict]:
     return out
 
 
+def _frame(row: dict) -> str:
+    """How the row's test was driven: its frame speed (m/s) and strain rate (/µs); rows
+    made before these were recorded ran at 0.2 /µs in every cell (unless ``set``)."""
+    if "test_velocity_m_per_s" in row:
+        return (f"{row['test_velocity_m_per_s']:.0f} m/s, "
+                f"{row['test_strain_rate_per_us']:.3g} /µs")
+    if "test_s" not in row:
+        return "—"
+    rate = row.get("set", {}).get("test.strain_rate", 0.2)
+    return f"{rate * row['cell_um']:.0f} m/s, {rate:g} /µs"
+
+
+def _drives(row: dict) -> set[str]:
+    """The rules of test speed the row's test satisfies: "frame 20 m/s" (the default
+    since the frame speed is: the same in every cell) and/or "0.2 /µs" (the default
+    of every row made before; in the 100 µm cell the two are the same test)."""
+    if "test_s" not in row or row.get("set"):
+        return set()
+    v = row.get("test_velocity_m_per_s", 0.2 * row["cell_um"])
+    rate = row.get("test_strain_rate_per_us", 0.2)
+    out = {f"frame {v:.0f} m/s"} if math.isclose(v, 20.0) else set()
+    return out | ({"0.2 /µs"} if math.isclose(rate, 0.2) else set())
+
+
+def _series(rows: list[dict], fam: str, stage: str, drive: str | None) -> list[dict]:
+    """The rows of one curve (one per size, the latest): a family's deposition, or its
+    tests that satisfy ``drive`` (:func:`_drives`)."""
+    by_n: dict[int, dict] = {}
+    for r in rows:
+        if r["family"] == fam and f"{stage}_s" in r and not r.get("set") \
+                and not r.get("partial") and (drive is None or drive in _drives(r)):
+            by_n[r["n_fibres"]] = r
+    return [by_n[n] for n in sorted(by_n)]
+
+
 def _slope(xs: list[float], ys: list[float]) -> float:
     """Least-squares slope of log y against log x."""
     lx = [math.log(x) for x in xs]
@@ -202,9 +237,9 @@ def table(rows: list[dict]) -> str:
     """Markdown table of the rows, the fitted slopes per family and stage, and how the
     deposition's stages grow (the ``fifths`` of the trace)."""
     out = ["| family | fibres | elements | cell µm | deposit s | steps | sub-model nodes "
-           "per step | M el-steps/s | contacts | test s | steps | M el-steps/s | breaks | "
-           "peak MiB | load |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+           "per step | M el-steps/s | contacts | test frame | test s | steps | M el-steps/s | "
+           "breaks | peak MiB | load |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---|"]
     partial = [r for r in rows if r.get("partial")]
     rows = [r for r in rows if not r.get("partial")]
     stopped: list[str] = []
@@ -222,7 +257,7 @@ def table(rows: list[dict]) -> str:
         out.append(f"| {fam} | {r['n_fibres']} | {r['n_elements']} | {r['cell_um']:.0f} | "
                    f"{r['deposit_s']:.1f} | {r['deposit_steps']} | "
                    f"{'—' if sub is None else f'{sub:.0f}'} | {_rate(r, 'deposit'):.2f} | "
-                   f"{r['contacts']} | {test} | {peak:.0f} | {load} |")
+                   f"{r['contacts']} | {_frame(r)} | {test} | {peak:.0f} | {load} |")
     out.append("")
     out += stopped
     for r in partial:
@@ -235,12 +270,19 @@ def table(rows: list[dict]) -> str:
                    f"{r.get('load_average') or 0:.1f}); forecast time left "
                    + ("—" if left is None else
                       f"{left:.0f} s (cumulative cost ∝ n^{r['forecast_q']:.2f})"))
+    drives = sorted(set().union(*(_drives(r) for r in rows)))
     for fam in sorted({r["family"] for r in rows}):
-        for stage in ("deposit", "test"):
-            rs = [r for r in rows if r["family"] == fam and f"{stage}_s" in r
-                  and not r.get("set")]
+        seen: list[list[int]] = []
+        for stage, drive in [("deposit", None)] + [("test", d) for d in drives]:
+            rs = _series(rows, fam, stage, drive)
+            ids = [id(r) for r in rs]
+            if stage == "test" and ids in seen:
+                continue  # the same tests (the 100 µm cell: 0.2 /µs is 20 m/s)
+            if stage == "test":
+                seen.append(ids)
             if len(rs) >= 2:
-                out.append(f"- {fam}, {stage}: log–log slope of wall time against fibres "
+                out.append(f"- {fam}, {stage}{'' if drive is None else f' ({drive})'}: "
+                           "log–log slope of wall time against fibres "
                            f"{_slope([r['n_fibres'] for r in rs], [r[f'{stage}_s'] for r in rs]):.2f}, "
                            f"against elements "
                            f"{_slope([r['n_elements'] for r in rs], [r[f'{stage}_s'] for r in rs]):.2f}")
@@ -266,20 +308,24 @@ def plot(rows: list[dict], path: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.6))
-    styles = {("cell", "deposit"): ("C0", "o-"), ("cell", "test"): ("C0", "s--"),
-              ("density", "deposit"): ("C1", "o-"), ("density", "test"): ("C1", "s--")}
+    colour = {"cell": "C0", "density": "C1"}
     label = {"cell": "100 µm cell", "density": "default density"}
+    drives = sorted(set().union(*(_drives(r) for r in rows)))
+    curves = [(fam, "deposit", None, "o-") for fam in colour] + \
+        [(fam, "test", d, ("s--", "^-.", "v:")[i % 3]) for fam in colour
+         for i, d in enumerate(drives)]
     for ax, xkey, xname in ((axes[0], "n_fibres", "fibres"), (axes[1], "n_elements", "elements")):
-        for (fam, stage), (c, ls) in styles.items():
-            rs = sorted((r for r in rows if r["family"] == fam and f"{stage}_s" in r
-                         and not r.get("set") and not r.get("partial")),
-                        key=lambda r: r[xkey])
+        for fam, stage, drive, ls in curves:
+            rs = _series(rows, fam, stage, drive)
+            if fam == "cell" and drive is not None and drive != drives[-1]:
+                continue  # in the 100 µm cell the rules are the same test: one curve
             if not rs:
                 continue
             x = [r[xkey] for r in rs]
             t = [r[f"{stage}_s"] for r in rs]
             sl = f", slope {_slope(x, t):.2f}" if len(rs) >= 2 else ""
-            ax.loglog(x, t, ls, color=c, label=f"{stage}, {label[fam]}{sl}")
+            what = stage if drive is None or fam == "cell" else f"test at {drive}"
+            ax.loglog(x, t, ls, color=colour[fam], label=f"{what}, {label[fam]}{sl}")
         dep = [r for r in rows if "deposit_s" in r and not r.get("set")
                and not r.get("partial")]
         if dep:

@@ -197,3 +197,25 @@ def test_the_default_frame_speed_is_the_same_in_every_cell():
     s = tensile_test(net, [pan_table1()], opt).summary
     assert s["velocity_m_per_s"] == STUDIED_FRAME_SPEED
     assert s["strain_rate_per_us"] == pytest.approx(STUDIED_FRAME_SPEED / 60.0)
+
+
+def test_the_large_cell_study_file_is_the_documented_study():
+    """examples/quasistatic_study_cell300.toml (docs/performance.md, "In a larger cell")
+    resolves to 90 fibres at the default density in a 300 µm cell, three seeds, every
+    deposition setting at its default, and frames at 5, 20, 15 and 60 m/s."""
+    from pathlib import Path
+
+    from fibredyn.procedures.deposit import DepositionConfig
+    from fibredyn.study import load_study
+
+    f = Path(__file__).resolve().parents[1] / "examples" / "quasistatic_study_cell300.toml"
+    runs = list(load_study(f).runs())
+    assert sorted({r.seed for r in runs}) == [0, 1, 2] and len(runs) == 12
+    speeds = set()
+    for r in runs:
+        c = r.config
+        assert c.network.cell == [300.0, 300.0] and c.network.n_fibres == 90
+        assert 90 / 300.0**2 == pytest.approx(10 / 100.0**2)  # the default density
+        assert c.deposition == DepositionConfig()
+        speeds.add(round(c.test.frame_speed(300.0), 6))
+    assert speeds == {5.0, 20.0, 15.0, 60.0}
