@@ -101,14 +101,16 @@ class TestConfig(Section):
         2 % of its peak for a further strain of 0.05).
     strain_rate : engineering strain rate, 1/µs; None (the default) = the frame at
         ``STUDIED_FRAME_SPEED`` = 20 m/s whatever the cell: 0.2 /µs on the paper's
-        100 µm cell (0.1 until version 0.3). 0.2 /µs there is the fastest setting of
-        the quasi-static study (issue 14 item 2) whose max force, strain at max force
-        and total failure strain stay within 2 % of a 4–8× slower unscaled run: case 2,
-        3 seeds, worst 0.86 % against 0.025 /µs; 30-fibre mats, 3 seeds, worst 1.59 %
-        against 0.05 /µs; 0.4 and mass scaling were beyond. What stays quasi-static in
-        a larger cell is the frame speed, not the rate (the wave crosses the cell in
-        side / c while the test lasts strain / rate; a 1 000 µm cell at 0.2 /µs, 200 m/s,
-        went unstable): docs/performance.md, "Quasi-static test".
+        100 µm cell (earlier defaults: 0.1 /µs, then 0.2 /µs in every cell). There
+        0.2 /µs is the fastest setting of the quasi-static study (issue 14 item 2)
+        whose max force, strain at max force and total failure strain stay within 2 %
+        of a 4–8× slower unscaled run: case 2, 3 seeds, worst 0.86 % against
+        0.025 /µs; 30-fibre mats, 3 seeds, worst 1.59 % against 0.05 /µs; 0.4 and mass
+        scaling were beyond. In a larger cell the frame speed, not the rate, keeps the
+        test quasi-static (a wave crosses the cell in side / c while the test lasts
+        strain / rate): in a 300 µm cell 0.2 /µs (60 m/s) was beyond 2 % on every seed,
+        20 m/s within it but for the location of a flat maximum, and a 1 000 µm cell at
+        0.2 /µs (200 m/s) went unstable (docs/performance.md, "Quasi-static test").
     velocity : frame speed, µm/µs (= m/s); when given it overrides strain_rate.
     ramp_strain : strain over which the speed ramps up smoothly from 0.
     damping : mass-proportional damping α, 1/µs (0 = none).
