@@ -190,7 +190,11 @@ def _frame(row: dict) -> str:
                 f"{row['test_strain_rate_per_us']:.3g} /µs")
     if "test_s" not in row:
         return "—"
-    rate = row.get("set", {}).get("test.strain_rate", 0.2)
+    sets = row.get("set", {})
+    if isinstance(sets.get("test.velocity"), int | float):
+        v = float(sets["test.velocity"])
+        return f"{v:.0f} m/s, {v / row['cell_um']:.3g} /µs"
+    rate = sets.get("test.strain_rate", 0.2)
     return f"{rate * row['cell_um']:.0f} m/s, {rate:g} /µs"
 
 
@@ -362,14 +366,20 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--json", default="bench/scaling.json", help="rows are appended here")
     ap.add_argument("--plot", default=None, help="draw the figure from --json and stop")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="a case override for every size (JSON value), e.g. "
-                         "deposition.sleep_speed=0.5; recorded in the row")
+                    help="a case override for every size, as fibredyn run --set (a "
+                         "TOML value or none), e.g. deposition.sleep_speed=0.5; recorded "
+                         "in the row")
     ap.add_argument("--deposit-budget", type=float, default=None, metavar="S",
                     help="stop a deposition still going after S s: a partial row with "
                          "the fibres deposited and the forecast time left (no test)")
     ap.add_argument("--one", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
-    sets = {k: json.loads(v) for k, v in (kv.split("=", 1) for kv in a.set)}
+    from fibredyn.config import ConfigError, parse_override
+
+    try:
+        sets = dict(parse_override(kv) for kv in a.set)
+    except ConfigError as e:
+        raise SystemExit(f"--set: {e}") from None
     if a.one:  # child process: one size; its rows as JSON lines on stdout, last = final
         fam, n = a.one.split(":")
 

@@ -149,6 +149,14 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"{a.study}: no finished runs")
 
     def rate(r: dict) -> float:
+        """The run's strain rate, 1/µs, as the run recorded it (summary.json's
+        ``strain_rate_per_us``; older runs: their ``test.strain_rate`` point, else the
+        default of their time, 0.1)."""
+        s = r["summary"]
+        if "strain_rate_per_us" in s:
+            return float(s["strain_rate_per_us"])
+        if s.get("velocity_m_per_s") and s.get("gauge_length_um"):
+            return float(s["velocity_m_per_s"]) / float(s["gauge_length_um"])
         return float(r["params"].get("test.strain_rate", 0.1))
 
     def scaled(r: dict) -> bool:
@@ -169,7 +177,7 @@ def main(argv: list[str] | None = None) -> None:
             return refs.get(r["seed"])
         want = rate(r) / a.ratio
         for (seed, rt), ref in unscaled.items():
-            if seed == r["seed"] and math.isclose(rt, want, rel_tol=1e-9):
+            if seed == r["seed"] and math.isclose(rt, want, rel_tol=1e-6):
                 return ref
         return None
     print("| point | seed | reference rate /µs | " + " | ".join(f"Δ {m}" for m in a.metrics)

@@ -418,7 +418,7 @@ def test_published_study_files_pin_the_earlier_deposition():
                     d.velocity, d.end_block) == (True, "holding", 0.01, 0.0, 0.0, 5.0,
                                                  "reaction"), name
             if name != "quasistatic_study":  # which compares rates up to 0.4 /µs
-                assert t.strain_rate <= 0.1, name
+                assert t.strain_rate is not None and t.strain_rate <= 0.1, name
     from fibredyn.procedures.deposit import DepositionConfig
     from fibredyn.procedures.tensile import TestConfig
 

@@ -285,7 +285,8 @@ def test_tension_frame_motion_contact_control(tmp_path, net):
     assert "*CONSTRAINED_NODAL_RIGID_BODY" in deck and "*BOUNDARY_PRESCRIBED_MOTION_RIGID" in deck
     assert {frame[1]["pid"], frame[2]["pid"]} == {F + 1, F + 2}
     # end time and loading from the configuration: v = rate·Lx, ramp over ramp_strain
-    v = cfg.test.strain_rate * Lx
+    v = cfg.test.frame_speed(Lx)
+    assert v == pytest.approx(cfg.test.strain_rate * Lx)
     t_ramp = cfg.test.ramp_strain * Lx / v
     t_end = cfg.test.max_strain * Lx / v + 0.5 * t_ramp
     (endtim, *_), = deck["*CONTROL_TERMINATION"][0]
@@ -324,15 +325,25 @@ class _Stop(Exception):
     pass
 
 
+@pytest.mark.parametrize("rate", [0.2, None], ids=["rate0.2", "default"])
 @pytest.mark.parametrize("load", ["tension", "shear", "biaxial"])
-def test_frame_parts_and_motion_are_the_packages(tmp_path, net, load):
+def test_frame_parts_and_motion_are_the_packages(tmp_path, net, load, rate):
     """The deck's frame parts and motion curves equal those tensile_test itself builds
-    (its RigidBody constraints, taken at the first output, before any real stepping)."""
+    (its RigidBody constraints, taken at the first output, before any real stepping),
+    at a pinned rate and at the default (the frame at 20 m/s, here in a cell of
+    another size than the paper's, so 20 m/s ≠ 0.2 /µs)."""
     from fibredyn.bc import RigidBody
-    from fibredyn.procedures.tensile import tensile_test
+    from fibredyn.procedures.tensile import STUDIED_FRAME_SPEED, tensile_test
 
-    cfg = _case(**{"test.load": load})
+    cfg = _case(**{"test.load": load, "test.strain_rate": rate})
     _, plan, deck = _write(tmp_path, net, cfg)
+    Lx = float(net.cell[0])
+    assert Lx != 100.0
+    v = STUDIED_FRAME_SPEED if rate is None else rate * Lx
+    assert cfg.test.frame_speed(Lx) == pytest.approx(v)
+    t_ramp = cfg.test.ramp_strain * Lx / v
+    (endtim, *_), = deck["*CONTROL_TERMINATION"][0]
+    assert endtim == pytest.approx(cfg.test.max_strain * Lx / v + 0.5 * t_ramp, rel=1e-6)
     seen = {}
 
     def grab(sim, row):

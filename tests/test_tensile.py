@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from fibredyn.analysis import chord_stiffness
+from fibredyn.config import CaseConfig
 from fibredyn.materials import ElastoPlastic, pan_table1
 from fibredyn.network.generate import generate_network
 from fibredyn.procedures.frame import split_halves
@@ -179,6 +180,32 @@ def test_a_frame_faster_than_the_studied_speed_warns():
         tensile_test(net, [pan_table1()], opt.model_copy(update={"strain_rate": 0.3}))
 
 
+def test_a_biaxial_side_faster_than_the_studied_speed_warns():
+    """In a biaxial test every side moves at the same strain rate, so in a cell that is
+    not square the longer side moves faster than the main one: the default's 20 m/s
+    on the 40 µm side is 60 m/s on the 120 µm side, and the warning names that side."""
+    net = generate_network(cell=(40.0, 120.0), n_fibres=8, element_length=2.0, seed=0)
+    opt = TensileOptions(contact="none", failure=False, max_strain=0.0005, ramp_strain=0.0,
+                         output_points=10, load="biaxial")
+    with pytest.warns(UserWarning, match=r"frame moves at 60 m/s \(120 µm cell side\)"
+                                         r".*about 0\.167 /µs"):
+        s = tensile_test(net, [pan_table1()], opt).summary
+    assert s["velocity_m_per_s"] == 20.0 and s["gauge_length_um"] == 40.0
+
+
+def test_the_default_frame_speed_in_an_oblique_test():
+    """The default speed is the main part's over the gauge length along the direction,
+    Lx |cos a| + Lz |sin a|: at 45° in a 60 µm cell, 20 m/s over 84.85 µm."""
+    net = generate_network(cell=(60.0, 60.0), n_fibres=6, element_length=2.0, seed=11)
+    opt = TensileOptions(contact="none", failure=False, max_strain=0.0005, ramp_strain=0.0,
+                         output_points=10, direction=45.0)
+    s = tensile_test(net, [pan_table1()], opt).summary
+    L = 60.0 * 2 * np.cos(np.pi / 4)
+    assert s["gauge_length_um"] == pytest.approx(L)
+    assert s["velocity_m_per_s"] == 20.0
+    assert s["strain_rate_per_us"] == pytest.approx(20.0 / L)
+
+
 def test_the_default_frame_speed_is_the_same_in_every_cell():
     """Left at none, the test pulls the frame at the studied 20 m/s whatever the cell
     (0.2 /µs exactly on the paper's 100 µm cell, as the earlier default rate); a rate
@@ -199,6 +226,18 @@ def test_the_default_frame_speed_is_the_same_in_every_cell():
     assert s["strain_rate_per_us"] == pytest.approx(STUDIED_FRAME_SPEED / 60.0)
 
 
+def test_the_default_is_the_earlier_rate_to_the_bit_in_the_paper_cell():
+    """In the paper's 100 µm cell the default test (20 m/s) is the earlier default
+    (0.2 /µs) step for step: the same curve to the bit."""
+    net = generate_network(cell=(100.0, 100.0), n_fibres=5, element_length=4.0, seed=3)
+    opt = TensileOptions(contact="none", failure=False, max_strain=0.01, output_points=10)
+    a = tensile_test(net, [pan_table1()], opt)
+    b = tensile_test(net, [pan_table1()], opt.model_copy(update={"strain_rate": 0.2}))
+    assert a.summary["n_steps"] == b.summary["n_steps"] > 0
+    for k in ("strain", "force_mN"):
+        np.testing.assert_array_equal(a.curve[k], b.curve[k])
+
+
 def test_the_large_cell_study_file_is_the_documented_study():
     """examples/quasistatic_study_cell300.toml (docs/performance.md, "In a larger cell")
     resolves to 90 fibres at the default density in a 300 µm cell, three seeds, every
@@ -215,7 +254,8 @@ def test_the_large_cell_study_file_is_the_documented_study():
     for r in runs:
         c = r.config
         assert c.network.cell == [300.0, 300.0] and c.network.n_fibres == 90
-        assert 90 / 300.0**2 == pytest.approx(10 / 100.0**2)  # the default density
+        n0, (lx0, lz0) = CaseConfig().network.n_fibres, CaseConfig().network.cell
+        assert c.network.n_fibres / 300.0**2 == pytest.approx(n0 / (lx0 * lz0))  # default
         assert c.deposition == DepositionConfig()
         speeds.add(round(c.test.frame_speed(300.0), 6))
     assert speeds == {5.0, 20.0, 15.0, 60.0}

@@ -597,8 +597,9 @@ def _print_instability(exc: InstabilityError, out: str | None) -> None:
             _eprint(f"  {k}: {v}")
     if out:
         _eprint(f"the curve so far and manifest.json (finished: false) are in {out}/")
-    _eprint("hints: lower test.strain_rate or the contact penalty_scale, raise "
-            "test.damping, or use a smaller test.safety")
+    _eprint("hints: a slower frame (test.velocity below the default 20 m/s, or a lower "
+            "test.strain_rate), a lower contact penalty_scale, a higher test.damping, or "
+            "a smaller test.safety")
 
 
 def _show_warning(message: Warning | str, category: type[Warning], filename: str,

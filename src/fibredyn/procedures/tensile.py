@@ -111,6 +111,13 @@ class TestConfig(Section):
         strain / rate): in a 300 µm cell 0.2 /µs (60 m/s) was beyond 2 % on every seed,
         20 m/s within it but for the location of a flat maximum, and a 1 000 µm cell at
         0.2 /µs (200 m/s) went unstable (docs/performance.md, "Quasi-static test").
+        The speed is the main moving part's, over the gauge length along the test
+        direction (Lx |cos a| + Lz |sin a|): a 45° test in the 100 µm cell (141 µm)
+        runs at 0.141 /µs where the earlier default ran 0.2 /µs (28 m/s); in a biaxial
+        test of a cell that is not square the other side moves at the same strain rate,
+        so faster or slower than 20 m/s. A cell smaller than 100 µm is pulled at a
+        higher rate (the 40 µm smoke cell at 0.5 /µs): the test's time over a wave's
+        crossing time, strain · c / v, does not depend on the side.
     velocity : frame speed, µm/µs (= m/s); when given it overrides strain_rate.
     ramp_strain : strain over which the speed ramps up smoothly from 0.
     damping : mass-proportional damping α, 1/µs (0 = none).
@@ -158,8 +165,8 @@ class TestConfig(Section):
         json_schema_extra={"example": 0.2})
     velocity: PosFloat | None = Field(
         default=None,
-        description="frame speed, m/s (= µm/µs); overrides strain_rate (\"none\" = from "
-                    "strain_rate)",
+        description="frame speed, m/s (= µm/µs); overrides strain_rate (\"none\" = "
+                    "strain_rate × the cell side, or 20 m/s when that is none too)",
         json_schema_extra={"example": 10.0})
     ramp_strain: NonNegFloat = Field(default=0.005,
                                      description="strain over which the speed ramps up")
@@ -390,14 +397,18 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
     main = lay.main
     L_main = float(lengths[main])
     vel = opt.frame_speed(L_main)
-    if vel > 2.0 * STUDIED_FRAME_SPEED:
+    # every moving side at the same strain rate: in a biaxial test of a cell that is
+    # not square the other side moves at vel × its length / L_main
+    L_fast = max([L_main] + [float(lengths[n]) for n in movers])
+    v_fast = vel * L_fast / L_main
+    if v_fast > 2.0 * STUDIED_FRAME_SPEED:
         warnings.warn(
-            f"test: the frame moves at {vel:.0f} m/s ({L_main:.0f} µm cell): the "
+            f"test: the frame moves at {v_fast:.0f} m/s ({L_fast:.0f} µm cell side): the "
             f"quasi-static study covers {STUDIED_FRAME_SPEED:.0f} m/s (the paper's 100 µm "
             "cell at 0.2 /µs), and a 1,000 µm cell pulled at 200 m/s went unstable; "
             "leave test.strain_rate and test.velocity at none (the frame at "
             f"{STUDIED_FRAME_SPEED:.0f} m/s in any cell: about "
-            f"{STUDIED_FRAME_SPEED / L_main:.3g} /µs here)",
+            f"{STUDIED_FRAME_SPEED / L_fast:.3g} /µs here)",
             UserWarning, stacklevel=2)
     t_ramp = opt.ramp_strain * L_main / vel
     constraints = []
