@@ -23,7 +23,7 @@ them; a size whose test fails or runs past ``--timeout`` keeps its finished depo
 as a row with ``test_stopped`` saying why); ``--plot`` draws the figure from that file.
 Rows record the test's frame speed and strain rate (``test_velocity_m_per_s``,
 ``test_strain_rate_per_us``); rows without them were made at 0.2 /µs in every cell, the
-default before the frame speed became the default (20 m/s in any cell).
+default before the frame speed became the default (20 m/s in any cell of 100 µm or more).
 """
 
 from __future__ import annotations
@@ -200,7 +200,7 @@ def _frame(row: dict) -> str:
 
 def _drives(row: dict) -> set[str]:
     """The rules of test speed the row's test satisfies: "frame 20 m/s" (the default
-    since the frame speed is: the same in every cell) and/or "0.2 /µs" (the default
+    since the frame speed is, in every cell of 100 µm or more) and/or "0.2 /µs" (the default
     of every row made before; in the 100 µm cell the two are the same test)."""
     if "test_s" not in row or row.get("set"):
         return set()

@@ -330,16 +330,15 @@ class _Stop(Exception):
 def test_frame_parts_and_motion_are_the_packages(tmp_path, net, load, rate):
     """The deck's frame parts and motion curves equal those tensile_test itself builds
     (its RigidBody constraints, taken at the first output, before any real stepping),
-    at a pinned rate and at the default (the frame at 20 m/s, here in a cell of
-    another size than the paper's, so 20 m/s ≠ 0.2 /µs)."""
+    at a pinned rate and at the default (here, in a cell under 100 µm, 0.2 /µs)."""
     from fibredyn.bc import RigidBody
-    from fibredyn.procedures.tensile import STUDIED_FRAME_SPEED, tensile_test
+    from fibredyn.procedures.tensile import STUDIED_STRAIN_RATE, tensile_test
 
     cfg = _case(**{"test.load": load, "test.strain_rate": rate})
     _, plan, deck = _write(tmp_path, net, cfg)
     Lx = float(net.cell[0])
     assert Lx != 100.0
-    v = STUDIED_FRAME_SPEED if rate is None else rate * Lx
+    v = (STUDIED_STRAIN_RATE if rate is None else rate) * Lx
     assert cfg.test.frame_speed(Lx) == pytest.approx(v)
     t_ramp = cfg.test.ramp_strain * Lx / v
     (endtim, *_), = deck["*CONTROL_TERMINATION"][0]

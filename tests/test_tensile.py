@@ -183,47 +183,50 @@ def test_a_frame_faster_than_the_studied_speed_warns():
 def test_a_biaxial_side_faster_than_the_studied_speed_warns():
     """In a biaxial test every side moves at the same strain rate, so in a cell that is
     not square the longer side moves faster than the main one: the default's 20 m/s
-    on the 40 µm side is 60 m/s on the 120 µm side, and the warning names that side."""
-    net = generate_network(cell=(40.0, 120.0), n_fibres=8, element_length=2.0, seed=0)
+    on the 100 µm side is 60 m/s on the 300 µm side, and the warning names that side."""
+    net = generate_network(cell=(100.0, 300.0), n_fibres=8, element_length=4.0, seed=0)
     opt = TensileOptions(contact="none", failure=False, max_strain=0.0005, ramp_strain=0.0,
                          output_points=10, load="biaxial")
-    with pytest.warns(UserWarning, match=r"frame moves at 60 m/s \(120 µm cell side\)"
-                                         r".*about 0\.167 /µs"):
+    with pytest.warns(UserWarning, match=r"frame moves at 60 m/s \(300 µm cell side\)"
+                                         r".*about 0\.0667 /µs"):
         s = tensile_test(net, [pan_table1()], opt).summary
-    assert s["velocity_m_per_s"] == 20.0 and s["gauge_length_um"] == 40.0
+    assert s["velocity_m_per_s"] == 20.0 and s["gauge_length_um"] == 100.0
 
 
 def test_the_default_frame_speed_in_an_oblique_test():
     """The default speed is the main part's over the gauge length along the direction,
-    Lx |cos a| + Lz |sin a|: at 45° in a 60 µm cell, 20 m/s over 84.85 µm."""
-    net = generate_network(cell=(60.0, 60.0), n_fibres=6, element_length=2.0, seed=11)
+    Lx |cos a| + Lz |sin a|: at 45° in the paper's cell, 20 m/s over 141 µm."""
+    net = generate_network(cell=(100.0, 100.0), n_fibres=6, element_length=4.0, seed=11)
     opt = TensileOptions(contact="none", failure=False, max_strain=0.0005, ramp_strain=0.0,
                          output_points=10, direction=45.0)
     s = tensile_test(net, [pan_table1()], opt).summary
-    L = 60.0 * 2 * np.cos(np.pi / 4)
+    L = 100.0 * 2 * np.cos(np.pi / 4)
     assert s["gauge_length_um"] == pytest.approx(L)
     assert s["velocity_m_per_s"] == 20.0
     assert s["strain_rate_per_us"] == pytest.approx(20.0 / L)
 
 
-def test_the_default_frame_speed_is_the_same_in_every_cell():
-    """Left at none, the test pulls the frame at the studied 20 m/s whatever the cell
-    (0.2 /µs exactly on the paper's 100 µm cell, as the earlier default rate); a rate
-    scales with the cell, a velocity overrides both; the summary names both."""
-    from fibredyn.procedures.tensile import STUDIED_FRAME_SPEED, TestConfig
+@pytest.mark.parametrize("side, speed", [(60.0, 12.0), (200.0, 20.0)])
+def test_the_default_frame_speed_is_the_slower_of_the_study(side, speed):
+    """Left at none, the test pulls the frame at the slower of the study's 20 m/s and
+    0.2 /µs: 20 m/s from 100 µm on (0.2 /µs exactly on the paper's cell), 0.2 /µs in
+    a smaller cell; a rate scales with the cell, a velocity overrides both; the
+    summary names both."""
+    from fibredyn.procedures.tensile import STUDIED_FRAME_SPEED, STUDIED_STRAIN_RATE, TestConfig
 
     d = TestConfig()
     assert d.strain_rate is None and d.velocity is None
     assert d.frame_speed(100.0) == 0.2 * 100.0 == STUDIED_FRAME_SPEED
     assert d.frame_speed(1000.0) == STUDIED_FRAME_SPEED
+    assert d.frame_speed(40.0) == STUDIED_STRAIN_RATE * 40.0
     assert TestConfig(strain_rate=0.1).frame_speed(300.0) == pytest.approx(30.0)
     assert TestConfig(strain_rate=0.1, velocity=5.0).frame_speed(300.0) == 5.0
-    net = generate_network(cell=(60.0, 60.0), n_fibres=4, element_length=2.0, seed=11)
+    net = generate_network(cell=(side, side), n_fibres=4, element_length=4.0, seed=11)
     opt = TensileOptions(contact="none", failure=False, max_strain=0.0005, ramp_strain=0.0,
                          output_points=10)
     s = tensile_test(net, [pan_table1()], opt).summary
-    assert s["velocity_m_per_s"] == STUDIED_FRAME_SPEED
-    assert s["strain_rate_per_us"] == pytest.approx(STUDIED_FRAME_SPEED / 60.0)
+    assert s["velocity_m_per_s"] == pytest.approx(speed)
+    assert s["strain_rate_per_us"] == pytest.approx(speed / side)
 
 
 def test_the_default_is_the_earlier_rate_to_the_bit_in_the_paper_cell():

@@ -675,7 +675,7 @@ SMOKE_OVERRIDES: dict[str, Any] = {
     "test.snapshot_strains": [0.0, 0.1, 0.2],
     "test.output_points": 60,
     "output.vtk_frames": 4,
-    "output.checkpoint_every_us": 0.2,
+    "output.checkpoint_every_us": 0.5,
 }
 
 _EXCLUSIVE = [

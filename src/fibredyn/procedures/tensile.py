@@ -73,9 +73,11 @@ FIG6_BREAKS = {0.5: 2, 1.15: 15}
 
 #: frame speed (m/s = µm/µs) of the quasi-static study (docs/performance.md,
 #: "Quasi-static test": 0.2 /µs on the paper's 100 µm cell) and of the default test in
-#: any cell (``TestConfig.frame_speed``); tensile_test warns above twice it (a 1 000 µm
-#: cell at 200 m/s went unstable, "Scaling")
+#: a cell of 100 µm or more (``TestConfig.frame_speed``); tensile_test warns above twice
+#: it (a 1 000 µm cell at 200 m/s went unstable, "Scaling")
 STUDIED_FRAME_SPEED = 20.0
+#: strain rate (1/µs) of that study, the default's bound in a cell under 100 µm
+STUDIED_STRAIN_RATE = 0.2
 
 
 class TestConfig(Section):
@@ -99,9 +101,11 @@ class TestConfig(Section):
     max_strain : stop at this engineering strain.
     stop_at_failure : also stop once the network has failed completely (force below
         2 % of its peak for a further strain of 0.05).
-    strain_rate : engineering strain rate, 1/µs; None (the default) = the frame at
-        ``STUDIED_FRAME_SPEED`` = 20 m/s whatever the cell: 0.2 /µs on the paper's
-        100 µm cell (earlier defaults: 0.1 /µs, then 0.2 /µs in every cell). There
+    strain_rate : engineering strain rate, 1/µs; None (the default) = the slower of
+        the study's speed and rate, min(``STUDIED_FRAME_SPEED`` = 20 m/s,
+        ``STUDIED_STRAIN_RATE`` = 0.2 /µs × gauge): 20 m/s from 100 µm on, 0.2 /µs in a
+        smaller cell, both on the paper's 100 µm cell (earlier defaults: 0.1 /µs, then
+        0.2 /µs in every cell). There
         0.2 /µs is the fastest setting of the quasi-static study (issue 14 item 2)
         whose max force, strain at max force and total failure strain stay within 2 %
         of a 4–8× slower unscaled run: case 2, 3 seeds, worst 0.86 % against
@@ -115,9 +119,10 @@ class TestConfig(Section):
         direction (Lx |cos a| + Lz |sin a|): a 45° test in the 100 µm cell (141 µm)
         runs at 0.141 /µs where the earlier default ran 0.2 /µs (28 m/s); in a biaxial
         test of a cell that is not square the other side moves at the same strain rate,
-        so faster or slower than 20 m/s. A cell smaller than 100 µm is pulled at a
-        higher rate (the 40 µm smoke cell at 0.5 /µs): the test's time over a wave's
-        crossing time, strain · c / v, does not depend on the side.
+        so faster or slower than 20 m/s. A cell smaller than 100 µm keeps the studied
+        0.2 /µs (the 40 µm smoke cell at 8 m/s): a free span between contacts, whose
+        length does not shrink with the cell, would see a higher rate at 20 m/s (a
+        6-fibre 40 µm mat at 0.5 /µs broke the 2 % energy balance of a test).
     velocity : frame speed, µm/µs (= m/s); when given it overrides strain_rate.
     ramp_strain : strain over which the speed ramps up smoothly from 0.
     damping : mass-proportional damping α, 1/µs (0 = none).
@@ -159,14 +164,16 @@ class TestConfig(Section):
                                   description="also stop once the network has failed")
     strain_rate: PosFloat | None = Field(
         default=None,
-        description="engineering strain rate, 1/µs (\"none\" = the frame at 20 m/s in "
-                    "any cell: 0.2 /µs on the paper's 100 µm cell; the quasi-static "
-                    "study, docs/performance.md)",
+        description="engineering strain rate, 1/µs (\"none\" = the frame at 20 m/s, "
+                    "or 0.2 /µs where that is slower (a cell under 100 µm): 0.2 /µs on "
+                    "the paper's 100 µm cell; the quasi-static study, "
+                    "docs/performance.md)",
         json_schema_extra={"example": 0.2})
     velocity: PosFloat | None = Field(
         default=None,
         description="frame speed, m/s (= µm/µs); overrides strain_rate (\"none\" = "
-                    "strain_rate × the cell side, or 20 m/s when that is none too)",
+                    "strain_rate × the cell side; when that is none too, 20 m/s or "
+                    "0.2 /µs, whichever is slower)",
         json_schema_extra={"example": 10.0})
     ramp_strain: NonNegFloat = Field(default=0.005,
                                      description="strain over which the speed ramps up")
@@ -187,14 +194,15 @@ class TestConfig(Section):
         default=600, description="points of the force–strain curve")
 
     def frame_speed(self, length_um: float) -> float:
-        """Speed of the moving frame part, m/s (= µm/µs), for a cell ``length_um`` long
-        in the loading direction: ``velocity``, else ``strain_rate`` × length, else
-        ``STUDIED_FRAME_SPEED`` (the default: the same speed in every cell)."""
+        """Speed of the moving frame part, m/s (= µm/µs), for a gauge ``length_um`` long
+        in the loading direction: ``velocity``, else ``strain_rate`` × length, else the
+        slower of the study's speed and rate, min(``STUDIED_FRAME_SPEED``,
+        ``STUDIED_STRAIN_RATE`` × length): 20 m/s from 100 µm on, 0.2 /µs below."""
         if self.velocity is not None:
             return float(self.velocity)
         if self.strain_rate is not None:
             return float(self.strain_rate) * float(length_um)
-        return STUDIED_FRAME_SPEED
+        return min(STUDIED_FRAME_SPEED, STUDIED_STRAIN_RATE * float(length_um))
 
     @model_validator(mode="before")
     @classmethod
@@ -407,7 +415,7 @@ def tensile_test(network: Network, materials: list[ElastoPlastic],
             f"quasi-static study covers {STUDIED_FRAME_SPEED:.0f} m/s (the paper's 100 µm "
             "cell at 0.2 /µs), and a 1,000 µm cell pulled at 200 m/s went unstable; "
             "leave test.strain_rate and test.velocity at none (the frame at "
-            f"{STUDIED_FRAME_SPEED:.0f} m/s in any cell: about "
+            f"{STUDIED_FRAME_SPEED:.0f} m/s in a cell of 100 µm or more: about "
             f"{STUDIED_FRAME_SPEED / L_fast:.3g} /µs here)",
             UserWarning, stacklevel=2)
     t_ramp = opt.ramp_strain * L_main / vel
