@@ -199,15 +199,17 @@ def _frame(row: dict) -> str:
 
 
 def _drives(row: dict) -> set[str]:
-    """The rules of test speed the row's test satisfies: "frame 20 m/s" (the default
-    since the frame speed is, in every cell of 100 µm or more) and/or "0.2 /µs" (the default
-    of every row made before; in the 100 µm cell the two are the same test)."""
+    """The default test-speed rule the row was made under: "frame 20 m/s" (rows that
+    record their speed, made since the frame speed is the default in every cell of
+    100 µm or more) or "0.2 /µs" (the default of every row made before). In the 100 µm
+    cell the two are the same test, but a curve keeps to the rows of one rule, so that
+    it is not a mix of runs made at different times and loads."""
     if "test_s" not in row or row.get("set"):
         return set()
-    v = row.get("test_velocity_m_per_s", 0.2 * row["cell_um"])
-    rate = row.get("test_strain_rate_per_us", 0.2)
-    out = {f"frame {v:.0f} m/s"} if math.isclose(v, 20.0) else set()
-    return out | ({"0.2 /µs"} if math.isclose(rate, 0.2) else set())
+    if "test_velocity_m_per_s" in row:
+        v = row["test_velocity_m_per_s"]
+        return {f"frame {v:.0f} m/s"} if math.isclose(v, 20.0) else set()
+    return {"0.2 /µs"}
 
 
 def _series(rows: list[dict], fam: str, stage: str, drive: str | None) -> list[dict]:
@@ -321,14 +323,12 @@ def plot(rows: list[dict], path: str) -> None:
     for ax, xkey, xname in ((axes[0], "n_fibres", "fibres"), (axes[1], "n_elements", "elements")):
         for fam, stage, drive, ls in curves:
             rs = _series(rows, fam, stage, drive)
-            if fam == "cell" and drive is not None and drive != drives[-1]:
-                continue  # in the 100 µm cell the rules are the same test: one curve
             if not rs:
                 continue
             x = [r[xkey] for r in rs]
             t = [r[f"{stage}_s"] for r in rs]
             sl = f", slope {_slope(x, t):.2f}" if len(rs) >= 2 else ""
-            what = stage if drive is None or fam == "cell" else f"test at {drive}"
+            what = stage if drive is None else f"test at {drive}"
             ax.loglog(x, t, ls, color=colour[fam], label=f"{what}, {label[fam]}{sl}")
         dep = [r for r in rows if "deposit_s" in r and not r.get("set")
                and not r.get("partial")]
