@@ -198,17 +198,20 @@ def _frame(row: dict) -> str:
     return f"{rate * row['cell_um']:.0f} m/s, {rate:g} /µs"
 
 
+#: the curve label of rows made at today's default test speed (TestConfig.frame_speed)
+DEFAULT_DRIVE = "min(20 m/s, 0.2 /µs × L)"
+
+
 def _drives(row: dict) -> set[str]:
-    """The default test-speed rule the row was made under: "frame 20 m/s" (rows that
-    record their speed, made since the frame speed is the default in every cell of
-    100 µm or more) or "0.2 /µs" (the default of every row made before). In the 100 µm
+    """The default test-speed rule the row was made under: ``DEFAULT_DRIVE`` (rows that
+    record their speed, made since the default is the frame at 20 m/s, or 0.2 /µs in a
+    cell under 100 µm) or "0.2 /µs" (the default of every row made before). In the 100 µm
     cell the two are the same test, but a curve keeps to the rows of one rule, so that
     it is not a mix of runs made at different times and loads."""
     if "test_s" not in row or row.get("set"):
         return set()
     if "test_velocity_m_per_s" in row:
-        v = row["test_velocity_m_per_s"]
-        return {f"frame {v:.0f} m/s"} if math.isclose(v, 20.0) else set()
+        return {DEFAULT_DRIVE}
     return {"0.2 /µs"}
 
 
@@ -278,14 +281,8 @@ def table(rows: list[dict]) -> str:
                       f"{left:.0f} s (cumulative cost ∝ n^{r['forecast_q']:.2f})"))
     drives = sorted(set().union(*(_drives(r) for r in rows)))
     for fam in sorted({r["family"] for r in rows}):
-        seen: list[list[int]] = []
         for stage, drive in [("deposit", None)] + [("test", d) for d in drives]:
             rs = _series(rows, fam, stage, drive)
-            ids = [id(r) for r in rs]
-            if stage == "test" and ids in seen:
-                continue  # the same tests (the 100 µm cell: 0.2 /µs is 20 m/s)
-            if stage == "test":
-                seen.append(ids)
             if len(rs) >= 2:
                 out.append(f"- {fam}, {stage}{'' if drive is None else f' ({drive})'}: "
                            "log–log slope of wall time against fibres "

@@ -806,8 +806,8 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
             if qs:
                 warn(f"the test is not quasi-static: kinetic energy reached {ratio:.1%} of "
                      f"the internal energy (limit {QUASI_STATIC_LIMIT:.0%}); set test.velocity "
-                     "below the default 20 m/s (or a lower test.strain_rate) or add "
-                     "test.damping",
+                     "below the default frame speed (20 m/s from a 100 µm cell on) or a "
+                     "lower test.strain_rate, or add test.damping",
                      QuasiStaticWarning)
         manifest.stage("analysis", timings["analysis"])
 

@@ -597,8 +597,8 @@ def _print_instability(exc: InstabilityError, out: str | None) -> None:
             _eprint(f"  {k}: {v}")
     if out:
         _eprint(f"the curve so far and manifest.json (finished: false) are in {out}/")
-    _eprint("hints: a slower frame (test.velocity below the default 20 m/s, or a lower "
-            "test.strain_rate), a lower contact penalty_scale, a higher test.damping, or "
+    _eprint("hints: a slower frame (test.velocity below the default frame speed, 20 m/s "
+            "from a 100 µm cell on, or a lower test.strain_rate), a lower contact penalty_scale, a higher test.damping, or "
             "a smaller test.safety")
 
 
