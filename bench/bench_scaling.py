@@ -39,6 +39,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 #: fibres per 100 µm × 100 µm at the default density (the paper's case 2 cell)
 DEFAULT_DENSITY = 10
 
@@ -141,7 +143,8 @@ def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: i
             "ms_per_step_late": 1e3 * sum(t["wall_s"] for t in tr[len(tr) // 2:-1])
             / max(sum(steps[len(tr) // 2:-1]), 1),
             "last_stage_s": tr[-1]["stage_wall_s"], "last_stage_steps": steps[-1],
-            "fifths": _fifths(tr[:-1])}
+            "fifths": _fifths(tr[:-1], dep.stages[:-1],
+                              _touched(dep.stages, dep.contact_pairs))}
     row["deposit_peak_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     if "test" in stages:
         from fibredyn.procedures.tensile import tensile_test
@@ -160,10 +163,26 @@ def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: i
     return row
 
 
-def _fifths(tr: list[dict]) -> list[dict]:
+def _touched(stages: list[dict], pairs: np.ndarray) -> dict[int, int]:
+    """For every deposited fibre, how many of the fibres deposited before it it touches
+    in the final mat (``pairs``: the deposition's (P, 2) contacting fibre pairs; the
+    order: the stages'). What a falling fibre must at least interact with."""
+    rank = {f: k for k, st in enumerate(stages) for f in st["fibres"]}
+    out = {f: 0 for f in rank}
+    for a, b in np.asarray(pairs, dtype=np.int64).reshape(-1, 2).tolist():
+        if a in rank and b in rank and rank[a] != rank[b]:
+            out[a if rank[a] > rank[b] else b] += 1
+    return out
+
+
+def _fifths(tr: list[dict], stages: list[dict] | None = None,
+            touched: dict[int, int] | None = None) -> list[dict]:
     """How a stage's cost grows with the mat: per fifth of the stages (the last one, which
     settles the whole network, left out) the mean fall and settle steps, the mean
-    sub-model nodes per step, builds and wakes per stage and the wall time per stage (s)."""
+    sub-model nodes per step (integrated and held collar), the integrated nodes per
+    step, the window of the falling fibre(s) at the start of a stage (nodes), builds and
+    wakes per stage, the wall time per stage (s) and, with ``stages`` and ``touched``
+    (:func:`_touched`), the earlier fibres a fibre of that fifth touches."""
     out = []
     n = len(tr)
     for k in range(5):
@@ -171,14 +190,20 @@ def _fifths(tr: list[dict]) -> list[dict]:
         if not part:
             continue
         steps = sum(t["steps_fall"] + t["steps_settle"] for t in part)
-        out.append({
+        row = {
             "stages": len(part),
             "fall_steps": sum(t["steps_fall"] for t in part) / len(part),
             "settle_steps": sum(t["steps_settle"] for t in part) / len(part),
             "sub_nodes": sum(t["node_steps"] for t in part) / max(steps, 1),
+            "active_nodes": sum(t["act_node_steps"] for t in part) / max(steps, 1),
+            "window_nodes": sum(t["near_in"] for t in part) / len(part),
             "builds": sum(t["builds"] for t in part) / len(part),
             "wakes": sum(t["wakes"] for t in part) / len(part),
-            "stage_s": sum(t["stage_wall_s"] for t in part) / len(part)})
+            "stage_s": sum(t["stage_wall_s"] for t in part) / len(part)}
+        if stages is not None and touched is not None:
+            fib = [f for st in stages[k * n // 5:(k + 1) * n // 5] for f in st["fibres"]]
+            row["touched_fibres"] = sum(touched[f] for f in fib) / max(len(fib), 1)
+        out.append(row)
     return out
 
 

@@ -191,6 +191,21 @@ def test_active_set_matches_full_integration_30_fibres_and_tensile():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("n_fibres", [10, 30])
+def test_relative_wake_matches_full_integration(n_fibres):
+    """``deposition.wake_relative = 1`` (off by default) holds the same equivalence
+    bounds as the default at 10 and 30 fibres (docs/performance.md, "What a falling fibre
+    touches": at 300 fibres it leaves the mat looser, which is why it is off)."""
+    from fibredyn.config import CaseConfig
+
+    cfg = CaseConfig.model_validate({"network": {"n_fibres": n_fibres},
+                                     "deposition": {"wake_relative": 1.0}})
+    opt = cfg.to_deposition_options()
+    assert opt.wake_relative == 1.0
+    _check_equivalence(cfg.generate_network(), cfg.to_materials(), opt)
+
+
+@pytest.mark.slow
 def test_local_damping_and_faster_pull_keep_the_tensile_result():
     """The defaults since the local damping (λ = 0.5, ends at 20 m/s) against the
     deposition before it (no local damping, 5 m/s), 30 fibres: another path to rest,
@@ -270,11 +285,54 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
         deposit(net, mats, opt.replace(reach=6.0), checkpoint_path=ck, resume=True)
 
 
+def test_checkpoints_of_the_version_before_wake_relative_still_resume():
+    """The fingerprint of the default case's deposition is the one the version before
+    ``wake_relative`` wrote into its checkpoints (3ea6974), so those still resume; with
+    the option on it differs."""
+    from fibredyn.procedures.active_set import _fingerprint
+
+    net, mats, opt = _default_case()
+    assert _fingerprint(net, mats, opt, 0.0).startswith("cbb5cf499e410b81")
+    assert not _fingerprint(net, mats, opt.replace(wake_relative=0.2), 0.0).startswith(
+        "cbb5cf499e410b81")
+
+
 def test_active_set_options_named():
     with pytest.raises(ValueError, match="deposition.reach"):
         DepositionOptions(reach=0.0)
     with pytest.raises(ValueError, match="deposition.wake_force"):
         DepositionOptions(wake_force=-1.0)
+    with pytest.raises(ValueError, match="deposition.wake_relative"):
+        DepositionOptions(wake_relative=-0.5)
+
+
+def test_relative_wake_ignores_a_redistributed_load_not_a_new_touch():
+    """wake_relative: a node under load wakes when its contact force changes by more than
+    max(wake_force, wake_relative·|F0|); a node that carried nothing wakes at wake_force."""
+    from types import SimpleNamespace
+
+    from fibredyn.procedures.active_set import _Monitor
+
+    f_con = np.zeros((3, 6))
+    f_con[0, 1] = 1e-3          # node 0 carries 1e-3 mN of the mat above it
+    sim = SimpleNamespace(state=SimpleNamespace(f_con=f_con, t=0.0))
+    watch = np.array([0, 1])
+    for relative, woken in ((0.0, [0, 1]), (1.0, [1]), (0.4, [0, 1])):
+        mon = _Monitor([], watch, 0.02, True, "contact", relative)
+        f_con[0, 1], f_con[1, 1] = 1e-3, 0.0
+        mon.maybe_record(sim)                      # the reference forces
+        f_con[0, 1] += 5e-4                         # +50 % on the loaded node
+        f_con[1, 1] += 2e-5                         # a touch on the free node
+        assert mon.woken(sim, 1e-5)
+        assert mon.woken_nodes.tolist() == woken, relative
+    # the holding rule compares the holding forces (reactions) and ignores wake_relative
+    react = np.zeros((3, 6))
+    react[0, 1] = 1e-3
+    sim.state.react = react
+    mon = _Monitor([], watch, 0.02, False, "contact", 1.0)
+    mon.maybe_record(sim)
+    react[0, 1] += 5e-4
+    assert mon.woken(sim, 1e-5) and mon.woken_nodes.tolist() == [0]
 
 
 def test_window_reaches_in_3d_and_under_the_ends(monkeypatch):

@@ -32,7 +32,8 @@ rebuilt from the store, so a woken node starts from its true state, friction his
 included) when
 
 * the *contact* force on a sleeping collar node changes by more than ``wake_force``
-  (mN) — something touches it: it wakes with what lies within reach/2 of it in 3D;
+  (mN) and by more than ``wake_relative`` times its value at the start of the run —
+  something new touches it: it wakes with what lies within reach/2 of it in 3D;
 * an active node whose fibre neighbour sleeps has moved ``WAKE_MOVE`` (0.1 µm): the
   neighbour wakes, with what lies within reach/2 of it (the active part of a fibre
   grows along it only as far as the motion goes);
@@ -183,13 +184,26 @@ class _Store:
             self.es[k] = np.array(arr[f"es_{k}"], dtype=self.es[k].dtype)
 
 
+#: deposition options added after checkpoints were written, with the value that
+#: computes what the version before them computed: left out of the fingerprint at that
+#: value, so that a checkpoint of the earlier version still resumes
+_NEUTRAL_LATER_OPTIONS = {"wake_relative": 0.0}
+
+
 def _fingerprint(network: Network, materials: list[ElastoPlastic], opt: DepositionOptions,
                  y_sub: float) -> str:
+    """sha256 of what a deposition checkpoint belongs to: the network's arrays, the
+    materials, the options (those of :data:`_NEUTRAL_LATER_OPTIONS` at their neutral
+    value left out) and the substrate height."""
     h = hashlib.sha256()
     for a in (network.points, network.fibre_ptr, network.diameter, network.material,
               network.cell):
         h.update(np.ascontiguousarray(a).tobytes())
-    h.update(repr((materials, opt, y_sub)).encode())
+    text = repr((materials, opt, y_sub))
+    for name, neutral in _NEUTRAL_LATER_OPTIONS.items():
+        if getattr(opt, name) == neutral:
+            text = text.replace(f", {name}={neutral!r}", "", 1)
+    h.update(text.encode())
     return h.hexdigest()
 
 
@@ -459,7 +473,7 @@ class ActiveSetDeposition:
         # wake test only on sleeping nodes of deposited fibres (waiting fibres are held)
         watch = frozen[released[frozen]]
         mon = _Monitor(ends_here, watch, opt.end_block_force, self.contact_wake,
-                       opt.end_block)
+                       opt.end_block, opt.wake_relative)
         sim.outputs.append(mon)
         el_act = is_act[conn[:, 0]] | is_act[conn[:, 1]]
         # stored strain energy outside what the sub-model computes (the collar's own
@@ -809,11 +823,15 @@ class _Monitor:
     that tie a sleeping node to an active neighbour are not watched — they change with
     any motion of that neighbour (0.05 nm of bending is 10⁻⁵ mN) and woke whole fibres
     one element at a time; the active set grows along a fibre by the boundary-motion
-    test of :meth:`ActiveSetDeposition._phase` instead."""
+    test of :meth:`ActiveSetDeposition._phase` instead. ``relative``: with the contact
+    rule a node wakes only when the change also exceeds that fraction of its reference
+    force (``DepositionConfig.wake_relative``)."""
 
     def __init__(self, ends: list[tuple[int, _EndRamp]], watch: np.ndarray,
-                 block: float, contact: bool = True, rule: str = "contact") -> None:
+                 block: float, contact: bool = True, rule: str = "contact",
+                 relative: float = 0.0) -> None:
         self.ends, self.watch, self.block, self.contact = ends, watch, block, contact
+        self.relative = relative
         self.rule = rule
         self.base: np.ndarray | None = None
         self.woken_nodes = np.zeros(0, dtype=np.int64)
@@ -842,7 +860,11 @@ class _Monitor:
         if self.base is None:
             return False
         d = self._force(s) - self.base
-        hit = (d * d).sum(axis=1) > limit * limit
+        lim2 = limit * limit
+        if self.relative > 0.0 and self.contact:
+            # max(wake_force, wake_relative · |F0|): DepositionConfig.wake_relative
+            lim2 = np.maximum(lim2, self.relative ** 2 * (self.base * self.base).sum(axis=1))
+        hit = (d * d).sum(axis=1) > lim2
         if hit.any():
             self.woken_nodes = self.watch[hit]
             return True

@@ -137,6 +137,16 @@ class DepositionConfig(Section):
         on one 2 µm element at the default attraction); with ``"contact"``, along a
         fibre a sleeping node also wakes when its active neighbour has moved 0.1 µm
         (``active_set.WAKE_MOVE``).
+    wake_relative : with ``wake = "contact"``, a sleeping node that already carries a
+        contact force ``F0`` (the start of the sub-model's run) wakes when the change
+        exceeds max(``wake_force``, ``wake_relative`` · |F0|): a node that rests under
+        the weight of the mat above it wakes when something new touches it, not when
+        a load that arrives through the mat redistributes a little of what it already
+        carries. 0 (the default) turns it off (the absolute test alone). No effect
+        with ``"holding"``. A trade-off, not a free gain: 300 fibres in the paper's cell
+        deposit 2.6× faster at 0.2, but the mat misses part of its compaction under
+        the later fibres (6.6 % thicker, 5.7 % fewer contacts; the tensile result
+        within 1.2 %; docs/performance.md, "What a falling fibre touches").
     batch : fibres whose footprints lie more than 2·reach apart fall in one stage.
     """
 
@@ -197,6 +207,11 @@ class DepositionConfig(Section):
     wake_force: PosFloat = Field(default=1e-5,
                                  description="a sleeping node wakes when the force on it (see wake) "
                                              "changes by more than this, mN")
+    wake_relative: NonNegFloat = Field(
+        default=0.0,
+        description="wake = \"contact\": a sleeping node wakes only when its contact force "
+                    "also changes by more than this fraction of its value at the start of "
+                    "the run (0 = off)")
     batch: bool = Field(default=True,
                         description="fibres whose footprints cannot meet fall in one stage")
     local_damping: float = Field(
