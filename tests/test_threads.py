@@ -90,7 +90,7 @@ def test_same_bits_on_one_and_two_threads():
     out = []
     for n in (1, 2):
         sim = _mat_sim(n)
-        assert sim.beams._w1.shape[0] > 1  # the chunked (parallel) beam kernel
+        assert sim.beams.n_chunks > 1  # the chunked (parallel) beam kernel
         before = numba.get_num_threads()
         sim.run(n_steps=250)
         assert numba.get_num_threads() == before  # restored

@@ -316,10 +316,9 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
 
     Prescribed values: step ``i`` sets ``g_val[dyn_g[j]] = val_g[i, j]`` (nodal motions,
     µm/µs or rad/µs) and ``rb_V[dyn_rb[j], dyn_rd[j]] = val_rb[i, j]`` (rigid bodies).
-    ``beam``: the arrays of :meth:`fibredyn.elements.beam.BeamForces.compute` (conn, e0,
-    L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, w1, w2, part) followed by
-    ``check_fail`` (erosion on/off) and the element kernel's ``active`` flags
-    (:meth:`~fibredyn.elements.beam.BeamForces.kernel_active`: the state's, or a copy
+    ``beam``: :meth:`fibredyn.elements.beam.BeamForces.kernel_arrays` (conn, e0, L0,
+    radius, mat, props, table, ntab, shear_k, qy, qz, qw, w1, part, ``check_fail``
+    (erosion on/off) and the element kernel's ``active`` flags: the state's, or a copy
     without skipped elements; contact uses the state's); ``es``: the element state (eps_p, alpha, yielded,
     active, f_el, el_out). ``en`` (11,): the energies (nJ, E_* indices); ``pot`` (5,):
     strain energy, plastic work, contact stored, friction and contact damping work at
@@ -339,7 +338,7 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
     dofs[k]]`` (source 1) is below ``bounds[k]`` (mN, mN·µm) for some k
     (:class:`fibredyn.solver.WatchedOutput`). Other arrays as for
     :func:`leapfrog_step`."""
-    (b_conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, w1, w2, part,
+    (b_conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, w1, part,
      check_fail, b_active) = beam
     eps_p, alpha_s, yielded, active, f_el, el_out = es
     q_node, q_dof, q_f, q_x0 = pull
@@ -375,12 +374,12 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
         if chunked:
             U, dWp, nf = beam_internal_forces(
                 x, R, b_conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw,
-                eps_p, alpha_s, yielded, b_active, check_fail, f_el, el_out, w1, w2, part,
+                eps_p, alpha_s, yielded, b_active, check_fail, f_el, el_out, w1, part,
                 f_int)
         else:
             U, dWp, nf = beam_internal_forces_serial(
                 x, R, b_conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw,
-                eps_p, alpha_s, yielded, b_active, check_fail, f_el, el_out, w1, w2, part,
+                eps_p, alpha_s, yielded, b_active, check_fail, f_el, el_out, w1, part,
                 f_int)
         en[E_STRAIN] = U
         en[E_PLASTIC] += dWp

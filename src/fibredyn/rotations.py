@@ -36,34 +36,36 @@ def rotvec_to_matrix(tx: float, ty: float, tz: float, out: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always")
-def matrix_to_rotvec(R: np.ndarray, out: np.ndarray) -> None:
-    """Logarithm of a rotation matrix as a rotation vector (rad), via Shepperd's
-    quaternion extraction (robust for every angle up to π)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr >= R[0, 0] and tr >= R[1, 1] and tr >= R[2, 2]:
+def rotvec_of(r00: float, r01: float, r02: float, r10: float, r11: float, r12: float,
+              r20: float, r21: float, r22: float) -> tuple[float, float, float]:
+    """Logarithm (rad) of the rotation matrix ``[[r00, r01, r02], …]`` given by its
+    entries, via Shepperd's quaternion extraction (robust for every angle up to π).
+    Scalars in and out, so that a kernel keeps them in registers."""
+    tr = r00 + r11 + r22
+    if tr >= r00 and tr >= r11 and tr >= r22:
         w = 0.5 * np.sqrt(max(1.0 + tr, 0.0))
         s = 0.25 / w
-        x = (R[2, 1] - R[1, 2]) * s
-        y = (R[0, 2] - R[2, 0]) * s
-        z = (R[1, 0] - R[0, 1]) * s
-    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
-        x = 0.5 * np.sqrt(max(1.0 + 2.0 * R[0, 0] - tr, 0.0))
+        x = (r21 - r12) * s
+        y = (r02 - r20) * s
+        z = (r10 - r01) * s
+    elif r00 >= r11 and r00 >= r22:
+        x = 0.5 * np.sqrt(max(1.0 + 2.0 * r00 - tr, 0.0))
         s = 0.25 / x
-        w = (R[2, 1] - R[1, 2]) * s
-        y = (R[0, 1] + R[1, 0]) * s
-        z = (R[0, 2] + R[2, 0]) * s
-    elif R[1, 1] >= R[2, 2]:
-        y = 0.5 * np.sqrt(max(1.0 + 2.0 * R[1, 1] - tr, 0.0))
+        w = (r21 - r12) * s
+        y = (r01 + r10) * s
+        z = (r02 + r20) * s
+    elif r11 >= r22:
+        y = 0.5 * np.sqrt(max(1.0 + 2.0 * r11 - tr, 0.0))
         s = 0.25 / y
-        w = (R[0, 2] - R[2, 0]) * s
-        x = (R[0, 1] + R[1, 0]) * s
-        z = (R[1, 2] + R[2, 1]) * s
+        w = (r02 - r20) * s
+        x = (r01 + r10) * s
+        z = (r12 + r21) * s
     else:
-        z = 0.5 * np.sqrt(max(1.0 + 2.0 * R[2, 2] - tr, 0.0))
+        z = 0.5 * np.sqrt(max(1.0 + 2.0 * r22 - tr, 0.0))
         s = 0.25 / z
-        w = (R[1, 0] - R[0, 1]) * s
-        x = (R[0, 2] + R[2, 0]) * s
-        y = (R[1, 2] + R[2, 1]) * s
+        w = (r10 - r01) * s
+        x = (r02 + r20) * s
+        y = (r12 + r21) * s
     if w < 0.0:
         w, x, y, z = -w, -x, -y, -z
     v2 = x * x + y * y + z * z
@@ -74,17 +76,24 @@ def matrix_to_rotvec(R: np.ndarray, out: np.ndarray) -> None:
     else:
         vn = np.sqrt(v2)
         f = 2.0 * np.arctan2(vn, w) / vn
-    out[0] = f * x
-    out[1] = f * y
-    out[2] = f * z
+    return f * x, f * y, f * z
 
 
 @njit(cache=True, inline="always")
-def inv_left_jacobian_T_apply(th: np.ndarray, m: np.ndarray, out: np.ndarray) -> None:
-    """``out = J_l(θ)^{-T} m`` where ``δφ = J_l(θ) δθ`` relates the spatial spin of
-    ``exp(W(θ))`` to the variation of θ. ``J_l^{-1} = I − ½W + c W²`` with
-    ``c = (1 − (t/2)cot(t/2))/t²`` (→ 1/12), so ``J_l^{-T} = I + ½W + c W²``."""
-    tx, ty, tz = th[0], th[1], th[2]
+def matrix_to_rotvec(R: np.ndarray, out: np.ndarray) -> None:
+    """``out`` (3,) = the logarithm of the rotation matrix ``R`` (3, 3) as a rotation
+    vector (rad): :func:`rotvec_of` of its entries."""
+    out[0], out[1], out[2] = rotvec_of(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1],
+                                       R[1, 2], R[2, 0], R[2, 1], R[2, 2])
+
+
+@njit(cache=True, inline="always")
+def inv_left_jacobian_T(tx: float, ty: float, tz: float, mx: float, my: float,
+                        mz: float) -> tuple[float, float, float]:
+    """``J_l(θ)^{-T} m`` for θ = (tx, ty, tz) rad, where ``δφ = J_l(θ) δθ`` relates the
+    spatial spin of ``exp(W(θ))`` to the variation of θ. ``J_l^{-1} = I − ½W + c W²``
+    with ``c = (1 − (t/2)cot(t/2))/t²`` (→ 1/12), so ``J_l^{-T} = I + ½W + c W²``.
+    Scalars in and out (registers in a kernel)."""
     t2 = tx * tx + ty * ty + tz * tz
     if t2 < 1e-2:
         # series of (1 − (t/2)cot(t/2))/t², error < 1e-14 for t < 0.1
@@ -94,16 +103,20 @@ def inv_left_jacobian_T_apply(th: np.ndarray, m: np.ndarray, out: np.ndarray) ->
         h = 0.5 * t
         c = (1.0 - h * np.cos(h) / np.sin(h)) / t2
     # W m = th × m
-    wx = ty * m[2] - tz * m[1]
-    wy = tz * m[0] - tx * m[2]
-    wz = tx * m[1] - ty * m[0]
+    wx = ty * mz - tz * my
+    wy = tz * mx - tx * mz
+    wz = tx * my - ty * mx
     # W² m = th × (th × m)
     w2x = ty * wz - tz * wy
     w2y = tz * wx - tx * wz
     w2z = tx * wy - ty * wx
-    out[0] = m[0] + 0.5 * wx + c * w2x
-    out[1] = m[1] + 0.5 * wy + c * w2y
-    out[2] = m[2] + 0.5 * wz + c * w2z
+    return mx + 0.5 * wx + c * w2x, my + 0.5 * wy + c * w2y, mz + 0.5 * wz + c * w2z
+
+
+@njit(cache=True, inline="always")
+def inv_left_jacobian_T_apply(th: np.ndarray, m: np.ndarray, out: np.ndarray) -> None:
+    """``out`` (3,) = ``J_l(θ)^{-T} m`` (:func:`inv_left_jacobian_T`) for θ, m (3,)."""
+    out[0], out[1], out[2] = inv_left_jacobian_T(th[0], th[1], th[2], m[0], m[1], m[2])
 
 
 @njit(cache=True)

@@ -873,9 +873,7 @@ class Simulation:
             self._c_dof, self._c_group, self._g_val, self._g_kind, self.cmask,
             self._g_centre, self._impulse, self._rb_group, self._rb_ptr, self._rb_nodes,
             self._rb_V, self._rb_c, integ.kinetic_damping, dyn_g, val_g, dyn_rb, dyn_rd,
-            val_rb, (b.conn, b.e0, b.L0, b.radius, b.mat, b.props, b.table, b.ntab,
-                     b.shear_k, b.qy, b.qz, b.qw, b._w1, b._w2, b._part, b.failure,
-                     b.kernel_active(es)),
+            val_rb, b.kernel_arrays(es),
             (es["eps_p"], es["alpha"], es["yielded"], es["active"], es["f_el"],
              es["el_out"]), en, pot, sc, si, bc is not None, *crec, plane is not None,
             *prec, val_l, self._l_node, self._l_dof, self._l_load, l_prev, qrec, watch)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..rotations import inv_left_jacobian_T_apply, matrix_to_rotvec
+from ..rotations import inv_left_jacobian_T, rotvec_of
 
 # Floating-point licence of the section loops: contraction to FMA only. Reassociation
 # is not allowed: with it (together with "contract" or "arcp") LLVM ordered the section
@@ -141,11 +141,44 @@ def _section_table_hardening(E, tab, nt, hs, ie, r, L, eps0, ky, kz, qy, qz, qw,
 
 
 @njit(cache=True, inline="always")
+def _row_times(R, n, i, e0, e):
+    """Row ``i`` of ``R[n] @ e0[e]`` (3,), each entry summed from 0 in the order k = 0, 1, 2."""
+    r0 = R[n, i, 0]
+    r1 = R[n, i, 1]
+    r2 = R[n, i, 2]
+    return ((0.0 + r0 * e0[e, 0, 0]) + r1 * e0[e, 1, 0]) + r2 * e0[e, 2, 0], \
+        ((0.0 + r0 * e0[e, 0, 1]) + r1 * e0[e, 1, 1]) + r2 * e0[e, 2, 1], \
+        ((0.0 + r0 * e0[e, 0, 2]) + r1 * e0[e, 1, 2]) + r2 * e0[e, 2, 2]
+
+
+@njit(cache=True, inline="always")
+def _log_in_frame(frame, m00, m01, m02, m10, m11, m12, m20, m21, m22):
+    """``log(Eᵀ M)`` (rad) for the frame ``E = [e1 e2 e3]`` given as ``frame = (e1x, e1y,
+    e1z, e2x, …, e3z)`` and the rotation ``M`` by its entries."""
+    e1x, e1y, e1z, e2x, e2y, e2z, e3x, e3y, e3z = frame
+    return rotvec_of(
+        e1x * m00 + e1y * m10 + e1z * m20, e1x * m01 + e1y * m11 + e1z * m21,
+        e1x * m02 + e1y * m12 + e1z * m22,
+        e2x * m00 + e2y * m10 + e2z * m20, e2x * m01 + e2y * m11 + e2z * m21,
+        e2x * m02 + e2y * m12 + e2z * m22,
+        e3x * m00 + e3y * m10 + e3z * m20, e3x * m01 + e3y * m11 + e3z * m21,
+        e3x * m02 + e3y * m12 + e3z * m22)
+
+
+@njit(cache=True, inline="always")
+def _cross(ax, ay, az, bx, by, bz):
+    """a × b of two vectors given by their components."""
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
+
+@njit(cache=True, inline="always")
 def _beam_element(
     e, x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
-    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, w2,
+    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1,
 ):
-    """One element of the drivers below; w1 (≥ 40 + 2K + 2Q,) and w2 (4, 3, 3) are scratch.
+    """One element of the drivers below; w1 (≥ 40 + 2K + 2Q,) is scratch of the section
+    loops (the frame and the forces live in scalars).
     Returns (U_e, W_p,e, 1 if it failed now else 0)."""
     if not active[e]:
         for k in range(12):
@@ -164,71 +197,44 @@ def _beam_element(
     A = np.pi * r * r
     Ir = 0.25 * np.pi * r * r * r * r
     Jp = 2.0 * Ir
-    # --- element frame -----------------------------------------------------
+    # --- element frame (scalars: registers, no scratch memory) ----------------
     dx = x[b, 0] - x[a, 0]
     dy = x[b, 1] - x[a, 1]
     dz = x[b, 2] - x[a, 2]
     l = np.sqrt(dx * dx + dy * dy + dz * dz)
-    e1 = w1[0:3]
-    e1[0] = dx / l
-    e1[1] = dy / l
-    e1[2] = dz / l
-    RaE = w2[0]
-    RbE = w2[1]
-    for i in range(3):
-        for j in range(3):
-            sa = 0.0
-            sb = 0.0
-            for k in range(3):
-                sa += R[a, i, k] * e0[e, k, j]
-                sb += R[b, i, k] * e0[e, k, j]
-            RaE[i, j] = sa
-            RbE[i, j] = sb
-    qa = w1[3:6]
-    qb = w1[6:9]
-    q = w1[9:12]
-    for i in range(3):
-        qa[i] = RaE[i, 1]
-        qb[i] = RbE[i, 1]
-        q[i] = 0.5 * (qa[i] + qb[i])
-    e3 = w1[12:15]
-    e3[0] = e1[1] * q[2] - e1[2] * q[1]
-    e3[1] = e1[2] * q[0] - e1[0] * q[2]
-    e3[2] = e1[0] * q[1] - e1[1] * q[0]
-    n3 = np.sqrt(e3[0] ** 2 + e3[1] ** 2 + e3[2] ** 2)
-    e3[0] /= n3
-    e3[1] /= n3
-    e3[2] /= n3
-    e2 = w1[15:18]
-    e2[0] = e3[1] * e1[2] - e3[2] * e1[1]
-    e2[1] = e3[2] * e1[0] - e3[0] * e1[2]
-    e2[2] = e3[0] * e1[1] - e3[1] * e1[0]
-    q1 = q[0] * e1[0] + q[1] * e1[1] + q[2] * e1[2]
-    q2 = q[0] * e2[0] + q[1] * e2[1] + q[2] * e2[2]
-    Ef = w2[2]
-    for i in range(3):
-        Ef[i, 0] = e1[i]
-        Ef[i, 1] = e2[i]
-        Ef[i, 2] = e3[i]
-    # --- local rotations θ = log(Eᵀ R E0) -----------------------------------
-    Rl = w2[3]
-    tha = w1[18:21]
-    thb = w1[21:24]
-    for i in range(3):
-        for j in range(3):
-            Rl[i, j] = Ef[0, i] * RaE[0, j] + Ef[1, i] * RaE[1, j] + Ef[2, i] * RaE[2, j]
-    matrix_to_rotvec(Rl, tha)
-    for i in range(3):
-        for j in range(3):
-            Rl[i, j] = Ef[0, i] * RbE[0, j] + Ef[1, i] * RbE[1, j] + Ef[2, i] * RbE[2, j]
-    matrix_to_rotvec(Rl, thb)
+    e1x = dx / l
+    e1y = dy / l
+    e1z = dz / l
+    # R_a E0 and R_b E0, row by row
+    a00, a01, a02 = _row_times(R, a, 0, e0, e)
+    a10, a11, a12 = _row_times(R, a, 1, e0, e)
+    a20, a21, a22 = _row_times(R, a, 2, e0, e)
+    b00, b01, b02 = _row_times(R, b, 0, e0, e)
+    b10, b11, b12 = _row_times(R, b, 1, e0, e)
+    b20, b21, b22 = _row_times(R, b, 2, e0, e)
+    # q_a, q_b: the second columns; q their mean
+    qx = 0.5 * (a01 + b01)
+    qy_ = 0.5 * (a11 + b11)
+    qz_ = 0.5 * (a21 + b21)
+    e3x, e3y, e3z = _cross(e1x, e1y, e1z, qx, qy_, qz_)
+    n3 = np.sqrt(e3x ** 2 + e3y ** 2 + e3z ** 2)
+    e3x /= n3
+    e3y /= n3
+    e3z /= n3
+    e2x, e2y, e2z = _cross(e3x, e3y, e3z, e1x, e1y, e1z)
+    q1 = qx * e1x + qy_ * e1y + qz_ * e1z
+    q2 = qx * e2x + qy_ * e2y + qz_ * e2z
+    # --- local rotations θ = log(Eᵀ R E0), E = [e1 e2 e3] -------------------
+    frame = (e1x, e1y, e1z, e2x, e2y, e2z, e3x, e3y, e3z)
+    tha0, tha1, tha2 = _log_in_frame(frame, a00, a01, a02, a10, a11, a12, a20, a21, a22)
+    thb0, thb1, thb2 = _log_in_frame(frame, b00, b01, b02, b10, b11, b12, b20, b21, b22)
     # --- local strains --------------------------------------------------------
     eps0 = (l - L) / L
-    kx = (thb[0] - tha[0]) / L
-    ky = (thb[1] - tha[1]) / L
-    kz = (thb[2] - tha[2]) / L
-    gy = -0.5 * (tha[2] + thb[2])
-    gz = 0.5 * (tha[1] + thb[1])
+    kx = (thb0 - tha0) / L
+    ky = (thb1 - tha1) / L
+    kz = (thb2 - tha2) / L
+    gy = -0.5 * (tha2 + thb2)
+    gz = 0.5 * (tha1 + thb1)
     # --- section integration ----------------------------------------------
     kap = np.sqrt(ky * ky + kz * kz)
     sy0 = table[m, 0, 1]
@@ -287,39 +293,42 @@ def _beam_element(
         el_out[e, 3] = 0.0
         return 0.0, wpe, 1
     # --- local generalised forces (virtual work of the local element) -------
-    ma = w1[24:27]
-    mb = w1[27:30]
-    ma[0] = -Tq
-    ma[1] = -My + 0.5 * L * Vz
-    ma[2] = -Mz - 0.5 * L * Vy
-    mb[0] = Tq
-    mb[1] = My + 0.5 * L * Vz
-    mb[2] = Mz - 0.5 * L * Vy
-    mta = w1[30:33]
-    mtb = w1[33:36]
-    inv_left_jacobian_T_apply(tha, ma, mta)
-    inv_left_jacobian_T_apply(thb, mb, mtb)
-    S1 = mta[0] + mtb[0]
-    S2 = mta[1] + mtb[1]
-    S3 = mta[2] + mtb[2]
+    ma0 = -Tq
+    ma1 = -My + 0.5 * L * Vz
+    ma2 = -Mz - 0.5 * L * Vy
+    mb0 = Tq
+    mb1 = My + 0.5 * L * Vz
+    mb2 = Mz - 0.5 * L * Vy
+    mta0, mta1, mta2 = inv_left_jacobian_T(tha0, tha1, tha2, ma0, ma1, ma2)
+    mtb0, mtb1, mtb2 = inv_left_jacobian_T(thb0, thb1, thb2, mb0, mb1, mb2)
+    S1 = mta0 + mtb0
+    S2 = mta1 + mtb1
+    S3 = mta2 + mtb2
     c3 = (S1 * q1 / q2 + S2) / l
     c2 = -S3 / l
     c1 = S1 / (2.0 * q2)
-    # q × e3 for both nodes
-    for i in range(3):
-        g = c3 * e3[i] + c2 * e2[i]
-        fb = Nf * e1[i] + g
-        f_el[e, i] = -fb
-        f_el[e, 6 + i] = fb
-    qa_e3_0 = qa[1] * e3[2] - qa[2] * e3[1]
-    qa_e3_1 = qa[2] * e3[0] - qa[0] * e3[2]
-    qa_e3_2 = qa[0] * e3[1] - qa[1] * e3[0]
-    qb_e3_0 = qb[1] * e3[2] - qb[2] * e3[1]
-    qb_e3_1 = qb[2] * e3[0] - qb[0] * e3[2]
-    qb_e3_2 = qb[0] * e3[1] - qb[1] * e3[0]
-    for i in range(3):
-        f_el[e, 3 + i] = Ef[i, 0] * mta[0] + Ef[i, 1] * mta[1] + Ef[i, 2] * mta[2]
-        f_el[e, 9 + i] = Ef[i, 0] * mtb[0] + Ef[i, 1] * mtb[1] + Ef[i, 2] * mtb[2]
+    # forces at the nodes: N e1 + c3 e3 + c2 e2 (B&P eq. 46)
+    g = c3 * e3x + c2 * e2x
+    fb = Nf * e1x + g
+    f_el[e, 0] = -fb
+    f_el[e, 6] = fb
+    g = c3 * e3y + c2 * e2y
+    fb = Nf * e1y + g
+    f_el[e, 1] = -fb
+    f_el[e, 7] = fb
+    g = c3 * e3z + c2 * e2z
+    fb = Nf * e1z + g
+    f_el[e, 2] = -fb
+    f_el[e, 8] = fb
+    # moments: E m̃ − c1 (q × e3) at each node
+    qa_e3_0, qa_e3_1, qa_e3_2 = _cross(a01, a11, a21, e3x, e3y, e3z)
+    qb_e3_0, qb_e3_1, qb_e3_2 = _cross(b01, b11, b21, e3x, e3y, e3z)
+    f_el[e, 3] = e1x * mta0 + e2x * mta1 + e3x * mta2
+    f_el[e, 4] = e1y * mta0 + e2y * mta1 + e3y * mta2
+    f_el[e, 5] = e1z * mta0 + e2z * mta1 + e3z * mta2
+    f_el[e, 9] = e1x * mtb0 + e2x * mtb1 + e3x * mtb2
+    f_el[e, 10] = e1y * mtb0 + e2y * mtb1 + e3y * mtb2
+    f_el[e, 11] = e1z * mtb0 + e2z * mtb1 + e3z * mtb2
     f_el[e, 3] -= c1 * qa_e3_0
     f_el[e, 4] -= c1 * qa_e3_1
     f_el[e, 5] -= c1 * qa_e3_2
@@ -347,7 +356,8 @@ _DOC = """Element internal forces and section state update.
     (global axes; ``[F_a, M_a, F_b, M_b]``). el_out : (E, 4) out,
     ``[ε0, N (mN), max α, strain energy (nJ)]``.
 
-    w1 : (C, 40 + 2K + 2Q), w2 : (C, 4, 3, 3) scratch (K: table rows, Q: section points), one row per chunk of elements; the
+    w1 : (C, 40 + 2K + 2Q) scratch (K: table rows, Q: section points), one row per
+    chunk of elements; the
     C chunks are shared among the threads. part : (C, 3) scratch, the chunk sums. The
     chunks do not depend on the thread count, and their sums are added in chunk order,
     so the results are bit-identical for any number of threads.
@@ -361,7 +371,7 @@ _DOC = """Element internal forces and section state update.
 @njit(cache=True, inline="always")
 def _beam_chunk(
     c, n_chunks, x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
-    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, w2, part,
+    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, part,
 ):
     """Elements of chunk ``c`` of ``n_chunks`` (contiguous ranges); their sums go to
     ``part[c] = (U, W_p, n_failed)``."""
@@ -374,7 +384,7 @@ def _beam_chunk(
     for e in range(lo, hi):
         ue, wp, nf = _beam_element(e, x, R, conn, e0, L0, radius, mat, props, table,
                                    ntab, shear_k, qy, qz, qw, eps_p, alpha, yielded,
-                                   active, check_fail, f_el, el_out, w1[c], w2[c])
+                                   active, check_fail, f_el, el_out, w1[c])
         uc += ue
         wc += wp
         fc += nf
@@ -401,26 +411,26 @@ def _sum_chunks_and_scatter(conn, f_el, f, part):
 @njit(cache=True, parallel=True)
 def beam_internal_forces(
     x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
-    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, w2, part, f,
+    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, part, f,
 ):
     n_chunks = w1.shape[0]
     for c in prange(n_chunks):
         _beam_chunk(c, n_chunks, x, R, conn, e0, L0, radius, mat, props, table, ntab,
                     shear_k, qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el,
-                    el_out, w1, w2, part)
+                    el_out, w1, part)
     return _sum_chunks_and_scatter(conn, f_el, f, part)
 
 
 @njit(cache=True)
 def beam_internal_forces_serial(
     x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,
-    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, w2, part, f,
+    qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el, el_out, w1, part, f,
 ):
     n_chunks = w1.shape[0]
     for c in range(n_chunks):
         _beam_chunk(c, n_chunks, x, R, conn, e0, L0, radius, mat, props, table, ntab,
                     shear_k, qy, qz, qw, eps_p, alpha, yielded, active, check_fail, f_el,
-                    el_out, w1, w2, part)
+                    el_out, w1, part)
     return _sum_chunks_and_scatter(conn, f_el, f, part)
 
 

@@ -55,9 +55,11 @@ class BeamForces:
             self.shear_k = np.full(len(nus), float(self.section.shear_factor))
         self.qy, self.qz, self.qw = self.section.points()
         n_chunks = int(min(max(1, self.conn.shape[0] // CHUNK_MIN_ELEMENTS), MAX_CHUNKS))
-        self._w1 = np.zeros((n_chunks, 40 + 2 * self.table.shape[1] + 2 * self.qw.shape[0]))
-        self._w2 = np.zeros((n_chunks, 4, 3, 3))
-        self._part = np.zeros((n_chunks, 3))
+        #: (C, 40 + 2K + 2Q) scratch of the section loops, one row per chunk
+        self.scratch = np.zeros((n_chunks,
+                                 40 + 2 * self.table.shape[1] + 2 * self.qw.shape[0]))
+        #: (C, 3) the chunk sums (U, W_p, failures)
+        self.chunk_sums = np.zeros((n_chunks, 3))
         #: (E,) bool or None: elements not computed (:meth:`skip`)
         self.skipped: np.ndarray | None = None
 
@@ -81,6 +83,20 @@ class BeamForces:
             return es["active"]
         return es["active"] & ~self.skipped
 
+    @property
+    def n_chunks(self) -> int:
+        """Chunks of elements of the kernel (> 1: the chunked, parallel kernel)."""
+        return int(self.scratch.shape[0])
+
+    def kernel_arrays(self, es: dict[str, np.ndarray]) -> tuple:
+        """The element arrays of the beam kernels (:mod:`._beam_kernel`), in their order:
+        ``(conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, scratch,
+        chunk_sums, failure, active)``, ``active`` being :meth:`kernel_active` of ``es``
+        (for :meth:`compute` and the solver's compiled blocks)."""
+        return (self.conn, self.e0, self.L0, self.radius, self.mat, self.props,
+                self.table, self.ntab, self.shear_k, self.qy, self.qz, self.qw,
+                self.scratch, self.chunk_sums, self.failure, self.kernel_active(es))
+
     # ------------------------------------------------------------------ state
     def init_state(self) -> dict[str, np.ndarray]:
         """Fresh section state: plastic strain and equivalent plastic strain (E, Q),
@@ -102,12 +118,12 @@ class BeamForces:
         Returns ``(U, dW_plastic, n_new_failures)`` in nJ, nJ, count."""
         # the chunked kernel also on one thread: its compiled loop is faster than the
         # serial twin's (measured 1.4-1.7x at 450 elements), and the bits are the same
-        kern = beam_internal_forces if self._w1.shape[0] > 1 else beam_internal_forces_serial
-        return kern(
-            x, R, self.conn, self.e0, self.L0, self.radius, self.mat, self.props,
-            self.table, self.ntab, self.shear_k, self.qy, self.qz, self.qw,
-            es["eps_p"], es["alpha"], es["yielded"], self.kernel_active(es), self.failure,
-            es["f_el"], es["el_out"], self._w1, self._w2, self._part, f_int)
+        kern = beam_internal_forces if self.n_chunks > 1 else beam_internal_forces_serial
+        (conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, scratch,
+         sums, failure, active) = self.kernel_arrays(es)
+        return kern(x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw,
+                    es["eps_p"], es["alpha"], es["yielded"], active, failure, es["f_el"],
+                    es["el_out"], scratch, sums, f_int)
 
     # ------------------------------------------------------------------ inertia
     def element_masses(self) -> np.ndarray:
