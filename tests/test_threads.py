@@ -173,6 +173,9 @@ def test_automatic_run_switching_threads_gives_the_same_bits(monkeypatch):
         pytest.skip("needs 2 Numba threads")
     monkeypatch.setattr(threads, "PROBE_S", 1e-4)  # blocks of 10 steps: many switches
     monkeypatch.setattr(threads, "TUNE_MIN_ELEMENTS", 64)  # the small mat is timed too
+    # both cores count as free: the tuner times 2 threads even while other tests (the
+    # other xdist worker, a picture process) keep a core busy
+    monkeypatch.setattr(threads, "busy_cores", lambda *a, **k: 0)
     threads._last_choice.clear()  # no recent timing of this size to reuse
     a = _mat_sim(1)
     a.run(n_steps=250)

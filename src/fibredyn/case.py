@@ -61,6 +61,7 @@ from fibredyn.io.network_file import (
     save_network,
 )
 from fibredyn.network.types import Network
+from fibredyn.painter import Painter
 from fibredyn.run_folder import (
     BREAK_COLUMNS,
     CHECKPOINT_NAME,
@@ -205,23 +206,46 @@ def _deposition_counters(dep: Any) -> dict[str, Any]:
             "deposition_active_contact_pairs": int(dep.n_contacts)}
 
 
+def _draw_views(network: Network, path: Path, title: str, key: str) -> dict[str, Path]:
+    """Picture job (:class:`~fibredyn.painter.Painter`): ``network_views_*.png``."""
+    from fibredyn.network.plots import plot_network_views
+
+    plot_network_views(network, path, title=title)
+    return {key: path}
+
+
+def _draw_figure(key: str, path: Path, make: Callable[..., Any], args: tuple,
+                 kwargs: dict) -> dict[str, Path]:
+    """Picture job: ``make(*args, **kwargs)`` (a figure of :mod:`fibredyn.plots`) saved
+    to ``path``."""
+    from fibredyn import plots
+
+    plots.save_figure(make(*args, **kwargs), path)
+    return {key: path}
+
+
 def _network_views(cfg: CaseConfig, out: Path, paths: dict[str, Path], network: Network,
-                   which: str, caption: str, *, force: bool = False) -> None:
+                   which: str, caption: str, *, force: bool = False,
+                   painter: Painter | None = None) -> None:
     """``network_views_<which>.png`` (planar and vertical views) when plots are on
-    (or ``force``)."""
+    (or ``force``); drawn by ``painter`` (its path reaches ``paths`` at its
+    ``finish``), else now."""
     if not (cfg.output.plots or force):
         return
-    from fibredyn.network.plots import plot_network_views
     from fibredyn.plots import RunInfo
 
     p = RunFolder(out).views(which)
-    plot_network_views(network, p, title=RunInfo.from_config(cfg, network.n_fibres)
-                       .title(caption))
-    paths[f"network_views_{which}"] = p
+    job = (network, p, RunInfo.from_config(cfg, network.n_fibres).title(caption),
+           f"network_views_{which}")
+    if painter is None:
+        paths.update(_draw_views(*job))
+    else:
+        painter.draw(_draw_views, *job)
 
 
 def _network_outputs(cfg: CaseConfig, out: Path, deposited: Network, stats: dict,
-                     paths: dict[str, Path], warn: Callable[[str], None]) -> None:
+                     paths: dict[str, Path], warn: Callable[[str], None],
+                     painter: Painter | None = None) -> None:
     from fibredyn.io.vtk import write_network_vtu
 
     folder = RunFolder(out)
@@ -254,7 +278,8 @@ def _network_outputs(cfg: CaseConfig, out: Path, deposited: Network, stats: dict
         except ValueError as exc:  # e.g. bonded contact, a hardening table
             warn(f"tensile_test.k not written: {exc}")
     paths["network_json"] = write_json(folder.file("network_json"), stats)
-    _network_views(cfg, out, paths, deposited, "deposited", "deposited network")
+    _network_views(cfg, out, paths, deposited, "deposited", "deposited network",
+                   painter=painter)
 
 
 def _load_finished(cfg: CaseConfig, folder: RunFolder, old: dict) -> CaseResult:
@@ -269,9 +294,10 @@ def _generate_and_deposit(cfg: CaseConfig, folder: RunFolder | None, progress: b
                           timings: dict[str, float], manifest: Manifest,
                           paths: dict[str, Path], warn: Callable[[str], None],
                           log: Callable[[str], None], reuse: bool,
-                          resume_deposit: bool = False):
+                          resume_deposit: bool = False, painter: Painter | None = None):
     """(network, deposited, stats, deposition result or None); ``resume_deposit``
-    continues a killed deposition from its checkpoint (deposit_checkpoint.npz)."""
+    continues a killed deposition from its checkpoint (deposit_checkpoint.npz); the
+    network pictures go to ``painter`` (None: drawn now)."""
     if reuse and folder is not None:
         log("generate + deposit: reusing network_initial.npz and network.npz")
         with _timed(timings, "generate"):
@@ -296,7 +322,8 @@ def _generate_and_deposit(cfg: CaseConfig, folder: RunFolder | None, progress: b
             p = folder.file("network_initial")
             save_network(p, network)
             paths["network_initial"] = p
-            _network_views(cfg, folder.path, paths, network, "initial", "before deposition")
+            _network_views(cfg, folder.path, paths, network, "initial", "before deposition",
+                           painter=painter)
     manifest.stage("generate", timings["generate"], n_fibres=network.n_fibres,
                    n_nodes=network.n_points)
     log(f"deposit: {network.n_fibres} fibres, {cfg.deposition.mode} "
@@ -311,7 +338,7 @@ def _generate_and_deposit(cfg: CaseConfig, folder: RunFolder | None, progress: b
         stats = _network_stats(deposited, dep)
         manifest.data["counters"].update(_deposition_counters(dep))
         if folder is not None:
-            _network_outputs(cfg, folder.path, deposited, stats, paths, warn)
+            _network_outputs(cfg, folder.path, deposited, stats, paths, warn, painter)
     manifest.stage("deposit", timings["deposit"], n_contacts=stats.get("n_contacts"),
                    n_steps=int(dep.n_steps))
     return network, deposited, stats, dep
@@ -444,10 +471,13 @@ def _plots(cfg: CaseConfig, out: Path, curve: pd.DataFrame, breaks: pd.DataFrame
            summary: dict | None, deposited: Network | None, paths: dict[str, Path], *,
            panels: _Panels | None = None, conn: np.ndarray | None = None,
            radius: np.ndarray | None = None, model: Any = None,
-           title: str | None = None) -> None:
+           title: str | None = None, painter: Painter | None = None) -> None:
     """The run's pictures. Structure panels (snapshots.png, paper_figure.png) from
     ``panels`` with the elements ``conn`` (E, 2) and their ``radius`` (E,) µm, drawn
-    when given; ``title`` replaces the case name (e.g. "… (partial)")."""
+    when given; ``title`` replaces the case name (e.g. "… (partial)"). With a
+    ``painter`` (:class:`~fibredyn.painter.Painter`) its worker draws the paper figure
+    and the orientation plot while this process draws the others, and the paths reach
+    ``paths`` at the painter's ``finish``; without one, all are drawn now."""
     import dataclasses
 
     from fibredyn import plots
@@ -457,34 +487,35 @@ def _plots(cfg: CaseConfig, out: Path, curve: pd.DataFrame, breaks: pd.DataFrame
     if title:
         info = dataclasses.replace(info, name=title)
     folder = RunFolder(out)
-    p = folder.file("force_strain")
-    plots.save_figure(plots.force_strain_figure(curve, breaks, summary, info=info), p)
-    paths["force_strain"] = p
-    p = folder.file("orientation")
-    plots.save_figure(plots.orientation_figure(curve, info=info), p)
-    paths["orientation"] = p
-    p = folder.file("energies")
-    plots.save_figure(plots.energies_figure(curve, warn_ratio=QUASI_STATIC_LIMIT, info=info),
-                      p)
-    paths["energies"] = p
-    if panels is None or deposited is None or conn is None or radius is None:
-        return
-    frame = _frame_view(cfg, deposited, model)
-    scale = plots.stress_scale(cfg.to_materials()[0])
-    wanted = [float(s) for s in cfg.test.snapshot_strains if s <= cfg.test.max_strain]
-    snaps = panels.pick(wanted, info)
-    if snaps:
-        p = folder.file("snapshots")
-        plots.save_figure(plots.snapshots_figure(snaps, conn, radius, deposited.cell,
-                                                 frame=frame, scale=scale, info=info), p)
-        paths["snapshots"] = p
-    snaps = panels.pick(plots.paper_figure_strains(cfg.test.failure), info)
-    if snaps:
-        p = folder.file("paper_figure")
-        plots.save_figure(plots.paper_figure(curve, breaks, summary, snaps, conn, radius,
-                                             deposited.cell, info=info, frame=frame,
-                                             scale=scale), p)
-        paths["paper_figure"] = p
+    here: list[tuple[str, Callable[..., Any], tuple, dict]] = []  # (name, figure, args, kw)
+    there: list[tuple[str, Callable[..., Any], tuple, dict]] = []
+    there.append(("orientation", plots.orientation_figure, (curve,), {"info": info}))
+    if panels is not None and deposited is not None and conn is not None \
+            and radius is not None:
+        frame = _frame_view(cfg, deposited, model)
+        scale = plots.stress_scale(cfg.to_materials()[0])
+        snaps = panels.pick(plots.paper_figure_strains(cfg.test.failure), info)
+        if snaps:
+            there.insert(0, ("paper_figure", plots.paper_figure,
+                             (curve, breaks, summary, snaps, conn, radius, deposited.cell),
+                             {"info": info, "frame": frame, "scale": scale}))
+        wanted = [float(s) for s in cfg.test.snapshot_strains if s <= cfg.test.max_strain]
+        snaps = panels.pick(wanted, info)
+        if snaps:
+            here.append(("snapshots", plots.snapshots_figure,
+                         (snaps, conn, radius, deposited.cell),
+                         {"frame": frame, "scale": scale, "info": info}))
+    here[:0] = [("force_strain", plots.force_strain_figure, (curve, breaks, summary),
+                 {"info": info}),
+                ("energies", plots.energies_figure, (curve,),
+                 {"warn_ratio": QUASI_STATIC_LIMIT, "info": info})]
+    p = painter if painter is not None else Painter()
+    for name, make, args, kw in there:
+        p.draw(_draw_figure, name, folder.file(name), make, args, kw)
+    for name, make, args, kw in here:
+        p.draw_here(_draw_figure, name, folder.file(name), make, args, kw)
+    if painter is None:
+        p.finish(paths)
 
 
 # ============================================================================ fibredyn plot
@@ -653,14 +684,21 @@ def generate_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
         warnings.warn(msg, UserWarning, stacklevel=3)
 
     t0 = time.perf_counter()
+    painter = Painter.for_run(cfg.output.plots and folder is not None)
     try:
         _write_config(cfg, folder, manifest, paths)
         network, deposited, stats, dep = _generate_and_deposit(
-            cfg, folder, progress, timings, manifest, paths, warn, logf, reuse=False)
+            cfg, folder, progress, timings, manifest, paths, warn, logf, reuse=False,
+            painter=painter)
+        painter.finish(paths)
     except BaseException as exc:
+        with contextlib.suppress(BaseException):
+            painter.finish(paths, strict=False)
         timings["total"] = time.perf_counter() - t0
         manifest.fail(exc, timings, paths)
         raise
+    finally:
+        painter.close()
     timings["total"] = time.perf_counter() - t0
     manifest.finish(timings, paths)
     return NetworkResult(cfg, network, deposited, stats, paths, timings, dep)
@@ -718,11 +756,13 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
     rows: list[dict] = []
     result = None
     t0 = time.perf_counter()
+    # pictures on a free core while the run computes (fibredyn.painter)
+    painter = Painter.for_run(cfg.output.plots and folder is not None)
     try:
         _write_config(cfg, folder, manifest, paths)
         network, deposited, stats, dep = _generate_and_deposit(
             cfg, folder, progress, timings, manifest, paths, warn, logf,
-            reuse=state.kind == "deposited", resume_deposit=resume)
+            reuse=state.kind == "deposited", resume_deposit=resume, painter=painter)
 
         # ---------------------------------------------------------------- test
         from fibredyn.plots import name_warning, paper_figure_strains
@@ -820,11 +860,15 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
                 if cfg.output.plots:
                     _plots(cfg, folder.path, curve, breaks, summary, deposited, paths,
                            panels=_result_panels(result, final), conn=result.model.conn,
-                           radius=result.model.radius, model=result.model)
+                           radius=result.model.radius, model=result.model,
+                           painter=painter)
                 if cfg.output.vtk_frames > 0:
                     _vtk_series(cfg, folder.path, deposited, result, paths)
+            painter.finish(paths)
         manifest.stage("outputs", timings["outputs"])
     except BaseException as exc:
+        with contextlib.suppress(BaseException):  # the pictures already drawn are kept
+            painter.finish(paths, strict=False)
         if folder is not None:
             _write_partial(folder, rows, exc, paths)
         timings["total"] = time.perf_counter() - t0
@@ -832,6 +876,8 @@ def run_case(cfg: CaseConfig, out_dir: str | os.PathLike | None = None,
         with contextlib.suppress(Exception):
             exc.paths = dict(paths)  # type: ignore[attr-defined]
         raise
+    finally:
+        painter.close()
     if folder is not None:
         folder.remove_checkpoint()
     timings["total"] = time.perf_counter() - t0
