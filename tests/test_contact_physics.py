@@ -389,6 +389,7 @@ def test_contact_result_does_not_depend_on_thread_count(work):
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs 2 Numba threads")
     out = []
+    before = numba.get_num_threads()
     for th in (1, 2):
         numba.set_num_threads(th)
         try:
@@ -408,7 +409,7 @@ def test_contact_result_does_not_depend_on_thread_count(work):
                 n_max = max(n_max, bc.n_active)
             out.append((sim.state.x.copy(), dict(sim.state.energy), n_max))
         finally:
-            numba.set_num_threads(1)
+            numba.set_num_threads(before)  # later tests in this process see their count
     (x1, e1, n1), (x2, e2, n2) = out
     assert n1 == n2 and n1 >= 32
     assert np.array_equal(x1, x2)

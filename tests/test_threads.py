@@ -176,6 +176,9 @@ def test_automatic_run_switching_threads_gives_the_same_bits(monkeypatch):
     # both cores count as free: the tuner times 2 threads even while other tests (the
     # other xdist worker, a picture process) keep a core busy
     monkeypatch.setattr(threads, "busy_cores", lambda *a, **k: 0)
+    # and the whole pool is allowed (an earlier test in this process may have left a
+    # lower count; _clean restores it)
+    numba.set_num_threads(threads.max_threads())
     threads._last_choice.clear()  # no recent timing of this size to reuse
     a = _mat_sim(1)
     a.run(n_steps=250)
