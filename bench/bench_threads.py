@@ -117,6 +117,8 @@ def main(argv=None) -> None:
         hog = None
         if load == "one":
             hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            time.sleep(0.2)
+        fthreads.busy_cores(max_age_s=0)  # a new reading, not one from before the change
         try:
             print(f"\ncompeting CPU-bound processes: {0 if hog is None else 1} "
                   f"(load average at start {os.getloadavg()[0]:.1f})")

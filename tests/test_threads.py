@@ -63,6 +63,25 @@ def test_automatic_count_within_the_machine():
     assert threads.busy_cores() >= 0
 
 
+def test_busy_cores_reuses_a_recent_reading(monkeypatch):
+    """A reading younger than BUSY_MAX_AGE_S is given again without sampling (a
+    deposition asks at every sub-model build); max_age_s=0 reads anew."""
+    calls = []
+
+    def read(samples, gap_s):
+        calls.append(1)
+        return len(calls)
+
+    monkeypatch.setattr(threads, "_read_busy_cores", read)
+    monkeypatch.setattr(threads, "_busy_last", None)
+    assert threads.busy_cores() == 1
+    assert threads.busy_cores() == 1 and len(calls) == 1  # reused
+    assert threads.busy_cores(max_age_s=0) == 2  # read anew, and kept
+    assert threads.busy_cores() == 2 and len(calls) == 2
+    monkeypatch.setattr(threads, "BUSY_MAX_AGE_S", 0.0)
+    assert threads.busy_cores() == 3  # no reuse at all
+
+
 def _mat_sim(n_threads):
     """Two crossed layers of fibres pressed together: beam chunks and contact."""
     m = Model()

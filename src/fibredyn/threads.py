@@ -144,11 +144,37 @@ def _own_running_threads() -> int:
     return max(n, 1)
 
 
-def busy_cores(samples: int = 3, gap_s: float = 0.002) -> int:
+#: a reading of :func:`busy_cores` younger than this (s) is given again without new
+#: samples: the deposition builds a new sub-model simulation every few hundred steps
+#: and each one's thread tuner asked anew (883 readings of ≈ 5 ms, 4.3 s of the 70 s
+#: of the 100-fibre deposition, cProfile, docs/performance.md); the tuner times the
+#: counts again every RECHECK_S anyway
+BUSY_MAX_AGE_S = 1.0
+
+#: the last reading: (time.monotonic() s, busy cores)
+_busy_last: tuple[float, int] | None = None
+
+
+def busy_cores(samples: int = 3, gap_s: float = 0.002,
+               max_age_s: float | None = None) -> int:
     """Cores busy with *other* programs: the kernel's count of runnable tasks
     (``/proc/loadavg``) minus this process's running threads, the least of a few
     samples ``gap_s`` apart (a persistent CPU-bound program is counted, a passing one
-    is not). 0 where this cannot be read (not Linux)."""
+    is not). 0 where this cannot be read (not Linux). A reading younger than
+    ``max_age_s`` (default :data:`BUSY_MAX_AGE_S`; 0: always read anew) is returned
+    again."""
+    global _busy_last
+    age = BUSY_MAX_AGE_S if max_age_s is None else float(max_age_s)
+    now = time.monotonic()
+    if _busy_last is not None and age > 0 and now - _busy_last[0] < age:
+        return _busy_last[1]
+    n = _read_busy_cores(samples, gap_s)
+    _busy_last = (time.monotonic(), n)
+    return n
+
+
+def _read_busy_cores(samples: int, gap_s: float) -> int:
+    """:func:`busy_cores` from new samples."""
     best = None
     for k in range(samples):
         if k:
