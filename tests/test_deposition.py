@@ -511,6 +511,30 @@ def test_xz_grid_candidates_cover_every_node_in_reach_once():
     assert grid.candidates(np.array([[1e4, 1e4]]), 1.0).size == 0
 
 
+def test_xz_grid_candidates_in_cell_key_order():
+    """The compiled candidates are the cells' nodes in ascending cell key order (within
+    a cell in binning order), as the NumPy form (the sorted unique keys of the cells
+    around the points) gives them: the order the collar and the window see."""
+    from fibredyn.procedures._xz_grid import XZGrid
+
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        n = int(rng.integers(1, 500))
+        xz = rng.uniform(-40.0, 140.0, (n, 2))
+        ids = np.sort(rng.choice(10**6, n, replace=False))
+        grid = XZGrid(xz, 2.5, ids)
+        pts = rng.uniform(-50.0, 150.0, (int(rng.integers(1, 80)), 2))
+        r = float(rng.uniform(0.1, 9.0))
+        k = int(np.ceil(r / 2.5))
+        ij = np.unique(np.floor(pts / 2.5).astype(np.int64), axis=0)
+        d = np.arange(-k, k + 1)
+        off = np.stack([a.ravel() for a in np.meshgrid(d, d, indexing="ij")], axis=1)
+        q = np.unique(XZGrid._keys((ij[:, None, :] + off[None]).reshape(-1, 2)))
+        ref = [grid.order[np.searchsorted(grid.keys, v):np.searchsorted(grid.keys, v, "right")]
+               for v in q]
+        assert np.array_equal(grid.candidates(pts, r), np.concatenate(ref))
+
+
 def test_within_is_the_k_d_tree_test():
     """The compiled exact test of the active set gives the same set as
     ``cKDTree.query(..., distance_upper_bound=r)`` (strict: a point at distance r is not

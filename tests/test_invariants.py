@@ -392,3 +392,20 @@ def test_skipping_held_elements_changes_nothing_that_moves(compiled):
         m = a.model
         Simulation(m, CentralDifference(), constraints=[Fixed([0, 1], name="asleep")],
                    failure=True).skip_held_elements("asleep")
+
+
+def test_arc_coordinates_are_the_running_lengths_of_each_fibre():
+    """``Model.arc_coordinates``: per fibre, the running sum of the element lengths
+    from 0, the same floats as ``np.cumsum`` of them (the broad phase's exclusion of
+    near neighbours along a fibre compares them)."""
+    from fibredyn.network.generate import generate_network
+
+    net = generate_network(cell=(60.0, 60.0), n_fibres=7, element_length=1.7, seed=5)
+    m = Model.from_network(net, [ElastoPlastic.pan_table1()])
+    a0, a1 = m.arc_coordinates()
+    L = m.lengths()
+    for f in range(m.n_fibres):
+        a, b = m.fibre_elems[f], m.fibre_elems[f + 1]
+        assert a0[a] == 0.0
+        assert np.array_equal(a1[a:b], np.cumsum(L[a:b]))
+        assert np.array_equal(a0[a:b], a1[a:b] - L[a:b])

@@ -43,7 +43,9 @@ def parse_dofs(dofs) -> tuple[int, ...]:
 
 
 def _nodes(nodes) -> np.ndarray:
-    n = np.unique(np.asarray(nodes, dtype=np.int64).ravel())
+    n = np.array(nodes, dtype=np.int64).ravel()  # a copy: the caller's array may change
+    if n.size > 1:  # sorted, each once (one node is both already)
+        n = np.unique(n)
     if n.size == 0:
         raise ValueError("nodes: the node set is empty")
     return n

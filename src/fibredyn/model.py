@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .materials import ElastoPlastic
 from .network.types import Network
@@ -38,6 +39,20 @@ def reference_frames(x: np.ndarray, conn: np.ndarray) -> np.ndarray:
     e2 /= np.linalg.norm(e2, axis=1)[:, None]
     e3 = np.cross(e1, e2)
     return np.ascontiguousarray(np.stack([e1, e2, e3], axis=2))
+
+
+@njit(cache=True)
+def _arc_ends(L: np.ndarray, fibre_elems: np.ndarray) -> np.ndarray:
+    """(E,) arc length at the far end of each element along its fibre, µm: the running
+    sum of the lengths ``L`` (E,) µm within each fibre (``fibre_elems`` (F + 1,)), added
+    in element order as ``np.cumsum`` adds."""
+    arc1 = np.empty_like(L)
+    for f in range(fibre_elems.shape[0] - 1):
+        acc = 0.0
+        for e in range(fibre_elems[f], fibre_elems[f + 1]):
+            acc += L[e]
+            arc1[e] = acc
+    return arc1
 
 
 @dataclass
@@ -176,10 +191,7 @@ class Model:
     def arc_coordinates(self) -> tuple[np.ndarray, np.ndarray]:
         """(E,), (E,): reference arc length of each element's ends along its fibre, µm."""
         L = self.lengths()
-        arc1 = np.empty_like(L)
-        for f in range(self.n_fibres):
-            a, b = self.fibre_elems[f], self.fibre_elems[f + 1]
-            arc1[a:b] = np.cumsum(L[a:b])
+        arc1 = _arc_ends(L, np.ascontiguousarray(self.fibre_elems, dtype=np.int64))
         return arc1 - L, arc1
 
     def fibre_end_nodes(self) -> np.ndarray:

@@ -786,7 +786,7 @@ class Simulation:
             if w is None:
                 return None
             src = w[3] if len(w) > 3 else np.full(len(w[0]), WATCH_REACTION)
-            if not np.isin(src, (WATCH_REACTION, WATCH_CONTACT)).all():
+            if not ((src == WATCH_REACTION) | (src == WATCH_CONTACT)).all():
                 raise ValueError(f"{type(o).__name__}.watched_reactions: sources must be "
                                  "WATCH_REACTION (0) or WATCH_CONTACT (1)")
             parts.append((w[0], w[1], w[2], src))
@@ -1172,16 +1172,16 @@ class Simulation:
         h.setdefault("energy_error", []).append(self.energy_error() if self._started else 0.0)
         h.setdefault("n_broken", []).append(len(self.breaks))
         span = self._impulse_t
+        # the mean reactions since the last record, (G, 6) mN / mN·µm, as Python floats
+        avg = (self._impulse / span if span > 0 else np.zeros_like(self._impulse)).tolist()
         for g, c in enumerate(self.constraints):
-            imp = self._impulse[g]
-            avg = imp / span if span > 0 else np.zeros(6)
-            for i, lab in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
-                h.setdefault(f"{c.name}.{lab}", []).append(float(avg[i]))
+            for lab, a in zip(("fx", "fy", "fz", "mx", "my", "mz"), avg[g], strict=True):
+                h.setdefault(f"{c.name}.{lab}", []).append(a)
             if isinstance(c, RigidBody):
                 d = c.translation()
                 for i, lab in enumerate(("ux", "uy", "uz")):
                     h.setdefault(f"{c.name}.{lab}", []).append(float(d[i]))
-            imp[:] = 0.0
+        self._impulse[:] = 0.0
         self._impulse_t = 0.0
 
     def histories(self) -> dict[str, np.ndarray]:

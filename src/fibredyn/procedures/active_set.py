@@ -326,8 +326,7 @@ class ActiveSetDeposition:
             return cand
         if not (WINDOW_3D and self.contact_wake):
             return cand
-        d, _ = cKDTree(x[falling]).query(x[cand], distance_upper_bound=reach)
-        keep = np.isfinite(d)
+        keep = within(x[falling], x[cand], reach)
         ends = falling[self.is_end[falling]]
         if ends.size:
             keep |= np.isin(cand, self.nodes_near(x[ends][:, [0, 2]], reach))
@@ -364,8 +363,7 @@ class ActiveSetDeposition:
         if cand_el.size and a_el.size:
             mid_a = 0.5 * (x[conn[a_el, 0]] + x[conn[a_el, 1]])
             mid_c = 0.5 * (x[conn[cand_el, 0]] + x[conn[cand_el, 1]])
-            d, _ = cKDTree(mid_a).query(mid_c, distance_upper_bound=reach)
-            extra = conn[cand_el[np.isfinite(d)]].ravel()
+            extra = conn[cand_el[within(mid_a, mid_c, reach)]].ravel()
         return np.unique(np.concatenate([nb, extra]))
 
     # ------------------------------------------------------------------ sub-model
@@ -598,9 +596,8 @@ class ActiveSetDeposition:
                 # in 3D: a touched node wakes what lies around it, not the column of mat
                 # under it
                 if near.size and self.contact_wake:
-                    d, _ = cKDTree(self.store.x[woken]).query(
-                        self.store.x[near], distance_upper_bound=0.5 * opt.reach)
-                    near = near[np.isfinite(d)]
+                    near = near[within(self.store.x[woken], self.store.x[near],
+                                       0.5 * opt.reach)]
                 active = np.union1d(active, np.union1d(woken, near))
 
     def _trace_run(self, b: dict, steps: int, wall: float, why: str, settling: bool) -> None:
@@ -652,8 +649,7 @@ class ActiveSetDeposition:
     def _footprint_far(self, a: int, b: int) -> bool:
         xa = self.store.x[self.fn[a]:self.fn[a + 1]][:, [0, 2]]
         xb = self.store.x[self.fn[b]:self.fn[b + 1]][:, [0, 2]]
-        d, _ = cKDTree(xa).query(xb, distance_upper_bound=self._batch_distance())
-        return not np.isfinite(d).any()
+        return not within(xa, xb, self._batch_distance()).any()
 
     def _batch_distance(self) -> float:
         return 2.0 * self.opt.reach + 2.0 * (self.L_max + 4.0 * self.r_max + MARGIN)
