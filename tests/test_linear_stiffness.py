@@ -109,3 +109,20 @@ def test_explicit_initial_slope_matches_on_a_deposited_network(deposited_small):
     sel = eps > 0.5 * eps[-1]
     k_num = np.polyfit(eps[sel] * dn.cell[0], F[sel], 1)[0]
     assert k_num == pytest.approx(kl, rel=0.02)
+
+
+def test_section_rule_integrates_area_and_inertia_and_comes_as_copies():
+    """The rule (computed once per size) integrates A = π and I = π/4 of the unit
+    circle exactly; each call hands out its own writable arrays."""
+    from fibredyn.elements.section import CircularSection
+
+    sec = CircularSection(n_rings=3, n_angles=12)
+    y, z, w = sec.points()
+    assert abs(w.sum() - np.pi) < 1e-14
+    assert abs((w * z * z).sum() - np.pi / 4.0) < 1e-14
+    assert abs((w * y * y).sum() - np.pi / 4.0) < 1e-14
+    y[:] = 0.0
+    w[:] = 0.0
+    y2, _, w2 = CircularSection(n_rings=3, n_angles=12).points()
+    assert abs(w2.sum() - np.pi) < 1e-14 and np.abs(y2).max() > 0.5
+    assert CircularSection(n_rings=2, n_angles=8).points()[0].shape == (16,)

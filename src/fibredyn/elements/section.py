@@ -11,6 +11,7 @@ point ``(r·y, r·z)`` of the section, and its weight ``w`` (sum π) for the are
 
 from __future__ import annotations
 
+import functools
 from typing import Annotated
 
 import numpy as np
@@ -53,15 +54,27 @@ class CircularSection(Section):
         return self.n_rings * self.n_angles
 
     def points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(y, z, w)``: (Q,) float64 unit-radius coordinates and weights (sum π)."""
-        xi, wi = np.polynomial.legendre.leggauss(self.n_rings)
-        rho = 0.5 * (xi + 1.0)
-        wr = 0.5 * wi * rho
-        th = 2.0 * np.pi * (np.arange(self.n_angles) + 0.5) / self.n_angles
-        y = (rho[:, None] * np.cos(th)[None, :]).ravel()
-        z = (rho[:, None] * np.sin(th)[None, :]).ravel()
-        w = (wr[:, None] * np.full(self.n_angles, 2.0 * np.pi / self.n_angles)[None, :]).ravel()
-        return (np.ascontiguousarray(y), np.ascontiguousarray(z), np.ascontiguousarray(w))
+        """``(y, z, w)``: (Q,) float64 unit-radius coordinates and weights (sum π)
+        (copies of the rule, computed once per ``(n_rings, n_angles)``: every
+        sub-model of a deposition asks for it)."""
+        y, z, w = _rule(self.n_rings, self.n_angles)
+        return y.copy(), z.copy(), w.copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _rule(n_rings: int, n_angles: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`CircularSection.points` of ``n_rings`` × ``n_angles`` (read only)."""
+    xi, wi = np.polynomial.legendre.leggauss(n_rings)
+    rho = 0.5 * (xi + 1.0)
+    wr = 0.5 * wi * rho
+    th = 2.0 * np.pi * (np.arange(n_angles) + 0.5) / n_angles
+    y = (rho[:, None] * np.cos(th)[None, :]).ravel()
+    z = (rho[:, None] * np.sin(th)[None, :]).ravel()
+    w = (wr[:, None] * np.full(n_angles, 2.0 * np.pi / n_angles)[None, :]).ravel()
+    out = (np.ascontiguousarray(y), np.ascontiguousarray(z), np.ascontiguousarray(w))
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 def cowper_shear_factor(nu: float) -> float:
