@@ -19,8 +19,9 @@ Run::
     python bench/bench_deposition_parts.py split --trees /tmp/old/src src --order ABBAAB
     python bench/bench_deposition_parts.py parts
 
-(``git worktree add /tmp/old HEAD~1`` makes an old tree; run each tree once before
-timing it, so that its Numba cache is warm.)
+(``git worktree add /tmp/old COMMIT`` makes an old tree — the docs' baseline is
+11cf249; run each tree once before timing it, so that its Numba cache is warm; a
+tree whose ``src`` does not hold fibredyn stops the benchmark.)
 """
 
 from __future__ import annotations
@@ -55,9 +56,9 @@ def split_one(n_fibres: int, upto: int | None) -> dict:
     acc = {"blocks_s": 0.0, "blocks": 0, "builds_s": 0.0, "builds": 0}
     run_steps = solver.run_steps
 
-    def timed_steps(*a):
+    def timed_steps(*a, **k):
         t = time.perf_counter()
-        r = run_steps(*a)
+        r = run_steps(*a, **k)
         acc["blocks_s"] += time.perf_counter() - t
         acc["blocks"] += 1
         return r
@@ -93,7 +94,10 @@ def split_one(n_fibres: int, upto: int | None) -> dict:
     except _Stop:
         contacts = None
     wall = time.perf_counter() - t0
-    return {"fibres": n_fibres, "to_fibre": seen["fibres"], "wall_s": wall,
+    import fibredyn
+
+    return {"fibredyn": fibredyn.__file__, "fibres": n_fibres, "to_fibre": seen["fibres"],
+            "wall_s": wall,
             "steps": seen["steps"], "contacts": contacts, **acc,
             "rest_s": wall - acc["blocks_s"] - acc["builds_s"]}
 
@@ -220,8 +224,13 @@ def main() -> None:
         cmd = [sys.executable, __file__, "split", "--one", "--fibres", str(a.fibres)]
         if a.upto is not None:
             cmd += ["--upto", str(a.upto)]
-        out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+        out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+        if out.returncode:
+            sys.exit(f"tree {name} ({names[name]}) failed:\n{out.stderr}")
         r = json.loads(out.stdout.strip().splitlines()[-1])
+        if not Path(r["fibredyn"]).resolve().is_relative_to(Path(names[name])):
+            sys.exit(f"tree {name}: fibredyn came from {r['fibredyn']}, not {names[name]} "
+                     "(give the tree's src folder)")
         print(f"{name} load {load}: to fibre {r['to_fibre']} of {r['fibres']}: wall "
               f"{r['wall_s']:.1f} s, {r['steps']} steps, blocks {r['blocks_s']:.1f} s "
               f"({r['blocks']} calls), builds {r['builds_s']:.1f} s ({r['builds']}), rest "

@@ -176,7 +176,7 @@ def test_plane_loads_and_releases_run_in_blocks(monkeypatch):
 
 
 
-def _watched(compiled: bool):
+def _watched(compiled: bool, listed: bool = False):
     from fibredyn import Model, NodalMotion, Simulation
     from fibredyn.materials import ElastoPlastic
     from fibredyn.nodal_forces import ConstantForces
@@ -196,6 +196,8 @@ def _watched(compiled: bool):
         def watched_reactions(self, sim):
             if self.first is not None:
                 return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
+            if listed:  # the sources as a plain list (WATCH_REACTION)
+                return np.array([0]), np.array([1]), np.array([-1e-4]), [0]
             return np.array([0]), np.array([1]), np.array([-1e-4])
 
     m = Model()
@@ -225,3 +227,6 @@ def test_watched_reaction_ends_a_block_at_its_step():
     for k in ("x", "v", "react", "f_con"):
         assert np.array_equal(getattr(a.state, k), getattr(b.state, k)), k
     assert a.state.energy == b.state.energy
+    c, out_c = _watched(True, listed=True)  # sources as a list: the same run
+    assert out_c.first == out_b.first
+    assert np.array_equal(c.state.x, b.state.x)

@@ -521,7 +521,7 @@ def test_xz_grid_candidates_in_cell_key_order():
     for _ in range(30):
         n = int(rng.integers(1, 500))
         xz = rng.uniform(-40.0, 140.0, (n, 2))
-        ids = np.sort(rng.choice(10**6, n, replace=False))
+        ids = rng.choice(10**6, n, replace=False)  # unsorted: binning order ≠ id order
         grid = XZGrid(xz, 2.5, ids)
         pts = rng.uniform(-50.0, 150.0, (int(rng.integers(1, 80)), 2))
         r = float(rng.uniform(0.1, 9.0))

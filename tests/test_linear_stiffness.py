@@ -122,7 +122,9 @@ def test_section_rule_integrates_area_and_inertia_and_comes_as_copies():
     assert abs((w * z * z).sum() - np.pi / 4.0) < 1e-14
     assert abs((w * y * y).sum() - np.pi / 4.0) < 1e-14
     y[:] = 0.0
+    z[:] = 0.0
     w[:] = 0.0
-    y2, _, w2 = CircularSection(n_rings=3, n_angles=12).points()
-    assert abs(w2.sum() - np.pi) < 1e-14 and np.abs(y2).max() > 0.5
+    y2, z2, w2 = CircularSection(n_rings=3, n_angles=12).points()
+    assert abs(w2.sum() - np.pi) < 1e-14
+    assert np.abs(y2).max() > 0.5 and np.abs(z2).max() > 0.5
     assert CircularSection(n_rings=2, n_angles=8).points()[0].shape == (16,)

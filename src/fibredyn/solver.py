@@ -785,7 +785,7 @@ class Simulation:
             w = o.watched_reactions(self)
             if w is None:
                 return None
-            src = w[3] if len(w) > 3 else np.full(len(w[0]), WATCH_REACTION)
+            src = np.asarray(w[3]) if len(w) > 3 else np.full(len(w[0]), WATCH_REACTION)
             if not ((src == WATCH_REACTION) | (src == WATCH_CONTACT)).all():
                 raise ValueError(f"{type(o).__name__}.watched_reactions: sources must be "
                                  "WATCH_REACTION (0) or WATCH_CONTACT (1)")

@@ -56,7 +56,7 @@ def _candidates(keys: np.ndarray, order: np.ndarray, pts: np.ndarray, cell: floa
         for r in range(lo, hi):
             out[c] = order[r]
             c += 1
-    return out[:c]
+    return out[:c].copy()  # not a view of the grid-sized buffer
 
 
 class XZGrid:
