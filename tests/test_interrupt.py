@@ -67,3 +67,45 @@ def test_step_loop_stops_on_a_recorded_request(monkeypatch):
     interrupt.reset()
     sim.run(n_steps=5)
     assert sim.state.step == 11
+
+
+HALF_BUILT = textwrap.dedent("""
+    import os, signal, sys
+    from fibredyn import interrupt
+    interrupt.install()
+    # a class defined as if in llvmlite/binding/ffi.py (or elsewhere: argv[1]) whose
+    # __del__ fails, as an llvmlite object does when Ctrl-C cut its __init__ short
+    src = "class Half:\\n    def __del__(self):\\n        self.missing\\n"
+    ns = {}
+    exec(compile(src, sys.argv[1], "exec"), ns)
+    keep = ns["Half"]()          # collected at interpreter shutdown
+    if sys.argv[2] == "interrupt":
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(10**6):
+                pass
+        except KeyboardInterrupt:
+            interrupt.reset()    # what the command line does after reporting it
+    print("done", flush=True)
+""")
+
+
+def _half_built(where, interrupt_first):
+    p = subprocess.run([sys.executable, "-c", HALF_BUILT, where,
+                        "interrupt" if interrupt_first else "no"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and "done" in p.stdout, p.stderr
+    return p.stderr
+
+
+def test_half_built_llvmlite_object_after_ctrl_c_prints_nothing():
+    """The CI failure of 2026-12-24: Ctrl-C inside llvmlite's PipelineTuningOptions()
+    left it without _as_parameter_, and its __del__ printed a traceback at exit."""
+    err = _half_built("/site-packages/llvmlite/binding/ffi.py", True)
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+
+
+def test_other_unraisable_errors_still_print():
+    """Controls: the same failure elsewhere, or in llvmlite without an interrupt."""
+    assert "AttributeError" in _half_built("/site-packages/mine/thing.py", True)
+    assert "AttributeError" in _half_built("/site-packages/llvmlite/binding/ffi.py", False)
