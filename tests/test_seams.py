@@ -25,9 +25,6 @@ ALLOWED = {("os", "_exit")}
 #: private attributes of the standard library's ProcessPoolExecutor that the study's
 #: scheduler reads to tell a dead worker (no public API says it)
 STDLIB_PRIVATE = {"_executor_manager_thread", "_processes"}
-#: free kernel functions (not object state) a module may call in another: the compiled
-#: twin of the neighbour list's test calls the list module's displacement kernels
-KERNELS_OK = {"contact/_block.py": {"_max_displacement", "_max_displacement_serial"}}
 
 
 def _private(name: str) -> bool:
@@ -80,8 +77,7 @@ def violations(source: str, allowed: frozenset[str] = frozenset()) -> list[str]:
 def test_no_private_attributes_of_other_modules(path: Path) -> None:
     if not path.is_file():
         pytest.skip(f"{path.name} does not exist")
-    rel = path.relative_to(SRC).as_posix()
-    bad = violations(path.read_text(encoding="utf-8"), frozenset(KERNELS_OK.get(rel, ())))
+    bad = violations(path.read_text(encoding="utf-8"))
     assert not bad, (f"{path.relative_to(SRC)} reads private attributes of other modules' "
                      "objects (use or add a public method):\n" + "\n".join(bad))
 

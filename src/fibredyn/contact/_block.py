@@ -66,9 +66,9 @@ def _fit(x, lst, cs, ci, F, c, F_inv):
 @njit(cache=True)
 def _displacements(x, conn, active, lst, F, c, sig, shrink, parallel):
     if parallel:
-        return _bp._max_displacement(x, lst[2], F, c, conn, active, lst[9], lst[6], lst[8],
+        return _bp.relative_displacements(x, lst[2], F, c, conn, active, lst[9], lst[6], lst[8],
                                      sig, shrink, lst[10], lst[11])
-    return _bp._max_displacement_serial(x, lst[2], F, c, conn, active, lst[9], lst[6],
+    return _bp.relative_displacements_serial(x, lst[2], F, c, conn, active, lst[9], lst[6],
                                         lst[8], sig, shrink, lst[10], lst[11])
 
 

@@ -342,7 +342,7 @@ def partial_update(x, x_ref, F, c, F_inv, conn, radius, active, fibre, arc0, arc
     gap at the *reference* positions ``x_ref`` is ``<= cutoff + (eskin_i + eskin_j)/2``,
     with ``gaps`` ≤ that gap. ``disp2``/``edisp2`` are the squared node and element
     displacements relative to the affine motion ``x ≈ F x_ref + c`` (see
-    :func:`affine_fit`; ``F_inv`` its inverse) from :func:`_max_displacement`, and
+    :func:`affine_fit`; ``F_inv`` its inverse) from :func:`relative_displacements`, and
     ``L_e = (σ·eskin_e − shrink)/2`` the element limits. The nodes of an active
     element e that moved more than ``L_e/2`` get the new reference
     ``x_ref = F⁻¹(x − c)``, where that relative displacement is zero; an element that
@@ -866,8 +866,8 @@ def affine_fit(x, x_ref, live, ref_step, now, settle, ridge, F, c, F_inv):
 
 
 @njit(cache=True, inline="always")
-def _max_displacement_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig, shrink,
-                      disp2, edisp2):
+def _relative_displacements_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig,
+                                 shrink, disp2, edisp2):
     """Largest displacement (µm) of a node of an active element from its reference
     position carried by the affine motion (F, c) (:func:`_relative_displacement2`;
     F = I, c = 0: the plain displacement since the build), or −1 if a node of an
@@ -913,20 +913,20 @@ def _max_displacement_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin
 
 
 @njit(cache=True, parallel=True)
-def _max_displacement(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig, shrink,
-                      disp2, edisp2):
-    """:func:`_max_displacement_impl` on all threads (large lists)."""
-    return _max_displacement_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin,
-                                  sig, shrink, disp2, edisp2)
+def relative_displacements(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig, shrink,
+                           disp2, edisp2):
+    """:func:`_relative_displacements_impl` on all threads (large lists)."""
+    return _relative_displacements_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin,
+                                        sig, shrink, disp2, edisp2)
 
 
 @njit(cache=True)
-def _max_displacement_serial(x, x_ref, F, c, conn, active, active_ref, live, eskin, sig,
-                             shrink, disp2, edisp2):
-    """:func:`_max_displacement_impl` on one thread: below ``PARALLEL_NODES`` nodes the
+def relative_displacements_serial(x, x_ref, F, c, conn, active, active_ref, live, eskin,
+                                  sig, shrink, disp2, edisp2):
+    """:func:`_relative_displacements_impl` on one thread: below ``PARALLEL_NODES`` nodes the
     start of a parallel region costs more than the pass."""
-    return _max_displacement_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin,
-                                  sig, shrink, disp2, edisp2)
+    return _relative_displacements_impl(x, x_ref, F, c, conn, active, active_ref, live, eskin,
+                                        sig, shrink, disp2, edisp2)
 
 
 # --------------------------------------------------------------------------- class
@@ -1330,11 +1330,11 @@ class NeighbourList:
         return sig, self._shrink
 
     def _displacements(self, x, conn, active) -> float:
-        """:func:`_max_displacement` with the current motion and element skins (on all
+        """:func:`relative_displacements` with the current motion and element skins (on all
         threads from ``PARALLEL_NODES`` nodes): fills the node and element relative
         displacements; returns the largest, or −1 / −2 (update / rebuild needed)."""
-        pass_ = _max_displacement if x.shape[0] >= PARALLEL_NODES else \
-            _max_displacement_serial
+        pass_ = relative_displacements if x.shape[0] >= PARALLEL_NODES else \
+            relative_displacements_serial
         return float(pass_(x, self._x_ref, self._F, self._c, conn, active, self._active_ref,
                            self._live, self._eskin, self.min_stretch, self._shrink,
                            self._disp2, self._edisp2))
