@@ -117,6 +117,28 @@ def test_resume_refuses_another_network(smoke, tmp_path):
         case_mod.run_case(other, d, resume=True)
 
 
+def _interrupted_copy(out, d):
+    """A copy of the finished run ``out`` at ``d`` as if it had been interrupted in
+    its test (the manifest not finished; the deposition done)."""
+    shutil.copytree(out, d)
+    m = json.loads((d / "manifest.json").read_text())
+    m.update(finished=False, status="interrupted")
+    (d / "manifest.json").write_text(json.dumps(m))
+
+
+def test_resume_refuses_to_replace_a_finished_run(smoke, tmp_path):
+    """A finished run resumed with another [test] would rerun its test and replace the
+    results: refused, naming the key, and the folder is left as it was."""
+    _, out = smoke
+    d = tmp_path / "finished"
+    shutil.copytree(out, d)
+    before = {p.name: p.read_bytes() for p in d.iterdir() if p.is_file()}
+    cfg = apply_overrides(CaseConfig.smoke(), {"test.max_strain": 0.2})
+    with pytest.raises(ConfigError, match=r"finished run.*test\.max_strain.*new output folder"):
+        case_mod.run_case(cfg, d, resume=True)
+    assert {p.name: p.read_bytes() for p in d.iterdir() if p.is_file()} == before
+
+
 def _fake_test(exc_factory, n_rows=5):
     """A tensile_test stand-in: a few curve rows through on_output, then an exception."""
     def fake(network, materials, options, progress=False, keep_simulation=False,
@@ -138,7 +160,7 @@ def _fake_test(exc_factory, n_rows=5):
 def test_instability_keeps_curve_so_far_and_deposition_is_reused(smoke, tmp_path, monkeypatch):
     _, out = smoke
     d = tmp_path / "unstable"
-    shutil.copytree(out, d)
+    _interrupted_copy(out, d)
     cfg = apply_overrides(CaseConfig.smoke(), {"test.max_strain": 0.2})  # test differs only
 
     def boom(sim):
@@ -167,7 +189,7 @@ def test_instability_keeps_curve_so_far_and_deposition_is_reused(smoke, tmp_path
 def test_interrupt_is_recorded(smoke, tmp_path, monkeypatch):
     _, out = smoke
     d = tmp_path / "interrupted"
-    shutil.copytree(out, d)
+    _interrupted_copy(out, d)
     import fibredyn.procedures.tensile as ten_mod
 
     monkeypatch.setattr(ten_mod, "tensile_test", _fake_test(lambda s: KeyboardInterrupt()))

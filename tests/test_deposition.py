@@ -661,3 +661,37 @@ def test_ends_are_not_blocked_by_their_own_inertia():
             assert res.blocked_ends == []
     assert np.abs(heights["contact"]).max() < 0.03          # all four on the plane
     assert heights["reaction"].max() > 0.5                   # the earlier rule: stuck
+
+
+def test_ctrl_c_in_the_middle_of_a_stage_keeps_the_finished_stages(tmp_path, monkeypatch):
+    """Ctrl-C (here: KeyboardInterrupt raised by the third stage, after part of its
+    work) long before the next periodic checkpoint: the state after the second stage is
+    written on the way out, and the resumed deposition equals an uninterrupted one bit
+    for bit, running only the stages that were not finished."""
+    from fibredyn.procedures import active_set
+
+    net, mats, opt = _small()
+    ref = deposit(net, mats, opt)
+    ck = tmp_path / "dep.npz"
+    stage = active_set.ActiveSetDeposition.stage
+    calls = []
+
+    def interrupted(self, group, last):
+        calls.append(group)
+        if len(calls) == 3:
+            self._phase(np.arange(4), np.arange(4), self.store.t + 0.01, None)  # some work
+            raise KeyboardInterrupt
+        return stage(self, group, last)
+
+    monkeypatch.setattr(active_set.ActiveSetDeposition, "stage", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        deposit(net, mats, opt, checkpoint_path=ck, checkpoint_every_s=1e9)
+    assert ck.is_file()
+    monkeypatch.setattr(active_set.ActiveSetDeposition, "stage", stage)
+    resumed = []
+    res = deposit(net, mats, opt, checkpoint_path=ck, resume=True,
+                  on_stage=lambda rec: resumed.append(rec["fibres"]))
+    assert resumed[0] == [int(f) for f in calls[2]]  # the interrupted stage again
+    assert len(resumed) == len(ref.stages) - 2
+    assert np.array_equal(res.network.points, ref.network.points)
+    assert res.n_steps == ref.n_steps and res.stages == ref.stages

@@ -471,9 +471,18 @@ class RunFolder:
                 "(fibredyn run -o DIR --resume uses DIR/config.toml), or use a new output "
                 "folder")
         full = _differing(cfg, old_cfg, TEST_SECTIONS)
-        if old.get("finished") is True and not full and old.get("kind") == "run" \
+        if old.get("finished") is True and old.get("kind") == "run" \
                 and all(self.has(k) for k in FINISHED_NEEDS):
-            return ResumeState("finished", old)
+            if not full:
+                return ResumeState("finished", old)
+            # a rerun of the test would replace the finished results: refused
+            raise ConfigError(
+                f"resume: {str(self.path)!r} holds a finished run, and this configuration "
+                f"differs in {', '.join(full)}: its test would run again and replace the "
+                "finished results. Give no CONFIG and no --set to load that run "
+                "(fibredyn run -o DIR --resume), or use a new output folder for the new "
+                "test (its deposition is then done again: the same network and deposition "
+                "settings give the same mat)")
         stages = old.get("stages") or {}
         if isinstance(stages, dict) and isinstance(stages.get("deposit"), dict) \
                 and stages["deposit"].get("done") \

@@ -74,6 +74,7 @@ Units: µm, µs, µg, mN, nJ.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import time
 from collections.abc import Callable
@@ -770,12 +771,24 @@ class ActiveSetDeposition:
         return rec
 
     # ------------------------------------------------------------------ checkpoints
-    def save(self, path: Path) -> None:
-        meta = {"kind": "deposition", "fingerprint": self.fingerprint, "t": self.store.t,
+    def snapshot(self) -> tuple[dict[str, np.ndarray], dict]:
+        """``(arrays, meta)``: the checkpoint of the state now, copied (what
+        :meth:`save` writes), to be written later by ``save(path, snapshot)``."""
+        arrays = {k: a.copy() for k, a in self.store.arrays().items()}
+        return arrays, self._meta()
+
+    def _meta(self) -> dict:
+        return {"kind": "deposition", "fingerprint": self.fingerprint, "t": self.store.t,
                 "step": self.store.step, "dmax": self.dmax, "rr_dep": self.rr_dep,
-                "max_pen": self.max_pen, "blocked": self.blocked, "stages": self.stages,
-                "n_builds": self.n_builds, "n_wakes": self.n_wakes}
-        save_checkpoint(path, self.store.arrays(), meta)
+                "max_pen": self.max_pen, "blocked": list(self.blocked),
+                "stages": list(self.stages), "n_builds": self.n_builds,
+                "n_wakes": self.n_wakes}
+
+    def save(self, path: Path, snapshot: tuple[dict, dict] | None = None) -> None:
+        """Write the checkpoint of now (or a ``snapshot`` taken earlier) to ``path``."""
+        arrays, meta = snapshot if snapshot is not None else (self.store.arrays(),
+                                                              self._meta())
+        save_checkpoint(path, arrays, meta)
 
     def restore(self, path: Path) -> None:
         arr, meta = load_checkpoint(path)
@@ -889,15 +902,22 @@ def deposit_active(network: Network, materials: list[ElastoPlastic], opt: Deposi
         bar = tqdm(total=run.F, initial=int(run.store.done.sum()), desc="deposition",
                    unit="fibre", leave=False)
     last_save = time.perf_counter()
+    # the state after the last finished stage that is not on disk yet: written when the
+    # deposition stops for any reason (Ctrl-C, an error) in the middle of the next
+    # stage, whose partial state cannot be resumed
+    pending: tuple[dict, dict] | None = None
     try:
         while not run.store.done.all():
             group = run.next_group()
             last = int(run.store.done.sum()) + len(group) == run.F
             rec = run.stage(group, last)
-            if path is not None and (time.perf_counter() - last_save >= checkpoint_every_s
-                                     or last):
-                run.save(path)
-                last_save = time.perf_counter()
+            if path is not None:
+                if time.perf_counter() - last_save >= checkpoint_every_s or last:
+                    run.save(path)
+                    last_save = time.perf_counter()
+                    pending = None
+                else:
+                    pending = run.snapshot()
             if on_stage is not None:
                 on_stage(rec)
             forecast.add(int(run.store.done.sum()), rec["node_steps"],
@@ -911,6 +931,11 @@ def deposit_active(network: Network, materials: list[ElastoPlastic], opt: Deposi
                 active = f"active={rec['active_nodes']}"
                 bar.set_postfix_str(f"{left}, {active}" if left else active, refresh=False)
                 bar.update(len(group))
+    except BaseException:
+        if path is not None and pending is not None:
+            with contextlib.suppress(Exception):
+                run.save(path, pending)
+        raise
     finally:
         if bar is not None:
             bar.close()

@@ -413,7 +413,10 @@ def deposit(network: Network, materials: list[ElastoPlastic],
         :mod:`.forecast` (fitted to how the cost per fibre grows) once it has a fit.
     checkpoint_path : with the active set, the state is saved there (NPZ + JSON,
         atomic) after a stage when ``checkpoint_every_s`` seconds of wall time have
-        passed since the last save (0: after every stage), and removed at the end.
+        passed since the last save (0: after every stage), and removed at the end; a
+        deposition stopped in between (Ctrl-C, an error) writes the state after its
+        last finished stage on its way out (kept in memory, a copy of the store, until
+        then), so only the stage in progress is computed again on resume.
         The full integration (``active_set=False``, ``mode="simultaneous"``, bonded
         contact) writes none.
     resume : continue from ``checkpoint_path`` if it exists (it must belong to the same
