@@ -15,7 +15,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from . import _omp_env  # noqa: F401 - first: sets OMP_WAIT_POLICY before Numba's pool starts
+from ._kernel_cache import refresh as _refresh_kernel_cache
 from ._lazy import lazy_exports
+
+# before any kernel module loads: a kernel whose callees' sources changed must not be
+# loaded from Numba's cache (see fibredyn._kernel_cache)
+_refresh_kernel_cache()
 
 __version__ = "0.1.0"
 
