@@ -12,6 +12,7 @@ import pytest
 
 from ctrl_c import default_sigint, interrupt, wait_for
 from fibredyn import cli
+from fibredyn._kernel_cache import cold as kc_cold
 from fibredyn.config import CaseConfig, load_config, loads_config
 from fibredyn.errors import InstabilityError
 
@@ -84,9 +85,13 @@ def test_init_then_run_smoke(tmp_path):
     assert load_config(tmp_path / "case.toml") == CaseConfig()
     r = _fibredyn("init", "case.toml", cwd=tmp_path)
     assert r.returncode == 2 and "exists" in r.stderr
+    cold = kc_cold()
     r = _fibredyn("run", "case.toml", "--smoke", "-o", "out", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "Traceback" not in r.stderr
+    # the compile note comes exactly when the cache was cold; the run fills the cache
+    assert (cli.COMPILE_NOTE in r.stderr) == cold
+    assert not kc_cold()
     out = tmp_path / "out"
     for name in RUN_FILES:
         assert (out / name).is_file(), name
@@ -146,6 +151,126 @@ def test_input_errors_exit_2(tmp_path, capsys, monkeypatch, argv, expected):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and expected in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv", [
+    ["--set", "network.length_density=0.2", "--set", "network.n_fibres=5"],
+    ["--smoke", "--set", "network.length_density=0.2", "--set", "network.n_fibres=5"],
+    ["--smoke", "--set", "network.n_fibres=5", "--set", "network.basis_weight=0.05"],
+])
+def test_two_amount_keys_exit_2_like_a_file(tmp_path, capsys, argv):
+    assert cli.main(["run", "-q", "-o", str(tmp_path / "o"), *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "Traceback" not in err
+    assert "network.n_fibres / length_density / basis_weight = {" in err
+    assert "exactly one of them" in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("over, n_fibres, length_density", [
+    (["network.n_fibres=5"], 5, None),
+    (["network.length_density=0.2"], None, 0.2),
+    (["network.n_fibres=3", "network.n_fibres=5"], 5, None),  # the last --set wins
+])
+def test_set_wins_over_smoke(tmp_path, monkeypatch, over, n_fibres, length_density):
+    import fibredyn.case as case_mod
+
+    seen: dict = {}
+    monkeypatch.setattr(case_mod, "run_case", _fake_run_case(seen))
+    argv = ["run", "--smoke", "-q", "-o", str(tmp_path / "o")]
+    for o in over:
+        argv += ["--set", o]
+    assert cli.main(argv) == 2  # the fake stops
+    net = seen["cfg"].network
+    assert (net.n_fibres, net.length_density) == (n_fibres, length_density)
+    assert net.cell == [40.0, 40.0] and seen["cfg"].name == "smoke"
+
+
+def test_wrong_orientation_string_lists_every_form(tmp_path, capsys):
+    argv = ["run", "-q", "-o", str(tmp_path / "o"), "--set", 'network.orientation="random"']
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "network.orientation = 'random': must be 'isotropic'" in err
+    assert "dist = 'von_mises'" in err and "dist = 'table'" in err and "dist = 'fixed'" in err
+    assert "Traceback" not in err
+
+
+def test_init_template_lists_the_fixed_orientation(tmp_path):
+    assert cli.main(["init", str(tmp_path / "c.toml")]) == 0
+    text = (tmp_path / "c.toml").read_text(encoding="utf-8")
+    assert '{dist = "fixed", angle_deg = 0}' in text
+
+
+def test_fit_material_refuses_a_runs_curve_csv(tmp_path, capsys):
+    from fibredyn.run_folder import CURVE_COLUMNS
+
+    curve = tmp_path / "curve.csv"
+    rows = [",".join(CURVE_COLUMNS)] + [
+        ",".join([str(0.01 * i), str(0.02 * i)] + ["0"] * (len(CURVE_COLUMNS) - 2))
+        for i in range(10)]
+    curve.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    for extra in ([], ["--diameter", "0.6"]):
+        assert cli.main(["fit-material", str(curve), "-o", str(tmp_path / "f"), *extra]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and len(err.strip().splitlines()) == 1
+        assert "appears twice" not in err and "network run's curve.csv" in err
+        assert "single-fibre" in err and "--diameter" in err and "--gauge-length" in err
+    assert not (tmp_path / "f").exists()
+
+
+# ----------------------------------------------------------------------------- compile note
+@pytest.mark.parametrize("command", ["run", "generate"])
+@pytest.mark.parametrize("cold, quiet", [(True, False), (True, True), (False, False)])
+def test_compile_note_only_when_the_cache_is_cold(tmp_path, capsys, monkeypatch, command,
+                                                  cold, quiet):
+    import fibredyn.case as case_mod
+
+    monkeypatch.setattr(cli, "kernel_cache_cold", lambda: cold)
+    monkeypatch.setattr(case_mod, "run_case", _fake_run_case({}))
+    monkeypatch.setattr(case_mod, "generate_case", _fake_run_case({}))
+    argv = [command, "--smoke", "-o", str(tmp_path / "o")] + (["-q"] if quiet else [])
+    assert cli.main(argv) == 2  # the fake stops
+    err = capsys.readouterr().err
+    assert (f"[fibredyn] {cli.COMPILE_NOTE}" in err) == (cold and not quiet)
+    assert "about 3 min on 2 cores" in cli.COMPILE_NOTE
+
+
+_CACHE_SCRIPT = """
+import hashlib, os, sys
+from fibredyn import _integrator_kernels as k, cli
+from fibredyn import _kernel_cache as kc
+from numba.core.registry import cpu_target
+d = k.run_steps
+out = [kc.cold(), kc._index_files_missing()]
+cache = d._cache
+assert cache.cache_path.startswith(os.environ["NUMBA_CACHE_DIR"]), cache.cache_path
+magic = cpu_target.target_context.codegen().magic_tuple()
+code = hashlib.sha256(d.py_func.__code__.co_code).hexdigest()
+# an index entry for this machine whose data file is missing: still cold
+cache._cache_file._save_index({("sig", magic, (code, "")): "fake.1.nbc"})
+out.append(kc.cold())
+open(os.path.join(cache.cache_path, "fake.1.nbc"), "wb").close()
+out += [kc.cold(), kc._index_files_missing()]  # warm
+cache._cache_file._save_index({("sig", ("another", "cpu"), (code, "")): "fake.1.nbc"})
+out.append(kc.cold())  # compiled for another CPU only
+cache._cache_file._save_index({("sig", magic, ("other bytecode", "")): "fake.1.nbc"})
+out.append(kc.cold())
+print(" ".join(str(x) for x in out))
+print(sorted(sys.modules).count("fibredyn.case"))
+"""
+
+
+def test_kernel_cache_cold_asks_numbas_cache(tmp_path):
+    """An empty NUMBA_CACHE_DIR is cold; an index entry for this CPU and bytecode (made
+    with Numba's own index writer, nothing compiled) with its data file is warm."""
+    env = dict(_env(), NUMBA_CACHE_DIR=str(tmp_path))
+    r = subprocess.run([sys.executable, "-c", _CACHE_SCRIPT], env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    flags, n_case = r.stdout.split("\n")[:2]
+    assert flags.split() == ["True", "True", "True", "False", "False", "True", "True"]
+    assert n_case == "0"  # the check imports no more than the kernels module
+    assert not list(tmp_path.rglob("*.nbc"))[1:]  # nothing but the fake was cached
 
 
 def test_instability_exit_3(tmp_path, capsys, monkeypatch):

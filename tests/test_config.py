@@ -208,6 +208,61 @@ def test_overrides_and_exclusive_groups():
     assert c.network.plane_spacing is None
 
 
+_ONE_OF_THEM = "network.n_fibres / length_density / basis_weight = "
+
+
+@pytest.mark.parametrize("overrides", [
+    {"network.length_density": 0.2, "network.n_fibres": 5},
+    {"network.n_fibres": 5, "network.length_density": 0.2},
+    {"network.basis_weight": 0.05, "network.length_density": 0.2},
+])
+def test_two_amount_overrides_are_the_files_error_whatever_the_order(overrides):
+    msg = _err(overrides)
+    assert _ONE_OF_THEM in msg and "exactly one of them" in msg
+    # the same message as both keys in a file
+    file_msg = _err(data={"network": {k.split(".")[1]: v for k, v in overrides.items()}})
+    assert msg.splitlines()[1:] == file_msg.splitlines()[1:]
+    assert "not both" in _err({"material.hardening_table": [[0.0, 0.46307], [1.0, 0.6]],
+                               "material.tangent_modulus": 0.1})
+
+
+def test_combine_overrides_user_keys_win_over_smoke():
+    smoke = cf.SMOKE_OVERRIDES
+    c = apply_overrides(CaseConfig(), cf.combine_overrides(smoke, {"network.n_fibres": 7}))
+    assert c.network.n_fibres == 7 and c.network.cell == [40.0, 40.0]
+    # the user's amount key replaces smoke's n_fibres, in whichever order it comes
+    over = cf.combine_overrides(smoke, {"network.length_density": 0.2})
+    assert "network.n_fibres" not in over
+    c = apply_overrides(CaseConfig(), over)
+    assert c.network.n_fibres is None and c.network.length_density == 0.2
+    # two amount keys of the user stay an error, also with smoke
+    with pytest.raises(ConfigError, match="exactly one of them"):
+        apply_overrides(CaseConfig(), cf.combine_overrides(
+            smoke, {"network.length_density": 0.2, "network.n_fibres": 5}))
+    assert cf.combine_overrides(smoke, {}) == smoke
+    assert list(cf.combine_overrides({"a": 1, "b": 2}, {"a": 3})) == ["b", "a"]
+
+
+def test_wrong_orientation_string_lists_every_form():
+    for bad in ("random", "Isotropic"):
+        msg = _err({"network.orientation": bad})
+        assert f"network.orientation = {bad!r}" in msg
+        for form in ("'isotropic'", "dist = 'von_mises'", "dist = 'table'", "dist = 'fixed'"):
+            assert form in msg, (form, msg)
+    assert msg.splitlines()[1].split(": ", 1)[1] == \
+        _err({"network.orientation": 3}).splitlines()[1].split(": ", 1)[1]
+
+
+def test_init_template_names_every_orientation_form():
+    text = cf.default_config_text()
+    lines = text.splitlines()
+    i = next(j for j, ln in enumerate(lines) if ln.startswith("orientation = "))
+    comment = lines[i - 1] + lines[i]
+    for form in ('"isotropic"', 'dist = "von_mises"', 'dist = "table"', 'dist = "fixed"'):
+        assert form in comment, form
+    assert cf.loads_config(text) == CaseConfig()
+
+
 @pytest.mark.parametrize("overrides, expected", [
     ({"network.nfibres": 3}, "override network.nfibres: unknown key"),
     ({"netwrk.n_fibres": 3}, "netwrk is not a known table"),

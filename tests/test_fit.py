@@ -252,6 +252,36 @@ def test_bad_curves_raise_curve_error(tmp_path, header, e, s, kwargs, match):
         read_curve(p, **kwargs)
 
 
+def test_column_names_are_matched_whole(tmp_path):
+    e, s = synthetic_curve(pan_table1(), n=30)
+    p = tmp_path / "c.csv"
+    p.write_text("strain,strain_energy_nJ,true_strain,stress_GPa,stress_peak_GPa\n" + "".join(
+        f"{a!r},1.0,0.5,{b!r},2.0\n" for a, b in zip(e.tolist(), s.tolist(), strict=True)))
+    e2, s2 = read_curve(p)
+    assert np.array_equal(e2, e) and np.array_equal(s2, s)
+    p.write_text("strain,strain [%],stress_GPa\n" + "".join(
+        f"{a!r},{100 * a!r},{b!r}\n" for a, b in zip(e.tolist(), s.tolist(), strict=True)))
+    with pytest.raises(CurveError, match=r"'strain' and 'strain \[%\]' are both a 'strain'"):
+        read_curve(p)
+
+
+def test_a_runs_curve_csv_is_refused_with_what_is_needed(tmp_path):
+    from fibredyn.run_folder import CURVE_COLUMNS
+
+    e, s = synthetic_curve(pan_table1(), n=30)
+    p = tmp_path / "curve.csv"
+    p.write_text(",".join(CURVE_COLUMNS) + "\n" + "".join(
+        ",".join([repr(a), repr(b)] + ["0"] * (len(CURVE_COLUMNS) - 2)) + "\n"
+        for a, b in zip(e.tolist(), s.tolist(), strict=True)))
+    for kwargs in ({}, {"diameter": 0.6}):
+        with pytest.raises(CurveError) as ei:
+            read_curve(p, **kwargs)
+        msg = str(ei.value)
+        assert "network run's curve.csv" in msg and "appears twice" not in msg
+        assert "single-fibre" in msg and "--diameter" in msg and "µm" in msg
+        assert "\n" not in msg
+
+
 def test_non_numeric_and_missing_file(tmp_path):
     p = tmp_path / "t.csv"
     p.write_text("strain,stress_GPa\n0,0\n0.01,abc\n0.02,0.4\n0.03,0.45\n0.04,0.46\n")

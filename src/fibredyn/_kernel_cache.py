@@ -23,7 +23,9 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import sys
 from pathlib import Path
+from typing import Any
 
 PACKAGE = Path(__file__).resolve().parent
 
@@ -76,3 +78,60 @@ def refresh(package: Path = PACKAGE, stamp: Path | None = None) -> bool:
     except OSError:
         return False
     return True
+
+
+# ----------------------------------------------------------------------- cold or warm
+def _index_cold(disp: Any) -> bool:
+    """Whether the cache of Numba dispatcher ``disp`` has no entry this process can load:
+    its index file (``<module>.<function>-<line>.py3XY.nbi`` in the folder its locator
+    chose: ``NUMBA_CACHE_DIR``, the ``__pycache__`` next to the source or the user-wide
+    cache) is missing, from another Numba version or older than the source (Numba's own
+    ``_load_index`` returns ``{}`` then), or holds only entries of another CPU, other
+    bytecode or whose data file is gone. Raises on a Numba whose internals differ."""
+    from numba.core.registry import cpu_target
+
+    cache = disp._cache
+    index = cache._cache_file._load_index()
+    if not index:
+        return True
+    magic = cpu_target.target_context.codegen().magic_tuple()
+    code = hashlib.sha256(disp.py_func.__code__.co_code).hexdigest()
+    return not any(key[1] == magic and key[2][0] == code
+                   and os.path.isfile(os.path.join(cache.cache_path, name))
+                   for key, name in index.items())
+
+
+def _index_files_missing() -> bool:
+    """Fallback of :func:`cold` that imports nothing: no index file of
+    ``run_steps`` for this Python in the folders Numba caches it in."""
+    src = os.path.abspath(PACKAGE / "_integrator_kernels.py")
+    folder = os.path.dirname(src)
+    tag = f"py{sys.version_info[0]}{sys.version_info[1]}"
+    pattern = f"_integrator_kernels.run_steps-*.{tag}*.nbi"
+    sub = f"{os.path.basename(folder)}_{hashlib.sha1(folder.encode()).hexdigest()}"
+    user = os.environ.get("NUMBA_CACHE_DIR", "")
+    if user:
+        dirs = [Path(user) / sub, Path(user) / os.path.splitdrive(folder)[1].lstrip(os.sep)]
+    else:
+        home = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
+                                                                 ".cache")
+        dirs = [Path(folder) / "__pycache__", Path(home) / "numba" / sub]
+    return not any(any(d.glob(pattern)) for d in dirs if d.is_dir())
+
+
+def cold() -> bool:
+    """Whether the next simulation step compiles the Numba kernels (minutes on a new
+    machine) because Numba's cache holds no compiled ``run_steps``
+    (:mod:`fibredyn._integrator_kernels`, the step loop every deposition and test runs)
+    for this machine. Asks the dispatcher's own cache (:func:`_index_cold`), else looks
+    for its index file (:func:`_index_files_missing`); compiles nothing. False under
+    ``NUMBA_DISABLE_JIT`` (nothing is compiled)."""
+    try:
+        from fibredyn import _integrator_kernels as kernels
+
+        disp = kernels.run_steps
+        if not hasattr(disp, "py_func"):  # NUMBA_DISABLE_JIT: a plain function
+            return False
+        return _index_cold(disp)
+    except Exception:  # noqa: BLE001 - another Numba: look for the file instead
+        return _index_files_missing()

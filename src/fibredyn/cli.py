@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from fibredyn import __version__, interrupt
+from fibredyn._kernel_cache import cold as kernel_cache_cold
 from fibredyn.errors import ConfigError, FibredynError, InstabilityError
 from fibredyn.threads import max_threads
 from fibredyn.threads import set_threads as _set_threads_policy
@@ -148,12 +149,13 @@ def _resolve_config(args: argparse.Namespace):
                               "to start one")
         return cf.load_config(saved)
     cfg = cf.load_config(args.config) if args.config else cf.CaseConfig()
-    over: dict[str, Any] = {}
-    if args.smoke:
-        over.update(cf.SMOKE_OVERRIDES)
+    user: dict[str, Any] = {}
     for text in args.overrides:
         k, v = cf.parse_override(text)
-        over[k] = v
+        user[k] = v
+    # the user's --set wins over --smoke's values (an amount key replaces the smoke
+    # case's n_fibres), and two amount keys given by the user stay an error
+    over = cf.combine_overrides(cf.SMOKE_OVERRIDES if args.smoke else {}, user)
     return cf.apply_overrides(cfg, over) if over else cfg
 
 
@@ -189,6 +191,20 @@ def _log(args: argparse.Namespace) -> Callable[[str], None] | None:
     if args.quiet:
         return None
     return lambda msg: _eprint(f"[fibredyn] {msg}")
+
+
+# ============================================================================ compile note
+#: printed before the stages when the kernels are not in Numba's cache (measured: the
+#: deposition of the first run after installing sat at 0/10 for 2:47 on the 2-core VM)
+COMPILE_NOTE = ("compiling the Numba kernels (first run after installing: about 3 min on "
+                "2 cores; cached for later runs)")
+
+
+def _compile_note(log: Callable[[str], None] | None) -> None:
+    """Say that the kernels compile now (:data:`COMPILE_NOTE`) when the cache is cold
+    (:func:`fibredyn._kernel_cache.cold`)."""
+    if log is not None and kernel_cache_cold():
+        log(COMPILE_NOTE)
 
 
 # ============================================================================ init
@@ -294,6 +310,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         log(f"output folder: {args.out}"
             + (" (configuration from its config.toml)" if args.resume and not
                (args.config or args.overrides or args.smoke) else ""))
+    _compile_note(log)
     res = run_case(cfg, args.out, progress=not args.quiet, resume=args.resume, log=log)
     print(format_summary(res))
     return 0
@@ -313,7 +330,9 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
     cfg = _resolve_config(args)
     _check_out_folder(args)
-    res = generate_case(cfg, args.out, progress=not args.quiet, log=_log(args))
+    log = _log(args)
+    _compile_note(log)
+    res = generate_case(cfg, args.out, progress=not args.quiet, log=log)
     s = res.stats
     print(f"network: {s.get('n_fibres')} fibres, {s.get('n_segments')} elements, "
           f"{s.get('n_contacts')} contacts ({_fmt(s.get('contacts_per_fibre_mean'), '', 3)} "
@@ -340,6 +359,8 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     from fibredyn import verify
 
     argv = (["--quick"] if args.quick else []) + list(getattr(args, "extra", []))
+    if "--list" not in argv:
+        _compile_note(lambda msg: _eprint(f"[fibredyn] {msg}"))
     return int(verify.main(argv))
 
 
@@ -509,6 +530,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     n = len(study.runs())
     _eprint(f"study {study.name!r}: {len(study.points)} point(s) × {len(study.seeds)} "
             f"seed(s) = {n} run(s) -> {args.out}")
+    if not (args.scheduler or args.no_progress or getattr(args, "run_fn", None)):
+        _compile_note(lambda msg: _eprint(f"[fibredyn] {msg}"))  # the local workers compile
     res = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler,
                     progress=not args.no_progress, threads_per_worker=args.threads,
                     experiment=exp, run_fn=getattr(args, "run_fn", None))

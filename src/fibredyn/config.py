@@ -20,7 +20,9 @@ Rules
   "none"`` means automatic). Leaving a key out means its default.
 * Exactly one of ``network.n_fibres`` / ``length_density`` / ``basis_weight``: giving
   one of the last two in a file (or as an override) drops the default ``n_fibres``.
-  Likewise a ``material.hardening_table`` drops the default ``tangent_modulus``.
+  Likewise a ``material.hardening_table`` drops the default ``tangent_modulus``. Two
+  of one group in the same overrides (``--set``) are the file's error; ``--set`` wins
+  over ``--smoke`` (:func:`combine_overrides`).
 * Every error names the dotted field, the value given and what is allowed; a file
   with several problems reports all of them, one line each (:class:`ConfigError`).
 
@@ -97,6 +99,7 @@ __all__ = [
     "dumps_config",
     "default_config_text",
     "apply_overrides",
+    "combine_overrides",
     "parse_override",
     "format_validation_error",
     "validation_problems",
@@ -716,14 +719,38 @@ def parse_override(text: str) -> tuple[str, Any]:
     return key, value
 
 
+def _given(value: Any) -> bool:
+    """Whether an override value sets a field (not None, not "none")."""
+    return value is not None and not _is_none_str(value)
+
+
+def combine_overrides(first: Mapping[str, Any], then: Mapping[str, Any]) -> dict[str, Any]:
+    """The overrides ``first`` (e.g. :data:`SMOKE_OVERRIDES`) followed by ``then`` (the
+    user's ``--set``), as one mapping for :func:`apply_overrides`: a key of ``then``
+    replaces the same key of ``first``, and a key of ``then`` in an exclusive group
+    (``network.n_fibres`` / ``length_density`` / ``basis_weight``;
+    ``material.tangent_modulus`` / ``hardening_table``) drops ``first``'s keys of that
+    group, so ``--smoke --set network.length_density=0.2`` replaces the smoke case's
+    ``n_fibres``, while two amount keys in ``then`` stay an error."""
+    dropped = {f"{sec}.{k}" for sec, group in _EXCLUSIVE
+               if any(f"{sec}.{k}" in then for k in group) for k in group}
+    out = {k: v for k, v in first.items() if k not in then and k not in dropped}
+    out.update(then)
+    return out
+
+
 def apply_overrides(cfg: CaseConfig, overrides: Mapping[str, Any]) -> CaseConfig:
     """A new, re-validated config with dotted keys replaced
     (``{"network.n_fibres": 12, "test.velocity": 5.0}``).
 
     Setting one of an exclusive group (``network.n_fibres`` / ``length_density`` /
     ``basis_weight``; ``material.tangent_modulus`` / ``hardening_table``) to a value
-    clears the others. Unknown keys and invalid values raise :class:`ConfigError`."""
+    clears the others of ``cfg``; setting two of one group in ``overrides`` is the same
+    error as giving both in a case file ("exactly one of them" / "not both"), whatever
+    their order. Unknown keys and invalid values raise :class:`ConfigError`."""
     data = cfg.model_dump(mode="python")
+    given = {f"{sec}.{k}" for sec, group in _EXCLUSIVE for k in group
+             if f"{sec}.{k}" in overrides and _given(_plain(overrides[f"{sec}.{k}"]))}
     for key, value in overrides.items():
         if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
             raise ConfigError(f"override key {key!r}: expected a dotted name like "
@@ -755,10 +782,10 @@ def apply_overrides(cfg: CaseConfig, overrides: Mapping[str, Any]) -> CaseConfig
         # "none" stays a string here: the section turns it into None for an optional
         # field and keeps it where "none" is an allowed value (contact.mode = "none")
         node[last] = value
-        if len(parts) == 2 and value is not None and not _is_none_str(value):
+        if len(parts) == 2 and _given(value):
             for sec, group in _EXCLUSIVE:
                 if parts[0] == sec and last in group:
                     for other in group:
-                        if other != last:
+                        if other != last and f"{sec}.{other}" not in given:
                             node[other] = None
     return config_from_dict(data, "(after overrides)")

@@ -59,18 +59,42 @@ _STRAIN_UNITS = {
 }
 _FORCE_UNITS = {"mn": 1.0, "n": 1.0e3, "un": 1.0e-3, "nn": 1.0e-6}
 _LENGTH_UNITS = {None: 1.0, "um": 1.0, "nm": 1.0e-3, "mm": 1.0e3}
-_HEADER = re.compile(r"\s*([A-Za-z]+)\s*(?:\[([^\]]*)\]|\(([^)]*)\)|_(.*))?\s*")
+#: the columns read_curve uses (any other column is ignored)
+_CURVE_NAMES = ("strain", "elongation", "stress", "force")
+#: ``name [UNIT]``, ``name (UNIT)``, ``name_UNIT`` (a unit without ``_``) or ``name``
+_HEADER = re.compile(r"\s*([A-Za-z]+)\s*(?:\[([^\]]*)\]|\(([^)]*)\)|_([^_\s]*))?\s*")
 
 
 def _split_header(h: str) -> tuple[str, str | None]:
-    """``'stress [MPa]'`` / ``'stress (MPa)'`` / ``'stress_MPa'`` / ``'stress'`` -> (name, unit)."""
+    """``'stress [MPa]'`` / ``'stress (MPa)'`` / ``'stress_MPa'`` / ``'stress'`` -> (name, unit).
+
+    Only :data:`_CURVE_NAMES` are split off a unit; any other header is kept whole
+    (lower case, no unit), so ``strain_energy_nJ`` or ``true_strain`` is not a second
+    ``strain`` column."""
     m = _HEADER.fullmatch(h)
-    if not m:
+    if not m or m.group(1).lower() not in _CURVE_NAMES:
         return h.strip().lower(), None
     unit = next((g for g in m.groups()[1:] if g is not None), None)
     if unit is not None:
         unit = unit.strip().replace("µ", "u").replace("μ", "u").lower()
     return m.group(1).lower(), unit
+
+
+def _run_curve_message(path: Path, names: list[str]) -> str | None:
+    """The error for a network run's ``curve.csv`` (``fibredyn run``'s force–strain
+    curve: strain, force_mN, breaks, energies ...), or None for another file."""
+    if not any(n == "breaks" or n.endswith("_nj") for n in names):
+        return None  # (no need to import the run folder's module)
+    from fibredyn.run_folder import CURVE_COLUMNS
+
+    run_only = [c for c in CURVE_COLUMNS[2:] if c.lower() in names]
+    if len(run_only) < 2:
+        return None
+    return (f"curve file {str(path)!r} is a network run's curve.csv (columns strain, "
+            f"force_mN, {', '.join(run_only[:3])}, ...: the force on the whole network); "
+            "fit-material needs a single-fibre tensile curve: strain (or elongation, µm, "
+            "with --gauge-length in µm) and stress with its unit, e.g. 'stress [MPa]', or "
+            "force, e.g. force_mN, with --diameter (the fibre diameter in µm)")
 
 
 def _factor(table: dict, unit: str | None, column: str, allowed: str) -> float:
@@ -95,6 +119,11 @@ def read_curve(
     * stress: ``stress`` (GPa, MPa, kPa, Pa: from the header, else ``stress_unit``)
       **or** ``force`` (unit required: mN, N, uN, nN) with ``diameter`` (µm).
 
+    Column names are matched whole: ``strain_energy_nJ`` is not a ``strain`` column.
+    A network run's ``curve.csv`` (``fibredyn run``: strain, force_mN, breaks,
+    energies, ...) is refused with a message saying what is needed: it is the force on
+    the whole network, not a single fibre's.
+
     Returns ``(strain (N,), stress (N,) GPa)`` as read (post-failure points kept; see
     the module docstring for the rules, checked here). Raises :class:`CurveError`.
     """
@@ -108,12 +137,17 @@ def read_curve(
         raise CurveError(f"curve file {str(p)!r} is empty")
     delim = max([",", ";", "\t"], key=lines[0].count)
     rows = list(csv.reader(lines, delimiter=delim))
+    run_msg = _run_curve_message(p, [h.strip().lower() for h in rows[0]])
+    if run_msg is not None:
+        raise CurveError(run_msg)
     header = [_split_header(h) for h in rows[0]]
     cols: dict[str, tuple[int, str | None]] = {}
     for i, (name, unit) in enumerate(header):
-        if name in cols:
-            raise CurveError(f"curve file {str(p)!r}: column {name!r} appears twice in the header")
-        cols[name] = (i, unit)
+        if name in cols and name in _CURVE_NAMES:
+            j = cols[name][0]
+            raise CurveError(f"curve file {str(p)!r}: columns {rows[0][j].strip()!r} and "
+                             f"{rows[0][i].strip()!r} are both a {name!r} column; keep one")
+        cols.setdefault(name, (i, unit))
 
     def column(name: str) -> np.ndarray:
         i, _ = cols[name]

@@ -73,7 +73,8 @@ def _diameter_tag(v: Any) -> str | None:
 
 def _orientation_tag(v: Any) -> str | None:
     if isinstance(v, str):
-        return "<name>"
+        # only the one name: any other string gets the message listing every form
+        return "<name>" if v == "isotropic" else None
     if isinstance(v, BaseModel):
         v = {"dist": getattr(v, "dist", None)}
     if isinstance(v, Mapping):
@@ -136,8 +137,9 @@ class NetworkConfig(Section):
                          "(paper: 600 nm)")
     orientation: OrientationSpec = Field(
         default="isotropic",
-        description="\"isotropic\", {dist = \"von_mises\", angle_deg = 0, kappa = 2} or "
-                    "{dist = \"table\", angles_deg = [0, 90], weights = [1, 1]}")
+        description="\"isotropic\", {dist = \"von_mises\", angle_deg = 0, kappa = 2}, "
+                    "{dist = \"table\", angles_deg = [0, 90], weights = [1, 1]} or "
+                    "{dist = \"fixed\", angle_deg = 0} (all fibres parallel)")
     waviness_amplitude: NonNegFloat = Field(
         default=0.0, description="in-plane sinusoidal waviness amplitude, µm (0 = straight)")
     waviness_wavelength: PosFloat = Field(
