@@ -53,11 +53,12 @@ def readme_table(results, labels) -> str:
              "contact), every one with the settings the pipeline uses unless its row says "
              "otherwise; this table is written by `docs/make_verification.py` "
              f"({_machine()}).", "",
-             "| case | what is checked | reference | computed | rel. error | tolerance | |",
-             "|---|---|---|---|---|---|---|"]
+             "| case | what is checked | reference | computed | unit | rel. error | tolerance | |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in results:
         lines.append(f"| `{r.name}` | {labels[r.name]} | {_num(r.reference)} | "
-                     f"{_num(r.computed)} | {r.rel_error:.2g} | {r.tolerance:.2g} | "
+                     f"{_num(r.computed)} | {r.unit or '-'} | {r.rel_error:.2g} | "
+                     f"{r.tolerance:.2g} | "
                      f"{'pass' if r.passed else '**FAIL**'} |")
     lines.append(END)
     return "\n".join(lines)

@@ -98,7 +98,7 @@ def test_vtk_frame_fields(smoke):
     mesh = meshio.read(out / "fields_0001.vtu")
     for name in ("axial_stress_GPa", "axial_force_mN", "plastic_strain", "broken"):
         assert name in mesh.cell_data, name
-    assert "displacement" in mesh.point_data
+    assert "displacement_um" in mesh.point_data
 
 
 def test_resume_finished_run_loads_it(smoke):

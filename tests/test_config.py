@@ -533,3 +533,107 @@ def test_records_take_numpy_values_and_name_moved_options():
     with pytest.raises(ValueError, match=r"test.velocity = -1: must be > 0"):
         TensileOptions().replace(velocity=-1.0)
     assert TensileOptions().replace(max_strain=1.0).max_strain == 1.0
+
+
+# ----------------------------------------------------------------------------- units in errors
+@pytest.mark.parametrize("overrides, expected", [
+    ({"network.diameter": -0.6}, "network.diameter = -0.6: must be > 0 µm"),
+    ({"network.diameter": "thin"}, "network.diameter = 'thin': must be a number (in µm)"),
+    ({"network.diameter": {"dist": "lognormal", "mean": -1.0, "std": 0.1}},
+     "network.diameter.mean = -1: must be > 0 µm"),
+    ({"network.cell": [0.0, 100.0]}, "network.cell[0] = 0: must be > 0 µm"),
+    ({"test.velocity": -5}, "test.velocity = -5: must be > 0 m/s"),
+    ({"test.strain_rate": -1}, "test.strain_rate = -1: must be > 0 /µs"),
+    ({"test.target_dt": 0.0}, "test.target_dt = 0: must be > 0 µs"),
+    ({"deposition.velocity": -5}, "deposition.velocity = -5: must be > 0 m/s"),
+    ({"deposition.end_block_force": -1.0}, "deposition.end_block_force = -1: must be >= 0 mN"),
+    ({"contact.dc": -1.0}, "contact.dc = -1: must be >= 0 µs/µm"),
+    ({"contact.work_of_adhesion_J_per_m2": -1.0},
+     "contact.work_of_adhesion_J_per_m2 = -1: must be >= 0 J/m²"),
+    ({"output.checkpoint_every_us": 0.0}, "output.checkpoint_every_us = 0: must be > 0 µs"),
+    ({"junctions.bending_strength": -1.0}, "junctions.bending_strength = -1: must be > 0 mN·µm"),
+])
+def test_a_number_out_of_its_fields_rule_is_reported_with_the_fields_unit(overrides, expected):
+    lines = [ln.strip() for ln in _err(overrides).splitlines()[1:]]
+    assert expected in lines
+
+
+@pytest.mark.parametrize("overrides, expected", [
+    ({"test.safety": 1.5}, "test.safety = 1.5: must be <= 1"),  # dimensionless: no unit
+    ({"network.seed": -1}, "network.seed = -1: must be >= 0"),
+    ({"contact.penalty_scale": 0}, "contact.penalty_scale = 0: must be > 0"),
+])
+def test_a_dimensionless_field_gets_no_unit(overrides, expected):
+    lines = [ln.strip() for ln in _err(overrides).splitlines()[1:]]
+    assert expected in lines
+
+
+def test_units_in_errors_of_records_built_directly_and_of_kernel_arguments():
+    from fibredyn.contact.beam_contact import BeamContact
+
+    with pytest.raises(ConfigError) as ei:
+        TensileOptions(velocity=-5.0, damping=-1.0, safety=2.0)
+    assert str(ei.value) == ("test.velocity = -5: must be > 0 m/s; test.damping = -1: must be "
+                             ">= 0 /µs; test.safety = 2: must be <= 1")
+    with pytest.raises(ValueError, match=r"^contact\.adhesion_range = -1: must be > 0 µm$"):
+        BeamContact(adhesion_range=-1.0)
+
+
+def test_the_unit_of_a_field():
+    from typing import Annotated
+
+    from pydantic import Field
+
+    from fibredyn.network.spec import NetworkConfig
+    from fibredyn.procedures.tensile import TestConfig
+    from fibredyn.schema import PosFloat, Section, field_unit, unit_in_text
+
+    assert unit_in_text("target beam element length, µm") == "µm"
+    assert unit_in_text("µm, or {dist = \"lognormal\", mean = 0.6}") == "µm"
+    assert unit_in_text("frame speed, m/s (= µm/µs); overrides strain_rate") == "m/s"
+    assert unit_in_text("exponential decay DC, µs/µm (= s/m)") == "µs/µm"
+    assert unit_in_text("an end pushed up by more than this (mN, see end_block)") == "mN"
+    assert unit_in_text("µm of fibre per µm² of cell") == ""  # 1/µm: not stated
+    assert unit_in_text("stop at this engineering strain") == ""
+    assert field_unit(NetworkConfig, "element_length") == "µm"
+    assert field_unit(TestConfig, "strain_rate") == "1/µs"
+    assert field_unit(TestConfig, "max_strain") == ""
+
+    class Probe(Section):
+        table = "probe"
+        pull: PosFloat = Field(default=1.0, description="the pull, mN",
+                               json_schema_extra={"unit": "nJ"})  # explicit unit wins
+        wait_us: PosFloat = 1.0
+        ratio: Annotated[float, Field(ge=0, le=1)] = 0.5
+
+    assert [field_unit(Probe, n) for n in ("pull", "wait_us", "ratio")] == ["nJ", "µs", ""]
+    with pytest.raises(ConfigError) as ei:
+        Probe(pull=0.0, wait_us=-1.0, ratio=2.0)
+    assert str(ei.value) == ("probe.pull = 0: must be > 0 nJ; probe.wait_us = -1: must be > 0 "
+                             "µs; probe.ratio = 2: must be <= 1")
+
+
+def test_the_real_valued_fields_without_a_unit_are_the_dimensionless_ones():
+    """Every real number of the main tables states its unit (a new field must too), but
+    for these dimensionless ones and the listed gaps."""
+    from fibredyn.config import MaterialConfig
+    from fibredyn.contact.settings import ContactConfig
+    from fibredyn.network.spec import NetworkConfig
+    from fibredyn.procedures.deposit import DepositionConfig
+    from fibredyn.procedures.tensile import TestConfig
+    from fibredyn.schema import fields_without_unit
+
+    dimensionless = {
+        NetworkConfig: set(),
+        TestConfig: {"max_strain", "ramp_strain", "safety", "snapshot_strains"},
+        DepositionConfig: {"rest_tolerance", "penalty_scale", "safety", "wake_relative",
+                           "local_damping"},
+        ContactConfig: {"fs", "fd", "penalty_scale", "damping_ratio", "tangential_ratio",
+                        "plane_damping_ratio", "plane_tangential_ratio"},
+        MaterialConfig: {"poisson", "failure_strain"},
+    }
+    #: units not yet stated by their field's description (network/spec.py, tensile.py)
+    gaps = {NetworkConfig: {"length_density"},  # 1/µm (µm of fibre per µm² of cell)
+            TestConfig: {"direction"}}  # an angle in degrees, or "x" / "z"
+    for record, expected in dimensionless.items():
+        assert set(fields_without_unit(record)) == expected | gaps.get(record, set()), record

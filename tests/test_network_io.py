@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import math
 import os
 import pickle
@@ -10,6 +11,7 @@ import re
 import struct
 import xml.etree.ElementTree as ET
 import zipfile
+from pathlib import Path
 
 import meshio
 import numpy as np
@@ -96,25 +98,29 @@ def _json_u8(text):
 
 
 MUTATIONS = {
-    "missing member": (lambda a: a.pop("angle"), "missing members"),
+    "missing member": (lambda a: a.pop("angle_rad"), "missing members"),
     "extra member": (lambda a: a.__setitem__("evil", np.zeros(3)), "unexpected archive member"),
-    "points int": (lambda a: a.__setitem__("points", a["points"].astype(np.int64)), "points"),
-    "points float32": (lambda a: a.__setitem__("points", a["points"].astype(np.float32)),
+    "old name in a new file": (lambda a: a.__setitem__("diameter", a.pop("diameter_um")),
+                               "unexpected archive member 'diameter.npy' in a version 2 file"),
+    "points int": (lambda a: a.__setitem__("points_um", a["points_um"].astype(np.int64)),
+                   "points_um"),
+    "points float32": (lambda a: a.__setitem__("points_um", a["points_um"].astype(np.float32)),
                        "itemsize"),
-    "points 2 columns": (lambda a: a.__setitem__("points", a["points"][:, :2].copy()),
-                         r"points has shape"),
-    "diameter length": (lambda a: a.__setitem__("diameter", a["diameter"][:-1].copy()),
-                        "diameter has shape"),
+    "points 2 columns": (lambda a: a.__setitem__("points_um", a["points_um"][:, :2].copy()),
+                         r"points_um has shape"),
+    "diameter length": (lambda a: a.__setitem__("diameter_um", a["diameter_um"][:-1].copy()),
+                        "diameter_um has shape"),
     "ptr start": (lambda a: a["fibre_ptr"].__setitem__(0, 1), r"fibre_ptr\[0\]"),
     "ptr end": (lambda a: a["fibre_ptr"].__setitem__(-1, 5), r"fibre_ptr\[-1\]"),
     "ptr not monotone": (lambda a: a["fibre_ptr"].__setitem__(2, a["fibre_ptr"][1] - 1),
                          "expected >= 2"),
     "one-point fibre": (lambda a: a["fibre_ptr"].__setitem__(1, 1), "expected >= 2"),
-    "nan coordinate": (lambda a: a["points"].__setitem__((3, 1), np.nan), "non-finite"),
-    "negative diameter": (lambda a: a["diameter"].__setitem__(0, -0.1), "diameter"),
-    "zero cell": (lambda a: a["cell"].__setitem__(0, 0.0), "cell"),
+    "nan coordinate": (lambda a: a["points_um"].__setitem__((3, 1), np.nan), "non-finite"),
+    "negative diameter": (lambda a: a["diameter_um"].__setitem__(0, -0.1),
+                          "diameter_um must be finite and > 0 µm"),
+    "zero cell": (lambda a: a["cell_um"].__setitem__(0, 0.0), "cell_um"),
     "negative material": (lambda a: a["material"].__setitem__(0, -2), "material"),
-    "inf angle": (lambda a: a["angle"].__setitem__(0, np.inf), "angle"),
+    "inf angle": (lambda a: a["angle_rad"].__setitem__(0, np.inf), "angle_rad"),
     "foreign header": (lambda a: a.__setitem__("header", _json_u8('{"format": "other"}')),
                        "header"),
     "newer version": (lambda a: a.__setitem__(
@@ -163,7 +169,7 @@ def test_npz_truncated_garbage_and_foreign_files(tmp_path, net):
         assert name in str(exc.value)
     # a flipped byte inside a stored member (CRC mismatch)
     raw = bytearray(data)
-    i = raw.find(b"NUMPY", raw.find(b"points.npy")) + 200
+    i = raw.find(b"NUMPY", raw.find(b"points_um.npy")) + 200
     raw[i] ^= 0xFF
     (tmp_path / "flipped.npz").write_bytes(bytes(raw))
     with pytest.raises(NetworkFileError):
@@ -172,6 +178,62 @@ def test_npz_truncated_garbage_and_foreign_files(tmp_path, net):
         load_network(tmp_path / "nope.npz")
     with pytest.raises(NetworkFileError, match="does not exist"):
         load_network(tmp_path)
+
+
+def test_npz_member_names_carry_their_units(tmp_path, net):
+    """Version 2 names every member with a unit by it (µm, rad); the values are the
+    Network's own, unchanged (angle in rad, as Network.angle)."""
+    save_network(tmp_path / "n.npz", net)
+    with zipfile.ZipFile(tmp_path / "n.npz") as zf:
+        assert sorted(zf.namelist()) == sorted(
+            ["header.npy", "points_um.npy", "fibre_ptr.npy", "diameter_um.npy", "material.npy",
+             "cell_um.npy", "angle_rad.npy", "meta_json.npy"])
+    a = _arrays(tmp_path / "n.npz")
+    assert json.loads(a["header"].tobytes()) == {"format": "fibredyn.network", "version": 2}
+    assert FORMAT_VERSION == 2
+    for member, attr in (("points_um", "points"), ("diameter_um", "diameter"),
+                         ("cell_um", "cell"), ("angle_rad", "angle")):
+        assert a[member].tobytes() == getattr(net, attr).tobytes(), member
+
+
+def _as_version_1(arrays):
+    """The arrays of a version 2 file as a version 1 file held them (no units in the
+    names, the same values)."""
+    old = {MEMBER_NAMES_V1.get(k, k): v for k, v in arrays.items()}
+    old["header"] = _json_u8('{"format": "fibredyn.network", "version": 1}')
+    return old
+
+
+MEMBER_NAMES_V1 = {"points_um": "points", "diameter_um": "diameter", "cell_um": "cell",
+                   "angle_rad": "angle"}
+
+
+def test_npz_version_1_files_are_still_read(tmp_path, net):
+    save_network(tmp_path / "new.npz", net)
+    _write(tmp_path / "old.npz", _as_version_1(_arrays(tmp_path / "new.npz")))
+    _same(net, load_network(tmp_path / "old.npz"))
+    # the network of tests/data, written by the first version, reads and re-saves exactly
+    data = Path(__file__).parent / "data" / "deposited_40um_6fibres_seed2.npz"
+    with zipfile.ZipFile(data) as zf:
+        assert "points.npy" in zf.namelist()  # a version 1 file
+    first = load_network(data)
+    save_network(tmp_path / "again.npz", first)
+    _same(first, load_network(tmp_path / "again.npz"))
+
+
+@pytest.mark.parametrize("mutate, match", [
+    (lambda a: a.__setitem__("points_um", a.pop("points")),
+     "unexpected archive member 'points_um.npy' in a version 1 file"),
+    (lambda a: a.__setitem__("diameter", a["diameter"][:-1].copy()), "diameter has shape"),
+    (lambda a: a.pop("angle"), r"missing members \['angle'\]"),
+])
+def test_npz_version_1_problems_name_its_members(tmp_path, net, mutate, match):
+    save_network(tmp_path / "new.npz", net)
+    old = _as_version_1(_arrays(tmp_path / "new.npz"))
+    mutate(old)
+    _write(tmp_path / "old.npz", old)
+    with pytest.raises(NetworkFileError, match=match):
+        load_network(tmp_path / "old.npz")
 
 
 def _npy_bytes(arr, allow_pickle=False):
@@ -205,9 +267,9 @@ def test_npz_hostile_header_does_not_allocate(tmp_path, net):
     bad = tmp_path / "huge.npz"
     with zipfile.ZipFile(good) as zin, zipfile.ZipFile(bad, "w") as zout:
         for item in zin.infolist():
-            zout.writestr(item.filename, blob if item.filename == "points.npy"
+            zout.writestr(item.filename, blob if item.filename == "points_um.npy"
                           else zin.read(item.filename))
-    with pytest.raises(NetworkFileError, match="points"):
+    with pytest.raises(NetworkFileError, match="points_um"):
         load_network(bad)
     # a header that is consistent in size but lies about the shape is also caught
     header = "{'descr': '<f8', 'fortran_order': False, 'shape': (4, 3), }"
@@ -215,7 +277,7 @@ def test_npz_hostile_header_does_not_allocate(tmp_path, net):
     blob = b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode() + b"\0" * 8
     with zipfile.ZipFile(good) as zin, zipfile.ZipFile(bad, "w") as zout:
         for item in zin.infolist():
-            zout.writestr(item.filename, blob if item.filename == "points.npy"
+            zout.writestr(item.filename, blob if item.filename == "points_um.npy"
                           else zin.read(item.filename))
     with pytest.raises(NetworkFileError, match="truncated"):
         load_network(bad)
@@ -234,7 +296,6 @@ def test_vtu_written_and_read_back(tmp_path, net):
     assert len(m.cells) == 1 and m.cells[0].type == "line"
     np.testing.assert_array_equal(m.cells[0].data, net.segments())
     np.testing.assert_array_equal(m.cell_data["fibre_id"][0], net.segment_fibre())
-    np.testing.assert_array_equal(m.cell_data["diameter"][0], net.diameter[net.segment_fibre()])
     np.testing.assert_array_equal(m.cell_data["material"][0], net.material[net.segment_fibre()])
     np.testing.assert_allclose(m.cell_data["strain"][0], strain)
     np.testing.assert_array_equal(m.point_data["u"], 1.0)
@@ -246,7 +307,7 @@ def test_vtu_default_point_data_is_the_diameter(tmp_path, net):
     write_network_vtu(tmp_path / "n.vtu", net)
     m = meshio.read(tmp_path / "n.vtu")
     assert set(m.point_data) == {"diameter_um", "radius_um"}  # see tests/test_paraview.py
-    assert set(m.cell_data) == {"fibre_id", "diameter", "material"}
+    assert set(m.cell_data) == {"fibre_id", "material"}  # diameter_um: point data
 
 
 def test_vtu_bad_data_rejected(tmp_path, net):

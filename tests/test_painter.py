@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -130,3 +131,85 @@ def test_a_run_draws_the_same_pictures_in_the_worker_as_here(tmp_path, monkeypat
     assert found["inline"][1] == found["process"][1]
     assert {"network_views_initial", "network_views_deposited", "force_strain",
             "paper_figure"} <= set(found["process"][1])
+
+
+# -- a killed run leaves no worker behind ---------------------------------------------
+_KILLED_PARENT = r"""
+import sys, time
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+from multiprocessing import resource_tracker
+from fibredyn.painter import Painter
+from test_painter import sleep_in_worker, write_pid
+out = Path(sys.argv[2])
+p = Painter(worker=True)
+assert p.in_worker
+p.draw(write_pid, out / "worker.pid", "pid")
+if sys.argv[3] == "busy":
+    p.draw(sleep_in_worker, 600.0)
+while not (out / "worker.pid").exists():
+    time.sleep(0.02)
+(out / "tracker.pid").write_text(str(resource_tracker._resource_tracker._pid))
+(out / "ready").write_text("")
+time.sleep(600)
+"""
+
+
+def sleep_in_worker(seconds: float) -> dict[str, Path]:
+    """A picture that takes ``seconds`` (the worker is busy when its parent dies)."""
+    import time
+
+    time.sleep(seconds)
+    return {}
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie waiting for its reaper does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return True
+    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="no SIGKILL here")
+@pytest.mark.parametrize("state", ["idle", "busy"])
+def test_the_worker_and_the_resource_tracker_exit_when_the_run_is_killed(tmp_path, state):
+    """``kill -9`` of a run: its picture worker (idle, or drawing) and multiprocessing's
+    resource tracker must not live on (they hold the run's stdout: ``| tee`` would
+    never return)."""
+    import subprocess
+    import sys
+    import time
+
+    err = tmp_path / "stderr.txt"
+    with err.open("w") as err_file:  # not a pipe: the processes left behind hold it
+        proc = subprocess.Popen(
+            [sys.executable, "-c", _KILLED_PARENT, str(Path(__file__).parent),
+             str(tmp_path), state], stdout=subprocess.DEVNULL, stderr=err_file)
+    try:
+        t_end = time.monotonic() + 120
+        while not (tmp_path / "ready").exists():
+            assert proc.poll() is None, err.read_text()[-2000:]
+            assert time.monotonic() < t_end, "the parent never started its worker"
+            time.sleep(0.05)
+        worker = int((tmp_path / "worker.pid").read_text())
+        tracker = int((tmp_path / "tracker.pid").read_text())
+        assert worker != proc.pid and _running(worker) and _running(tracker)
+    finally:
+        proc.kill()
+        proc.wait()
+    t_end = time.monotonic() + 5.0
+    while (_running(worker) or _running(tracker)) and time.monotonic() < t_end:
+        time.sleep(0.05)
+    left = {name: pid for name, pid in (("worker", worker), ("resource tracker", tracker))
+            if _running(pid)}
+    for pid in left.values():  # do not leave them behind for the next test
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"still running 5 s after the run was killed: {left}"

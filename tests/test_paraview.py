@@ -42,7 +42,8 @@ def _check_diameter_point_data(mesh: meshio.Mesh, network, rtol: float = 0.0) ->
     np.testing.assert_allclose(mesh.point_data["radius_um"], 0.5 * d, rtol=rtol, atol=0)
     # both ends of every line cell carry the cell's diameter (a tube is one radius per fibre)
     seg = mesh.cells[0].data
-    cell_d = mesh.cell_data["diameter"][0]
+    assert "diameter" not in mesh.cell_data  # the point array diameter_um holds it
+    cell_d = network.diameter[network.segment_fibre()]
     for end in (0, 1):
         np.testing.assert_allclose(mesh.point_data["diameter_um"][seg[:, end]], cell_d,
                                    rtol=rtol, atol=0)
@@ -101,7 +102,7 @@ def test_every_frame_of_the_series_has_the_point_data_and_time_is_strain(tmp_pat
         np.testing.assert_allclose(stress, expect, rtol=1e-12)
         for name in ("axial_force_mN", "plastic_strain", "axial_strain"):
             assert name in m.cell_data, name
-        np.testing.assert_allclose(m.point_data["displacement"], snaps[k]["x"] - net.points)
+        np.testing.assert_allclose(m.point_data["displacement_um"], snaps[k]["x"] - net.points)
 
 
 def test_docs_name_the_arrays_as_written(tmp_path, net):
@@ -111,7 +112,7 @@ def test_docs_name_the_arrays_as_written(tmp_path, net):
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "paraview.md").read_text("utf-8")
     named = set(re.findall(r"^\| `([a-z_A-Z]+)` \|", doc, flags=re.M))
-    named |= set(re.findall(r"`(fibre_id|diameter|material)`", doc))
+    named |= set(re.findall(r"`(fibre_id|material)`", doc))
     cfg = apply_overrides(CaseConfig.smoke(), {"output.vtk_frames": 2})
     E = net.n_points - net.n_fibres
     snaps = [{"strain": s, "x": net.points, "axial_force": np.zeros(E),

@@ -387,7 +387,7 @@ def _vtk_series(cfg: CaseConfig, out: Path, deposited: Network, result: Any,
             cd["axial_strain"] = np.asarray(s["axial_strain"], dtype=np.float64)
         p = folder.frame(k)
         write_network_vtu(p, deposited.with_points(x), cell_data=cd,
-                          point_data={"displacement": x - x0})
+                          point_data={"displacement_um": x - x0})
         entries.append((float(s["strain"]), p.name))
         paths[p.stem] = p
     p = folder.file("fields_pvd")

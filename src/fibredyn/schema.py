@@ -13,10 +13,18 @@ accepted for a real number), numbers are finite unless a field allows ``inf``, r
 are frozen, and the string ``"none"`` switches an optional value off (TOML has no
 null). Tuples and NumPy arrays are accepted where a list is expected and NumPy scalars
 where a number is (Python callers).
+
+Units in errors: a number that breaks its field's rule (a bound, not a number, not
+finite) is reported with the field's unit, ``network.diameter = -0.6: must be > 0 µm``
+(:func:`field_unit`: a ``json_schema_extra={"unit": ...}`` of the field, else a unit
+suffix of its name such as ``_us`` or ``_J_per_m2``, else the unit its description
+states, as in ``"target beam element length, µm"``); :func:`fields_without_unit`
+lists the real-valued fields that state none (dimensionless ones, or ones to fix).
 """
 
 from __future__ import annotations
 
+import re
 import types
 import typing
 from collections.abc import Callable, Mapping
@@ -24,13 +32,24 @@ from functools import cache
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
-from pydantic_core import PydanticCustomError
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    ValidatorFunctionWrapHandler,
+    model_validator,
+)
+from pydantic.fields import FieldInfo
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from .errors import ConfigError
 
 __all__ = ["Section", "PosFloat", "NonNegFloat", "UnitFloat", "Fraction", "field_error",
-           "show", "check", "check_field", "NONE_STRINGS"]
+           "show", "check", "check_field", "field_unit", "fields_without_unit", "quantity",
+           "unit_in_text",
+           "NONE_STRINGS"]
 
 #: strings that switch an optional value off
 NONE_STRINGS = ("none",)
@@ -78,6 +97,159 @@ def apply_rules(check: Callable[[], None], error: type[Exception]) -> None:
         check()
     except error as exc:
         raise field_error(exc.field, exc.value, exc.allowed) from None  # type: ignore[attr-defined]
+
+
+# ============================================================================ units
+#: units of fibredyn's system (docs/units.md) that a field's description may state
+#: (matched longest first, so that "µs/µm" is not read as "µs")
+UNITS = ("µg/µm³", "kg/m³", "µm/µs", "µs/µm", "mN/µm", "mN·µm", "1/µs", "1/µm", "J/m²",
+         "g/m²", "m/s", "s/m", "µm²", "µm", "µs", "µg", "mN", "GPa", "MPa", "nJ", "MHz", "rad")
+_U = "|".join(re.escape(u) for u in sorted(UNITS, key=len, reverse=True))
+#: where a description states its unit, in this order: at its start ("µm, or {...}"),
+#: after a comma and before the end, a punctuation mark or a parenthesis ("target
+#: beam element length, µm", "E, GPa", "frame speed, m/s (= µm/µs); ...") or first in
+#: parentheses ("(mN, see end_block)")
+_UNIT_IN_TEXT = (re.compile(rf"^({_U})(?=$|[,;:]|\s*\()"),
+                 re.compile(rf",\s*({_U})(?=$|[,;:]|\s*\()"),
+                 re.compile(rf"\(({_U})(?=[,)])"))
+#: unit suffixes of field names (``checkpoint_every_us``, ``work_of_adhesion_J_per_m2``)
+_NAME_UNITS = (("_J_per_m2", "J/m²"), ("_m_per_s", "m/s"), ("_um", "µm"), ("_us", "µs"),
+               ("_mN", "mN"), ("_GPa", "GPa"), ("_nJ", "nJ"), ("_deg", "°"), ("_rad", "rad"))
+
+
+def unit_in_text(text: str | None) -> str:
+    """The unit a field description states (see :data:`_UNIT_IN_TEXT`), or ""."""
+    if not text:
+        return ""
+    for pattern in _UNIT_IN_TEXT:
+        m = pattern.search(text)
+        if m:
+            return m.group(1)
+    return ""
+
+
+def _unit_of(name: str, info: FieldInfo) -> str:
+    extra = info.json_schema_extra
+    if isinstance(extra, dict) and isinstance(extra.get("unit"), str):
+        return str(extra["unit"])
+    for suffix, unit in _NAME_UNITS:
+        if name.endswith(suffix):
+            return unit
+    return unit_in_text(info.description)
+
+
+def field_unit(record: type[BaseModel], name: str) -> str:
+    """The unit of field ``name`` of ``record`` ("" if it states none): its
+    ``json_schema_extra={"unit": ...}``, else a unit suffix of its name (``_us``: µs,
+    ``_J_per_m2``: J/m², ``_deg``: °), else the unit of its description (``"target beam
+    element length, µm"``: µm; see :func:`unit_in_text`)."""
+    info = record.model_fields.get(name)
+    return "" if info is None else _unit_of(name, info)
+
+
+def _real_valued(annotation: Any) -> bool:
+    """Whether a field's annotation holds a real number (alone, in a list or a union)."""
+    if annotation is float:
+        return True
+    origin = typing.get_origin(annotation)
+    if origin is None:
+        return False
+    if origin is typing.Literal:
+        return False
+    return any(_real_valued(a) for a in typing.get_args(annotation))
+
+
+def fields_without_unit(record: type[BaseModel]) -> list[str]:
+    """The real-valued fields of ``record`` that state no unit (:func:`field_unit`):
+    dimensionless ones (ratios, strains, factors) and any whose unit is still to be
+    declared."""
+    return [n for n, info in record.model_fields.items()
+            if _real_valued(info.annotation) and not _unit_of(n, info)]
+
+
+def quantity(value: Any, unit: str) -> str:
+    """``value`` (as :func:`show` writes it) with ``unit``: ``0 µm``, ``0 /µs`` (for
+    1/µs), ``90°``; the value alone without a unit."""
+    v = show(value)
+    if not unit:
+        return v
+    if unit == "°":
+        return f"{v}°"
+    if unit.startswith("1/"):
+        return f"{v} {unit[1:]}"
+    return f"{v} {unit}"
+
+
+#: the rules of a number that are reported with the field's unit: error type → what
+#: is allowed (``{}``: the bound of the error's context, with the unit)
+_NUMBER_RULES = {"greater_than": ("must be > {}", "gt"),
+                 "greater_than_equal": ("must be >= {}", "ge"),
+                 "less_than": ("must be < {}", "lt"),
+                 "less_than_equal": ("must be <= {}", "le"),
+                 "finite_number": ("must be a finite number (in {})", ""),
+                 "float_type": ("must be a number (in {})", ""),
+                 "float_parsing": ("must be a number (in {})", "")}
+
+
+def _rule_with_unit(err: Mapping[str, Any], unit: str) -> str | None:
+    """What is allowed, with ``unit``, for a number-rule error ``err`` of pydantic; None
+    for any other error."""
+    rule = _NUMBER_RULES.get(err.get("type", ""))
+    if rule is None or not unit:
+        return None
+    template, bound = rule
+    if bound:
+        ctx = err.get("ctx") or {}
+        if bound not in ctx:
+            return None
+        return template.format(quantity(ctx[bound], unit))
+    return template.format(unit)
+
+
+def _field_path(loc: tuple) -> str:
+    """``cell[0]`` of the location ``("cell", 0)``; union tags (``"<number>"``) left out."""
+    out = ""
+    for p in loc:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        elif not (isinstance(p, str) and p.startswith("<") and p.endswith(">")):
+            out += f".{p}" if out else str(p)
+    return out
+
+
+def _units_in_errors(record: type[BaseModel], exc: ValidationError) -> ValidationError | None:
+    """``exc`` with the unit of its field in every number-rule error on a field of
+    ``record`` itself (nested records add theirs); None when no error changes."""
+    errors = exc.errors(include_url=False)
+    out: list[InitErrorDetails] = []
+    changed = False
+    for err in errors:
+        loc = tuple(err.get("loc", ()))
+        rest = loc[1:]
+        scalar = bool(loc) and all(isinstance(p, int) or (isinstance(p, str) and p[:1] == "<")
+                                   for p in rest)
+        allowed = None
+        if scalar and isinstance(loc[0], str) and loc[0] in record.model_fields:
+            allowed = _rule_with_unit(err, field_unit(record, loc[0]))
+        if allowed is not None:
+            changed = True
+            out.append({"type": field_error(_field_path(loc), err.get("input"), allowed),
+                        "loc": (), "input": err.get("input")})
+            continue
+        typ = err["type"]
+        ctx = err.get("ctx")
+        line: InitErrorDetails = {"loc": loc, "input": err.get("input"), "type": typ}
+        try:
+            ValidationError.from_exception_data("check", [line | ({"ctx": ctx} if ctx else {})])
+        except KeyError:  # not one of pydantic's own: a custom error
+            line["type"] = PydanticCustomError(typ, err.get("msg", typ), ctx)
+        else:
+            if ctx:
+                line["ctx"] = ctx
+        out.append(line)
+    if not changed:
+        return None
+    return ValidationError.from_exception_data(exc.title, out)
 
 
 def _nullable(annotation: Any) -> bool:
@@ -153,24 +325,41 @@ class Section(_Record):
                     data[name] = v.tolist()
         return data
 
+    @model_validator(mode="wrap")
+    @classmethod
+    def _units(cls, data: Any, handler: ValidatorFunctionWrapHandler) -> Any:
+        # a number that breaks its field's rule is reported with the field's unit
+        try:
+            return handler(data)
+        except ValidationError as exc:
+            new = _units_in_errors(cls, exc)
+            if new is None:
+                raise
+            raise new from None
+
 
 @cache
 def _adapter(annotation: Any) -> TypeAdapter:
     return TypeAdapter(annotation)
 
 
-def check(annotation: Any, value: Any, label: str) -> Any:
+def check(annotation: Any, value: Any, label: str, unit: str = "") -> Any:
     """``value`` checked by the rule of a field type (lax, so NumPy scalars pass);
-    raises ``ValueError("<label> = <value>: <rule>")``."""
+    raises ``ValueError("<label> = <value>: <rule>")``, the rule of a number with
+    ``unit`` (``must be > 0 µm``)."""
     try:
         return _adapter(annotation).validate_python(value)
     except ValidationError as exc:
-        msg = exc.errors()[0]["msg"]
-        raise ValueError(f"{label} = {show(value)}: {msg[0].lower() + msg[1:]}") from None
+        err = exc.errors()[0]
+        msg = _rule_with_unit(err, unit)
+        if msg is None:
+            msg = err["msg"][0].lower() + err["msg"][1:]
+        raise ValueError(f"{label} = {show(value)}: {msg}") from None
 
 
 def check_field(record: type[BaseModel], name: str, value: Any, label: str | None = None) -> Any:
-    """``value`` checked by the rule of field ``name`` of ``record`` (see :func:`check`)."""
+    """``value`` checked by the rule of field ``name`` of ``record`` (see :func:`check`),
+    a number's rule reported with the field's unit (:func:`field_unit`)."""
     info = record.model_fields[name]
     ann = Annotated[info.annotation, *info.metadata] if info.metadata else info.annotation  # type: ignore[misc]
-    return check(ann, value, label or name)
+    return check(ann, value, label or name, field_unit(record, name))

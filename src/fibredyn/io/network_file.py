@@ -6,15 +6,21 @@ Layout (format ``fibredyn.network``, version :data:`FORMAT_VERSION`)
 member             dtype      shape        meaning
 =================  =========  ===========  =====================================
 ``header``         uint8      (n,)         UTF-8 JSON ``{"format": "fibredyn.network",
-                                           "version": 1}``
-``points``         float64    (P, 3)       node coordinates, µm (finite)
+                                           "version": 2}``
+``points_um``      float64    (P, 3)       node coordinates, µm (finite)
 ``fibre_ptr``      int64      (F+1,)       CSR pointer: 0 … P, ≥ 2 points per fibre
-``diameter``       float64    (F,)         µm, finite and > 0
+``diameter_um``    float64    (F,)         fibre diameter, µm, finite and > 0
 ``material``       int64      (F,)         material index ≥ 0
-``cell``           float64    (2,)         (Lx, Lz), µm, finite and > 0
-``angle``          float64    (F,)         rad, finite
+``cell_um``        float64    (2,)         (Lx, Lz), µm, finite and > 0
+``angle_rad``      float64    (F,)         in-plane fibre angle, rad, finite
+                                           (``Network.angle``; degrees = rad · 180/π)
 ``meta_json``      uint8      (m,)         UTF-8 JSON object (``Network.meta``)
 =================  =========  ===========  =====================================
+
+Every member with a unit has it in its name. Version 1 files (fibredyn before the
+units were in the names: ``points``, ``diameter``, ``cell``, ``angle``, the same
+values in the same units) are still read (:data:`MEMBER_NAMES`); files are written
+as version 2.
 
 The metadata travels inside the archive (no sidecar file), so a network is always
 one file. Arrays are written with ``np.savez`` (uncompressed unless
@@ -42,17 +48,17 @@ import numpy.lib.format as npformat
 from fibredyn._files import atomic_output, atomic_path
 from fibredyn.network.types import Network
 
-__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "NetworkFileError", "save_network", "load_network",
-           "atomic_output", "atomic_path", "NETWORK_JSON_NAMES", "network_json_record",
-           "read_network_json"]
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "MEMBER_NAMES", "NetworkFileError", "save_network",
+           "load_network", "atomic_output", "atomic_path", "NETWORK_JSON_NAMES",
+           "network_json_record", "read_network_json"]
 
 FORMAT_NAME = "fibredyn.network"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 #: largest uncompressed member accepted by :func:`load_network` (bytes)
 MAX_MEMBER_BYTES = 4 * 1024**3
 _MAX_JSON_BYTES = 64 * 1024**2
 
-_SPEC: dict[str, tuple[str, int]] = {  # name -> (dtype kind, ndim)
+_SPEC: dict[str, tuple[str, int]] = {  # array (Network's name) -> (dtype kind, ndim)
     "header": ("u", 1),
     "points": ("f", 2),
     "fibre_ptr": ("i", 1),
@@ -63,6 +69,14 @@ _SPEC: dict[str, tuple[str, int]] = {  # name -> (dtype kind, ndim)
     "meta_json": ("u", 1),
 }
 _ITEMSIZE = {"header": 1, "meta_json": 1}
+#: format version → array (``Network``'s attribute) → its member name in the file;
+#: version 2 names carry the unit (µm, rad), version 1 (read only) had none
+MEMBER_NAMES: dict[int, dict[str, str]] = {
+    1: {k: k for k in _SPEC},
+    2: {"header": "header", "points": "points_um", "fibre_ptr": "fibre_ptr",
+        "diameter": "diameter_um", "material": "material", "cell": "cell_um",
+        "angle": "angle_rad", "meta_json": "meta_json"},
+}
 
 
 class NetworkFileError(ValueError):
@@ -87,7 +101,9 @@ def save_network(path: str | os.PathLike, network: Network, *, compress: bool = 
     """Write ``network`` to ``path`` atomically (format described in the module doc).
 
     The network is checked first (same rules as :func:`load_network`); an invalid
-    network or non-JSON metadata raises ``ValueError`` and nothing is written.
+    network or non-JSON metadata raises ``ValueError`` (naming the ``Network``'s
+    attribute) and nothing is written. Members are named as in version
+    :data:`FORMAT_VERSION` (:data:`MEMBER_NAMES`: ``points_um``, ``diameter_um``, ...).
     """
     arrays = {
         "points": np.ascontiguousarray(network.points, dtype=np.float64),
@@ -104,52 +120,61 @@ def save_network(path: str | os.PathLike, network: Network, *, compress: bool = 
         raise ValueError(f"network.meta: a dict is required, got {type(network.meta).__name__}")
     arrays["meta_json"] = _json_bytes(network.meta, "network.meta")
     arrays["header"] = _json_bytes({"format": FORMAT_NAME, "version": FORMAT_VERSION}, "header")
+    names = MEMBER_NAMES[FORMAT_VERSION]
+    members = {names[k]: v for k, v in arrays.items()}
     writer = np.savez_compressed if compress else np.savez
     with atomic_output(path, "wb") as fh:
         # allow_pickle given explicitly (numpy's default) so the ** unpacking of the
         # array dict is not matched against it by the type checker
-        writer(fh, allow_pickle=True, **arrays)
+        writer(fh, allow_pickle=True, **members)
 
 
 # ----------------------------------------------------------------------------- load
-def _check_consistency(a: dict[str, np.ndarray]) -> str | None:
-    """First problem found in the core arrays, or None."""
+def _check_consistency(a: dict[str, np.ndarray],
+                       names: dict[str, str] | None = None) -> str | None:
+    """First problem found in the core arrays (keys: ``Network``'s attributes), or
+    None; ``names``: how the problem names each array (a file's member names)."""
+    n = names or MEMBER_NAMES[1]
     pts, ptr = a["points"], a["fibre_ptr"]
     if pts.ndim != 2 or pts.shape[1] != 3:
-        return f"points has shape {pts.shape}; expected (P, 3)"
+        return f"{n['points']} has shape {pts.shape}; expected (P, 3)"
     if ptr.ndim != 1 or ptr.shape[0] < 1:
-        return f"fibre_ptr has shape {ptr.shape}; expected (F+1,) with F >= 0"
+        return f"{n['fibre_ptr']} has shape {ptr.shape}; expected (F+1,) with F >= 0"
     F = ptr.shape[0] - 1
     for name in ("diameter", "material", "angle"):
         if a[name].shape != (F,):
-            return f"{name} has shape {a[name].shape}; expected ({F},) (one per fibre)"
+            return f"{n[name]} has shape {a[name].shape}; expected ({F},) (one per fibre)"
     if a["cell"].shape != (2,):
-        return f"cell has shape {a['cell'].shape}; expected (2,)"
+        return f"{n['cell']} has shape {a['cell'].shape}; expected (2,)"
     if ptr[0] != 0:
-        return f"fibre_ptr[0] = {int(ptr[0])}; expected 0"
+        return f"{n['fibre_ptr']}[0] = {int(ptr[0])}; expected 0"
     if ptr[-1] != pts.shape[0]:
-        return f"fibre_ptr[-1] = {int(ptr[-1])}; expected P = {pts.shape[0]}"
+        return f"{n['fibre_ptr']}[-1] = {int(ptr[-1])}; expected P = {pts.shape[0]}"
     if F and (np.diff(ptr) < 2).any():
         f = int(np.flatnonzero(np.diff(ptr) < 2)[0])
-        return f"fibre {f} has {int(ptr[f + 1] - ptr[f])} points; expected >= 2 (fibre_ptr monotone)"
+        return (f"fibre {f} has {int(ptr[f + 1] - ptr[f])} points; expected >= 2 "
+                f"({n['fibre_ptr']} monotone)")
     if not np.isfinite(pts).all():
-        return "points contains non-finite coordinates"
+        return f"{n['points']} contains non-finite coordinates (µm)"
     d = a["diameter"]
     if not (np.isfinite(d).all() and (d > 0).all()):
-        return "diameter must be finite and > 0"
+        return f"{n['diameter']} must be finite and > 0 µm"
     if (a["material"] < 0).any():
-        return "material indices must be >= 0"
+        return f"{n['material']} indices must be >= 0"
     c = a["cell"]
     if not (np.isfinite(c).all() and (c > 0).all()):
-        return f"cell = {c.tolist()} must be finite and > 0"
+        return f"{n['cell']} = {c.tolist()} must be finite and > 0 µm"
     if not np.isfinite(a["angle"]).all():
-        return "angle must be finite"
+        return f"{n['angle']} must be finite (rad)"
     return None
 
 
-def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, name: str,
-                 path: str | os.PathLike) -> np.ndarray:
-    kind, ndim = _SPEC[name]
+def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, key: str,
+                 path: str | os.PathLike, name: str | None = None) -> np.ndarray:
+    """Array ``key`` (see :data:`_SPEC`) of member ``info``, whose name in the file is
+    ``name`` (default ``key``), checked before it is read."""
+    kind, ndim = _SPEC[key]
+    name = name or key
     try:
         with zf.open(info) as fh:
             version = npformat.read_magic(fh)
@@ -169,7 +194,7 @@ def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, name: str,
             path, f"member {name!r}: dtype {dtype} is invalid; expected "
             f"{ {'f': 'float64', 'i': 'int64', 'u': 'uint8'}[kind] }"
         )
-    want_size = _ITEMSIZE.get(name, 8)
+    want_size = _ITEMSIZE.get(key, 8)
     if dtype.itemsize != want_size:
         raise NetworkFileError(path, f"member {name!r}: dtype {dtype} has itemsize "
                                f"{dtype.itemsize}; expected {want_size}")
@@ -177,7 +202,7 @@ def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, name: str,
         raise NetworkFileError(path, f"member {name!r}: shape {shape} has {len(shape)} "
                                f"dimensions; expected {ndim}")
     nbytes = math.prod(shape) * dtype.itemsize
-    limit = _MAX_JSON_BYTES if name in ("header", "meta_json") else MAX_MEMBER_BYTES
+    limit = _MAX_JSON_BYTES if key in ("header", "meta_json") else MAX_MEMBER_BYTES
     if nbytes > limit:
         raise NetworkFileError(path, f"member {name!r}: declares {nbytes} bytes; limit {limit}")
     expected = nbytes + (header_len or 0)
@@ -204,7 +229,8 @@ def _decode_json(raw: np.ndarray, name: str, path: str | os.PathLike) -> Any:
 
 
 def load_network(path: str | os.PathLike) -> Network:
-    """Read a network written by :func:`save_network`.
+    """Read a network written by :func:`save_network`, of this format version or an
+    earlier one (version 1: the members without units in their names).
 
     Raises :class:`NetworkFileError` (a ``ValueError``) naming the file and the
     problem when the file is missing, unreadable, not a zip/npz archive, holds
@@ -224,21 +250,22 @@ def load_network(path: str | os.PathLike) -> Network:
     except OSError as exc:
         raise NetworkFileError(path, f"cannot be opened ({exc})") from None
     with zf:
+        current = sorted(n + ".npy" for n in MEMBER_NAMES[FORMAT_VERSION].values())
+        known = {n for names in MEMBER_NAMES.values() for n in names.values()}
         infos: dict[str, zipfile.ZipInfo] = {}
         for info in zf.infolist():
             name = info.filename
             if not name.endswith(".npy"):
                 raise NetworkFileError(path, f"unexpected archive member {name!r}")
-            key = name[:-4]
-            if key not in _SPEC:
+            member = name[:-4]
+            if member not in known:
                 raise NetworkFileError(path, f"unexpected archive member {name!r}; expected "
-                                       f"{sorted(k + '.npy' for k in _SPEC)}")
-            if key in infos:
+                                       f"{current}")
+            if member in infos:
                 raise NetworkFileError(path, f"duplicate archive member {name!r}")
-            infos[key] = info
-        missing = sorted(set(_SPEC) - set(infos))
-        if missing:
-            raise NetworkFileError(path, f"missing members {missing}")
+            infos[member] = info
+        if "header" not in infos:
+            raise NetworkFileError(path, f"missing members {['header']}")
         header = _decode_json(_read_member(zf, infos["header"], "header", path), "header", path)
         if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
             raise NetworkFileError(path, f"header {header!r} is not a {FORMAT_NAME!r} header")
@@ -248,13 +275,22 @@ def load_network(path: str | os.PathLike) -> Network:
         if version > FORMAT_VERSION:
             raise NetworkFileError(path, f"format version {version} is newer than the supported "
                                    f"{FORMAT_VERSION}; upgrade fibredyn")
-        arrays = {k: _read_member(zf, infos[k], k, path)
+        names = MEMBER_NAMES[version]
+        wrong = sorted(set(infos) - set(names.values()))
+        if wrong:
+            raise NetworkFileError(
+                path, f"unexpected archive member {wrong[0] + '.npy'!r} in a version {version} "
+                f"file; expected {sorted(n + '.npy' for n in names.values())}")
+        missing = sorted(set(names.values()) - set(infos))
+        if missing:
+            raise NetworkFileError(path, f"missing members {missing}")
+        arrays = {k: _read_member(zf, infos[names[k]], k, path, names[k])
                   for k in _SPEC if k not in ("header", "meta_json")}
         meta = _decode_json(_read_member(zf, infos["meta_json"], "meta_json", path),
                             "meta_json", path)
     if not isinstance(meta, dict):
         raise NetworkFileError(path, f"meta_json holds a {type(meta).__name__}; expected an object")
-    problem = _check_consistency(arrays)
+    problem = _check_consistency(arrays, names)
     if problem:
         raise NetworkFileError(path, problem)
     return Network(

@@ -1,10 +1,11 @@
 """VTK output for ParaView: networks as ``.vtu`` line meshes and ``.pvd`` time series.
 
 Every segment of every fibre is one VTK line cell (2 nodes); the points are the
-network's points (µm). Default cell data: ``fibre_id`` (int64), ``diameter``
-(float64, µm) and ``material`` (int64). Default point data: ``diameter_um`` and
-``radius_um`` (float64, µm; every point belongs to exactly one fibre and gets that
-fibre's diameter and half of it), so ParaView's *Tube* filter can draw true fibre
+network's points (µm). Default cell data: ``fibre_id`` and ``material`` (int64,
+0-based indices). Default point data: ``diameter_um`` and ``radius_um`` (float64, µm;
+every point belongs to exactly one fibre and gets that fibre's diameter and half of
+it: the diameter of a segment's fibre is that of both its points, so there is no cell
+``diameter`` beside it), so ParaView's *Tube* filter can draw true fibre
 thickness directly: Scalars = ``radius_um``, Vary Radius = *By Absolute Scalar*
 (VTK then uses the scalar itself as the radius and ignores the Radius field). See
 ``docs/paraview.md``.
@@ -79,7 +80,6 @@ def network_mesh(network: Network, cell_data: Mapping[str, np.ndarray] | None = 
     fib = network.segment_fibre()
     cd = {
         "fibre_id": fib.astype(np.int64),
-        "diameter": network.diameter[fib].astype(np.float64),
         "material": network.material[fib].astype(np.int64),
     }
     cd.update(_check_data("cell_data", cell_data, E, "segment"))

@@ -89,7 +89,7 @@ def _adhesion_case(name: str, angle_deg: float, quick: bool) -> CaseResult:
                    f"{r['peak_pull_force']:.5g} mN, contact tension "
                    f"{r['peak_contact_tension']:.5g} mN) vs DMT {ref:.5g} mN; separated at the "
                    f"end: {r['contacts_at_end'] == 0}; energy error {r['energy_error']:.2g}",
-                   passed=ok, **r)
+                   passed=ok, unit="mN", **r)
 
 
 def case_adhesion_pull_off(quick: bool = False) -> CaseResult:

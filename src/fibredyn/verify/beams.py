@@ -160,7 +160,7 @@ def case_axial_wave_speed(quick: bool = False) -> CaseResult:
     c = 4.0 * L / T
     return result("axial_wave_speed", c_ref, c, TOLERANCES["axial_wave_speed"],
                    f"fixed-free bar L={L:g} µm, {n} elements, period over {nper} cycles; "
-                   f"c in µm/µs", T_us=T)
+                   f"c in µm/µs", T_us=T, unit="m/s")
 
 
 def case_axial_wave_front(quick: bool = False) -> CaseResult:
@@ -193,7 +193,8 @@ def case_axial_wave_front(quick: bool = False) -> CaseResult:
     c = dx / (arrival[s2] - arrival[s1])
     return result("axial_wave_front", c_ref, c, TOLERANCES["axial_wave_front"],
                    f"free bar L={L:g} µm, {n} elements, velocity step at one end, front "
-                   f"(v = V/2) timed at X = {model.x0[s1, 0]:g} and {model.x0[s2, 0]:g} µm")
+                   f"(v = V/2) timed at X = {model.x0[s1, 0]:g} and {model.x0[s2, 0]:g} µm",
+                   unit="m/s")
 
 
 # ---------------------------------------------------------------------------- 2./7. vibration
@@ -239,7 +240,7 @@ def case_cantilever_frequency(quick: bool = False) -> CaseResult:
     return result("cantilever_frequency", r["f_ref"], 1.0 / T,
                    TOLERANCES["cantilever_frequency"],
                    f"cantilever L/D=50, {r['n']} elements, released from mode 1, period over "
-                   f"{nper} cycles; MHz; rotary_scale auto")
+                   f"{nper} cycles; MHz; rotary_scale auto", unit="MHz")
 
 
 def case_energy_balance(quick: bool = False) -> CaseResult:
@@ -248,7 +249,7 @@ def case_energy_balance(quick: bool = False) -> CaseResult:
     err = float(np.max(r["h"]["energy_error"]))
     return result("energy_balance", 0.0, err, TOLERANCES["energy_balance"],
                    "max of histories()['energy_error'] over 10 periods of free vibration",
-                   rel_error=err)
+                   rel_error=err, unit="1")
 
 
 def case_energy_conservation(quick: bool = False) -> CaseResult:
@@ -260,7 +261,7 @@ def case_energy_conservation(quick: bool = False) -> CaseResult:
     return result("energy_conservation", 0.0, err, TOLERANCES["energy_conservation"],
                    "max |KE_n + U(x_n) − E0| / E0 over 10 periods, every step (the state's "
                    f"own KE + U pairs KE_n with U(x_n+1): {lag:.1e})", rel_error=err,
-                   lagged=lag)
+                   lagged=lag, unit="1")
 
 
 # ---------------------------------------------------------------------------- 3. elastica
@@ -317,7 +318,7 @@ def _case_elastica(lam: float, quick: bool, name: str | None = None,
     name = name or f"elastica_{lam:g}"
     res = result(name, ref, comp, TOLERANCES[name], note,
                   rel_error=max(eu, ew), u=u, w=w, u_ref=u_ref, w_ref=w_ref, err_u=eu,
-                  err_w=ew)
+                  err_w=ew, unit="1")
     res.passed = res.passed and info["converged"]
     return res
 
@@ -368,7 +369,8 @@ def case_circle_rollup(quick: bool = False) -> CaseResult:
             f"{ang:.2e} rad from the root's (full turn)")
     if not info["converged"]:
         note += "; NOT settled"
-    res = result("circle_rollup", 0.0, gap, TOLERANCES["circle_rollup"], note, rel_error=gap)
+    res = result("circle_rollup", 0.0, gap, TOLERANCES["circle_rollup"], note, rel_error=gap,
+                 unit="1")
     res.passed = res.passed and info["converged"]
     return res
 
@@ -416,7 +418,7 @@ def case_objectivity_static(quick: bool = False) -> CaseResult:
         worst = max(worst, err_f, err_m)
     return result("objectivity_static", 0.0, worst, TOLERANCES["objectivity_static"],
                    "max |f(Qx, QR) − Q f(x, R)| / max|f|, forces and moments separately, "
-                   "4 rotations up to 3π/2", rel_error=worst)
+                   "4 rotations up to 3π/2", rel_error=worst, unit="1")
 
 
 def case_objectivity_spin(quick: bool = False) -> CaseResult:
@@ -456,7 +458,7 @@ def case_objectivity_spin(quick: bool = False) -> CaseResult:
     pos_err = float(np.abs(sim.state.x - (p + (x0 - p) @ Q.T)).max() / b["L"])
     return result("objectivity_spin", 0.0, drift, TOLERANCES["objectivity_spin"],
                    f"max |U(t) − U0| / U0 over a prescribed rigid spin of {total:g} rad in "
-                   f"{n_steps} steps (position error {pos_err:.1e} L)", rel_error=drift)
+                   f"{n_steps} steps (position error {pos_err:.1e} L)", rel_error=drift, unit="1")
 
 
 # ---------------------------------------------------------------------------- extras
@@ -486,7 +488,7 @@ def case_torsion(quick: bool = False) -> CaseResult:
     phi = math.atan2(Rt[2, 1], Rt[1, 1])
     res = result("torsion", phi_ref, phi, TOLERANCES["torsion"],
                   f"{n} elements, GJ = {GJ:.4g} mN·µm², twist 1 rad (rad)"
-                  + ("" if ok else "; NOT settled"))
+                  + ("" if ok else "; NOT settled"), unit="rad")
     res.passed = res.passed and ok
     return res
 
@@ -516,4 +518,4 @@ def case_axial_patch(quick: bool = False) -> CaseResult:
     worst = float(eps[np.argmax(np.abs(eps - eps_ref))])
     return result("axial_patch", eps_ref, worst, TOLERANCES["axial_patch"],
                    f"{model.n_elements} elements, lengths {np.diff(X).min():.2f}..."
-                   f"{np.diff(X).max():.2f} µm; worst element strain", rel_error=err)
+                   f"{np.diff(X).max():.2f} µm; worst element strain", rel_error=err, unit="1")

@@ -51,7 +51,8 @@ def case_bonded_tension(quick: bool = False) -> CaseResult:
     ok = r["n_bonds"] > 0 and r["stretch"] < 2.0 * r["penalty_stretch"] + 0.001
     return result("contact_bonded_tension", LOAD, -r["reaction"], 0.01,
                    f"{r['n_bonds']} bond(s); surface separation {r['stretch']:.3g} µm vs "
-                   f"penalty stretch T/k_n = {r['penalty_stretch']:.3g} µm", passed=ok, **r)
+                   f"penalty stretch T/k_n = {r['penalty_stretch']:.3g} µm", passed=ok,
+                   unit="mN", **r)
 
 
 # ---------------------------------------------------------------------------- breakable bonds
@@ -136,19 +137,21 @@ def _bond_case(name: str, direction: str, what: str, quick: bool) -> CaseResult:
         ("energy_nJ", "work_nJ", 0.05)
     ok = all(r["n_bonds"] == 1 and r["n_broken"] == 1 for r in runs)
     label = "peak force (mN)" if what == "peak" else "bond_damage_work (nJ)"
-    return _worst_run(name, runs, ref_key, got_key, tol, label, ok)
+    return _worst_run(name, runs, ref_key, got_key, tol, label, ok,
+                      "mN" if what == "peak" else "nJ")
 
 
 def _worst_run(name: str, runs: list[dict], ref_key: str, got_key: str, tol: float,
-               label: str, ok: bool) -> CaseResult:
-    """The result of the worst of ``runs`` (the safety × element-length grid)."""
+               label: str, ok: bool, unit: str) -> CaseResult:
+    """The result of the worst of ``runs`` (the safety × element-length grid); ``unit``:
+    that of the compared quantity."""
     errs = [abs(r[got_key] - r[ref_key]) / r[ref_key] for r in runs]
     worst = int(np.argmax(errs))
     rows = "; ".join(f"safety {r['safety']:g}, element {r['element_um']:g} µm: "
                      f"{r[got_key]:.5g}" for r in runs)
     return result(name, runs[worst][ref_key], runs[worst][got_key], tol,
                    f"{label} vs {ref_key}: {rows}", rel_error=max(errs), passed=ok,
-                   runs=runs)
+                   runs=runs, unit=unit)
 
 
 def case_bond_normal_peak(quick: bool = False) -> CaseResult:
@@ -264,7 +267,8 @@ def _moment_case(name: str, mode: str, what: str, quick: bool) -> CaseResult:
     ok = all(r["n_bonds"] == 1 and r["n_broken"] == 1 and r["mode_mixity"] > 0.99
              for r in runs)
     label = "peak moment (mN·µm)" if what == "peak" else "bond_damage_work (nJ)"
-    return _worst_run(name, runs, ref_key, got_key, tol, label, ok)
+    return _worst_run(name, runs, ref_key, got_key, tol, label, ok,
+                      "mN·µm" if what == "peak" else "nJ")
 
 
 def case_bond_bending_peak(quick: bool = False) -> CaseResult:
@@ -329,7 +333,7 @@ def case_bond_mixed_onset(quick: bool = False) -> CaseResult:
     r = cached(("bond_mixed",), _bond_mixed)
     return result("contact_bond_mixed_onset", 1.0, r["onset_measure"], 0.02,
                    f"onset at energy share B = {r['mode_share_B']:.3f} (bending)",
-                   passed=r["n_broken"] == 1 and 0.2 < r["mode_share_B"] < 0.8, **r)
+                   passed=r["n_broken"] == 1 and 0.2 < r["mode_share_B"] < 0.8, unit="1", **r)
 
 
 def case_bond_mixed_energy(quick: bool = False) -> CaseResult:
@@ -339,4 +343,4 @@ def case_bond_mixed_energy(quick: bool = False) -> CaseResult:
     return result("contact_bond_mixed_energy", r["gc_bk_nJ"], r["work_nJ"], 0.05,
                    f"G_n = {MIXED_LAW['normal_energy']:g}, G_b = "
                    f"{MIXED_LAW['bending_energy']:g} nJ, B = {r['mode_share_B']:.3f}",
-                   passed=r["n_broken"] == 1 and 0.2 < r["mode_share_B"] < 0.8, **r)
+                   passed=r["n_broken"] == 1 and 0.2 < r["mode_share_B"] < 0.8, unit="nJ", **r)

@@ -70,7 +70,7 @@ def case_press_reaction(quick: bool = False) -> CaseResult:
     return result("contact_press_reaction", LOAD, r["reaction"], 0.01,
                    f"A clamped–clamped, B pressed at x = 0.2 µm (70 % of A's element) by "
                    f"{LOAD} mN; {r['n_contacts']} contact(s), ΣFn = {r['fn']:.6g} mN, "
-                   f"KE at the end {r['ke']:.2g} nJ", **r)
+                   f"KE at the end {r['ke']:.2g} nJ", unit="mN", **r)
 
 
 def case_press_penetration(quick: bool = False) -> CaseResult:
@@ -81,7 +81,7 @@ def case_press_penetration(quick: bool = False) -> CaseResult:
     return result("contact_press_penetration", 0.0, rel, 0.05,
                    f"penetration {r['pen']:.4g} µm / D = {rel:.2%} at {LOAD} mN "
                    f"(default penalty, penalty_scale = 1); rel_error = penetration / D",
-                   rel_error=rel, **r)
+                   rel_error=rel, unit="1", **r)
 
 
 # ---------------------------------------------------------------------------- 3. collision
@@ -169,7 +169,7 @@ def case_collision_energy(quick: bool = False) -> CaseResult:
                    f"{r['momentum_error']:.1e}; solver energy_error {r['solver_energy_error']:.2g}; "
                    f"the raw histories kinetic + strain + contact_stored (KE at t_n, U and E_c "
                    f"at t_n+1) swing {r['history_drift']:.1%}",
-                   rel_error=r["drift"], passed=ok, **r)
+                   rel_error=r["drift"], passed=ok, unit="1", **r)
 
 
 # ---------------------------------------------------------------------------- 4. self contact
@@ -210,7 +210,7 @@ def case_self_no_false(quick: bool = False) -> CaseResult:
     return result("contact_self_no_false", 0.0, float(n), 0.0,
                    f"contacts per shape {r['counts']}, max |f_con| {r['fmax']:.3g}; "
                    f"rel_error = number of contacts", rel_error=float(n),
-                   passed=r["fmax"] == 0.0, **r)
+                   passed=r["fmax"] == 0.0, unit="1", **r)
 
 
 def hairpin(arm: float = 4.0, element: float = 0.2) -> Model:
@@ -249,7 +249,7 @@ def case_self_fold(quick: bool = False) -> CaseResult:
     r = cached(("fold", quick), lambda: _fold_run(quick))
     return result("contact_self_fold", LOAD, r["fn"], 0.02,
                    f"{r['n']} self-contact pairs (0.2 µm elements), ΣFn = {r['fn']:.5g} mN",
-                   passed=r["all_self"] and r["n"] > 0, **r)
+                   passed=r["all_self"] and r["n"] > 0, unit="mN", **r)
 
 
 # ---------------------------------------------------------------------------- 5. parallel etc.
@@ -294,7 +294,7 @@ def case_parallel_sliding(quick: bool = False) -> CaseResult:
     return result("contact_parallel_sliding", 0.0, r["dev"], 0.05,
                    f"ΣFn in [{r['fn_min']:.5g}, {r['fn_max']:.5g}] mN over {r['slid']:.2f} µm "
                    f"of sliding (every step); rel_error = max |ΣFn − N| / N",
-                   rel_error=r["dev"], passed=r["finite"], **r)
+                   rel_error=r["dev"], passed=r["finite"], unit="1", **r)
 
 
 def _end_to_end_run(quick: bool) -> dict:
@@ -329,7 +329,7 @@ def case_end_to_end(quick: bool = False) -> CaseResult:
     return result("contact_end_to_end", LOAD, abs(r["reaction"]), 0.01,
                    f"{r['n']} contact(s), penetration {r['pen']:.3g} µm, max |lateral "
                    f"reaction| {r['fy']:.2g} mN", passed=r["finite"] and r["fy"] < 1e-3 * LOAD,
-                   **r)
+                   unit="mN", **r)
 
 
 def _sweep(geometry: Callable[[float], Sequence[tuple[Any, float]]],
@@ -380,7 +380,7 @@ def case_crossing_continuity(quick: bool = False) -> CaseResult:
                    f"ΣFy at mid-element {ref:.5g} mN; worst {r[k, 2]:.5g} mN with "
                    f"{int(r[k, 3])} contacts at x = {2.5 + r[k, 0]:.3f} (A's node at x = 3); "
                    f"rel_error = max |ΣFy − ΣFy(mid)| / ΣFy(mid)", rel_error=dev,
-                   n_contacts=sorted({int(v) for v in r[:, 3]}))
+                   n_contacts=sorted({int(v) for v in r[:, 3]}), unit="1")
 
 
 def case_parallel_continuity(quick: bool = False) -> CaseResult:
@@ -395,7 +395,7 @@ def case_parallel_continuity(quick: bool = False) -> CaseResult:
                    f"({int(r[:, 3].min())}–{int(r[:, 3].max())} contact pairs) over 1 µm "
                    f"of offset; aligned nodes (offset 0): {r[0, 2]:.5g} mN with "
                    f"{int(r[0, 3])} pairs, offset 1e-6 µm: {r[1, 2]:.5g} mN with "
-                   f"{int(r[1, 3])}; rel_error = (max − min) / mean", rel_error=dev)
+                   f"{int(r[1, 3])}; rel_error = (max − min) / mean", rel_error=dev, unit="1")
 
 
 # ---------------------------------------------------------------------------- rigid plane
@@ -423,7 +423,7 @@ def case_rigid_plane(quick: bool = False) -> CaseResult:
     r = cached(("plane", quick), lambda: _plane_run(quick))
     return result("contact_rigid_plane", LOAD, r["force"], 0.01,
                    f"{r['n']} nodes in contact, max penetration {r['pen']:.3g} µm "
-                   f"({r['pen'] / D:.2%} of D)", passed=r["pen"] < 0.05 * D, **r)
+                   f"({r['pen'] / D:.2%} of D)", passed=r["pen"] < 0.05 * D, unit="mN", **r)
 
 
 # ---------------------------------------------------------------------------- erosion
@@ -456,7 +456,7 @@ def case_erosion(quick: bool = False) -> CaseResult:
                    f"element {r['element']} carried {r['fn_before']:.4g} mN before erosion; "
                    f"afterwards contact force on it {r['fn_from_eroded']:.3g} mN over 200 "
                    f"steps; rel_error = that force (mN)", rel_error=r["fn_from_eroded"],
-                   passed=r["fn_before"] > 0 and not r["listed"], **r)
+                   passed=r["fn_before"] > 0 and not r["listed"], unit="mN", **r)
 
 
 # ---------------------------------------------------------------------------- damping
@@ -500,4 +500,4 @@ def case_damping_energy(quick: bool = False) -> CaseResult:
                    f"energy lost {lost:.4g} nJ of {r['e0']:.4g} nJ; contact_damping_work "
                    f"{r['contact_damping_work']:.4g} nJ (c·v_n²·Δt at the last half step's "
                    f"velocity); friction_work {r['friction_work']:.3g} nJ; max solver "
-                   f"energy_error {r['energy_error']:.2g}", passed=ok, **r)
+                   f"energy_error {r['energy_error']:.2g}", passed=ok, unit="nJ", **r)

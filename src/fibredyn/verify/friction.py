@@ -86,7 +86,8 @@ def case_friction_dynamic(quick: bool = False) -> CaseResult:
                    f"mean of {fx.size} history intervals with u_x > 0.1 µm (sliding "
                    f"{r['ux'][-1]:.2f} µm); largest interval deviation {dev:.1%} "
                    f"(element-boundary crossings); ΣFn in [{fn.min():.4g}, {fn.max():.4g}] mN",
-                   max_interval_deviation=dev, fn_min=float(fn.min()), fn_max=float(fn.max()))
+                   max_interval_deviation=dev, fn_min=float(fn.min()), fn_max=float(fn.max()),
+                   unit="mN")
 
 
 def _static_slide(quick: bool) -> dict:
@@ -102,7 +103,7 @@ def case_friction_static(quick: bool = False) -> CaseResult:
     mu_v = 0.7 + 0.3 * math.exp(-100.0 * 5e-4)
     return result("contact_friction_static", 1.0 * LOAD, peak, 0.03,
                    f"peak pulling force / N = {peak / LOAD:.4f}; eq. (1) at the pulling "
-                   f"speed gives μ = {mu_v:.4f}", mu_at_v=mu_v)
+                   f"speed gives μ = {mu_v:.4f}", mu_at_v=mu_v, unit="mN")
 
 
 def case_sliding_energy(quick: bool = False) -> CaseResult:
@@ -114,7 +115,7 @@ def case_sliding_energy(quick: bool = False) -> CaseResult:
     return result("contact_sliding_energy", 0.0, err, 0.01,
                    f"max energy_error once the normal load is applied and settled (before, "
                    f"the balance's scale is ~0); friction work {r['friction_work']:.4g} "
-                   f"nJ, contact work {r['contact_work']:.4g} nJ", rel_error=err)
+                   f"nJ, contact work {r['contact_work']:.4g} nJ", rel_error=err, unit="1")
 
 
 # ---------------------------------------------------------------------------- friction history
@@ -168,7 +169,8 @@ def case_stick_across_node(quick: bool = False) -> CaseResult:
                    f"mean u_x = {r['ux']:.4g} µm (oscillation ±{r['ux_amplitude']:.2g}) vs "
                    f"T/k_t = {r['u_el']:.4g} µm; mean friction {r['ft']:.4g} mN (T = "
                    f"{r['T']:.4g}); contact on A's elements {r['elements']} during the run "
-                   f"(A's node between elements 3 and 4 at x = 0.5 µm)", passed=crossed, **r)
+                   f"(A's node between elements 3 and 4 at x = 0.5 µm)", passed=crossed,
+                   unit="µm", **r)
 
 
 # ---------------------------------------------------------------------------- capstan
@@ -309,7 +311,7 @@ def _capstan_case(name: str, theta: float, body: str, quick: bool) -> CaseResult
                    f"of {r['slide']:.2g} µm at {CAPSTAN_V} m/s, sd {r['ratio_sd']:.3f}); "
                    f"e^(μθ) = {plain:.4f} ({r['ratio'] / plain - 1:+.2%}); contact defaults "
                    f"(damping_ratio {_beam_contact.DEFAULT_DAMPING_RATIO}, tangential_ratio "
-                   f"{_beam_contact.DEFAULT_TANGENTIAL_RATIO})", plain_capstan=plain, **r)
+                   f"{_beam_contact.DEFAULT_TANGENTIAL_RATIO})", plain_capstan=plain, unit="1", **r)
 
 
 def case_capstan_fibre_half_pi(quick: bool = False) -> CaseResult:
@@ -362,4 +364,4 @@ def case_capstan_stick(quick: bool = False) -> CaseResult:
                    f"exponent); creep of the wrap's middle node {r['creep']:.3g} µm vs the "
                    f"elastic slip FS·F_n,max/k_t = {r['elastic_slip']:.3g} µm (the tolerance, "
                    f"µm; rel_error = creep, µm) over {r['t_hold']:.3g} µs held; travel "
-                   f"while loading {r['travel']:.3g} µm", rel_error=r["creep"], **r)
+                   f"while loading {r['travel']:.3g} µm", rel_error=r["creep"], unit="µm", **r)

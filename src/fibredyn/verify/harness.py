@@ -25,7 +25,10 @@ class CaseResult:
 
     ``rel_error`` is the relative error of ``computed`` w.r.t. ``reference``; for
     cases whose reference is 0 (closure, drift, balance errors) it is the computed
-    error measure itself, already normalised (see ``note``).
+    error measure itself, already normalised (see ``note``). ``unit`` is the unit of
+    ``reference`` and ``computed`` in fibredyn's system (µm, µs, µg → mN, GPa, nJ;
+    "m/s" = µm/µs, "MHz" = 1/µs, "1" for ratios, strains and counts); "" where a case
+    did not run to a result (an error).
     """
 
     name: str
@@ -37,14 +40,19 @@ class CaseResult:
     note: str = ""
     runtime_s: float = 0.0
     details: dict = field(default_factory=dict)
+    unit: str = ""
 
 
 def result(name: str, reference: float, computed: float, tolerance: float, note: str = "",
-           rel_error: float | None = None, passed: bool | None = None,
+           rel_error: float | None = None, passed: bool | None = None, *, unit: str,
            **details) -> CaseResult:
     """The case's result: ``rel_error`` defaults to |computed − reference| / |reference|;
     it passes if ``rel_error`` is finite and within ``tolerance`` (and ``passed``, if
-    given, is true)."""
+    given, is true). ``unit`` (required): the unit of ``reference`` and ``computed``
+    (see :class:`CaseResult`)."""
+    if not isinstance(unit, str) or not unit.strip():
+        raise ValueError(f"verification case {name!r}: unit = {unit!r}; allowed: the unit of "
+                         "its reference and computed values, e.g. 'mN', 'm/s' or '1'")
     if rel_error is None:
         rel_error = abs(computed - reference) / abs(reference)
     rel_error = float(rel_error)
@@ -52,7 +60,7 @@ def result(name: str, reference: float, computed: float, tolerance: float, note:
     if passed is not None:
         ok = ok and bool(passed)
     return CaseResult(name, float(reference), float(computed), rel_error, float(tolerance),
-                      ok, note, 0.0, details)
+                      ok, note, 0.0, details, unit)
 
 
 class Probe:
@@ -157,10 +165,11 @@ def _fmt(v: float) -> str:
 
 
 def format_table(results: Sequence[CaseResult], notes: bool = False) -> str:
-    """Plain-text table: case, reference, computed, rel. error, tol, pass/fail
-    (and time; with ``notes`` each row is followed by its note)."""
-    head = ["case", "reference", "computed", "rel. error", "tol", "pass/fail", "time s"]
-    rows = [[r.name, _fmt(r.reference), _fmt(r.computed), f"{r.rel_error:.2e}",
+    """Plain-text table: case, reference, computed, their unit, rel. error, tol,
+    pass/fail (and time; with ``notes`` each row is followed by its note)."""
+    head = ["case", "reference", "computed", "unit", "rel. error", "tol", "pass/fail",
+            "time s"]
+    rows = [[r.name, _fmt(r.reference), _fmt(r.computed), r.unit or "-", f"{r.rel_error:.2e}",
              f"{r.tolerance:.1e}", "pass" if r.passed else "FAIL", f"{r.runtime_s:.1f}"]
             for r in results]
     w = [max(len(h), *(len(row[i]) for row in rows)) if rows else len(h)

@@ -98,7 +98,7 @@ def case_tension_curve(quick: bool = False) -> CaseResult:
     return result("tension_curve", s_r[k], s_c[k], TOLERANCES["tension_curve"], note,
                    rel_error=float(err[k]),
                    strains=samples.tolist(), computed_stress=s_c.tolist(),
-                   reference_stress=s_r.tolist())
+                   reference_stress=s_r.tolist(), unit="GPa")
 
 
 def case_tension_break(quick: bool = False) -> CaseResult:
@@ -108,12 +108,12 @@ def case_tension_break(quick: bool = False) -> CaseResult:
     if not r["breaks"]:
         return result("tension_break", ef, math.nan, TOLERANCES["tension_break"],
                        "no break recorded",
-                       rel_error=math.inf)
+                       rel_error=math.inf, unit="1")
     b = r["breaks"][0]
     eb = r["u"](b["time"]) / r["L"]
     return result("tension_break", ef, eb, TOLERANCES["tension_break"],
                    f"first break: element {b['element']} at t={b['time']:.4g} µs; "
-                   f"strain = end displacement / L; {len(r['breaks'])} break event(s)")
+                   f"strain = end displacement / L; {len(r['breaks'])} break event(s)", unit="1")
 
 
 # ---------------------------------------------------------------------------- 6. plastic bending
@@ -187,7 +187,8 @@ def case_plastic_bending_curve(quick: bool = False) -> CaseResult:
             f"θ/L at the end")
     return result("plastic_bending_curve", Mr[k], Mc[k], TOLERANCES["plastic_bending_curve"],
                    note, rel_error=float(err[k]),
-                   kappa_ratio=ratios.tolist(), moment=Mc.tolist(), moment_ref=Mr.tolist())
+                   kappa_ratio=ratios.tolist(), moment=Mc.tolist(), moment_ref=Mr.tolist(),
+                   unit="mN·µm")
 
 
 def case_plastic_bending_yield(quick: bool = False) -> CaseResult:
@@ -196,7 +197,8 @@ def case_plastic_bending_yield(quick: bool = False) -> CaseResult:
     My = vr.circular_yield_moment(r["D"], r["sy"])
     Mc = float(np.interp(r["ky"], r["kap"], r["M"]))
     return result("plastic_bending_yield", My, Mc, TOLERANCES["plastic_bending_yield"],
-                   "moment at first-yield curvature κ_y = 2σ_y/(ED) vs M_y = σ_y πD³/32")
+                   "moment at first-yield curvature κ_y = 2σ_y/(ED) vs M_y = σ_y πD³/32",
+                   unit="mN·µm")
 
 
 def case_plastic_bending_plastic(quick: bool = False) -> CaseResult:
@@ -208,4 +210,5 @@ def case_plastic_bending_plastic(quick: bool = False) -> CaseResult:
     exact = float(vr.circular_section_moment_curvature(k, r["D"], r["E"], r["sy"]))
     return result("plastic_bending_plastic", Mp, Mc, TOLERANCES["plastic_bending_plastic"],
                    f"moment at κ = 19 κ_y vs M_p = σ_y D³/6 (exact M there = "
-                   f"{exact / Mp:.4f} M_p; 3×12 section rule integrates M_p +1.2 %)")
+                   f"{exact / Mp:.4f} M_p; 3×12 section rule integrates M_p +1.2 %)",
+                   unit="mN·µm")
