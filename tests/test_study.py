@@ -504,3 +504,65 @@ def test_real_tiny_study(tmp_path):
     assert t.loc["p000_s001", "max_force_mN"] == pytest.approx(direct.summary["max_force_mN"],
                                                                rel=1e-12)
     assert run_study(st, out, workers=2, progress=False).n_run == 0
+
+
+_KILLED_SWEEP = r"""
+import os, sys, time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+from fibredyn.study.worker import init_worker
+from test_study import pid_then_sleep
+out = Path(sys.argv[2])
+ex = ProcessPoolExecutor(1, mp_context=get_context("spawn"), initializer=init_worker,
+                         initargs=(1, os.getpid()))
+ex.submit(pid_then_sleep, str(out / "worker.pid"))
+while not (out / "worker.pid").exists():
+    time.sleep(0.02)
+time.sleep(600)
+"""
+
+
+def pid_then_sleep(path: str) -> None:
+    """A run that takes long: writes its process id, then sleeps."""
+    import time
+
+    Path(path).write_text(str(os.getpid()))
+    time.sleep(600)
+
+
+def test_a_killed_sweep_leaves_no_worker_behind(tmp_path):
+    """``kill -9`` of a sweep: its pool worker (running a run) ends within 5 s instead of
+    waiting for work forever (it held the sweep's stdout)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from test_painter import _running
+
+    err = tmp_path / "stderr.txt"
+    with err.open("w") as err_file:
+        proc = subprocess.Popen([sys.executable, "-c", _KILLED_SWEEP,
+                                 str(Path(__file__).parent), str(tmp_path)],
+                                stdout=subprocess.DEVNULL, stderr=err_file)
+    try:
+        t_end = time.monotonic() + 120
+        while not (tmp_path / "worker.pid").exists():
+            assert proc.poll() is None, err.read_text()[-2000:]
+            assert time.monotonic() < t_end, "the sweep never started its worker"
+            time.sleep(0.05)
+        time.sleep(0.2)
+        worker = int((tmp_path / "worker.pid").read_text())
+        assert _running(worker)
+    finally:
+        proc.kill()
+        proc.wait()
+    t_end = time.monotonic() + 5.0
+    while _running(worker) and time.monotonic() < t_end:
+        time.sleep(0.05)
+    alive = _running(worker)
+    if alive:
+        os.kill(worker, signal.SIGKILL)
+    assert not alive, "the worker still runs 5 s after its sweep was killed"

@@ -18,7 +18,8 @@ the pictures that were drawn and drops the others without an error. The worker i
 Ctrl-C (the run's process handles it) and is started with ``spawn`` (no fork of a
 process with Numba's threads). The worker does not outlive its run: when the run's
 process is gone (``kill -9``, a crash) the worker exits within a second
-(:func:`_watch_parent`), and with it multiprocessing's resource tracker, so that
+(:func:`fibredyn._parent_watch.exit_with_parent`), and with it multiprocessing's
+resource tracker, so that
 nothing holds the run's stdout (``fibredyn run … | tee log`` returns).
 
 Example::
@@ -34,12 +35,13 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
+
+from ._parent_watch import exit_with_parent
 
 __all__ = ["Painter", "MODE", "use_worker"]
 
@@ -66,37 +68,13 @@ def use_worker() -> bool:
     return threads.cpu_count() - threads.busy_cores() >= 2
 
 
-#: seconds between the worker's checks that the run's process is still there
-PARENT_POLL_S = 0.5
-
-
-def _watch_parent(parent_pid: int) -> None:
-    """Ends the worker process (``os._exit``) as soon as the run's process ``parent_pid``
-    is gone: its end of multiprocessing's parent pipe closes (the sentinel of
-    :func:`multiprocessing.parent_process`, at once) or the worker is re-parented
-    (``os.getppid()``, checked every :data:`PARENT_POLL_S`). Without this a worker
-    whose run was killed would wait for work forever: it holds the write end of its own
-    job queue, which therefore never reaches its end."""
-    parent = multiprocessing.parent_process()
-    while True:
-        if parent is not None:
-            parent.join(PARENT_POLL_S)  # returns at once when the parent's pipe closes
-            gone = not parent.is_alive()
-        else:
-            threading.Event().wait(PARENT_POLL_S)
-            gone = False
-        if gone or os.getppid() != parent_pid:
-            os._exit(1)
-
-
 def _init_worker(parent_pid: int | None = None) -> None:
     """The worker leaves Ctrl-C to the run's process, exits when the run's process
-    ``parent_pid`` is gone (:func:`_watch_parent`) and loads matplotlib while the run
-    generates its network."""
+    ``parent_pid`` is gone (:func:`fibredyn._parent_watch.exit_with_parent`) and loads
+    matplotlib while the run generates its network."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if parent_pid is not None:
-        threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True,
-                         name="fibredyn-painter-parent-watch").start()
+        exit_with_parent(parent_pid)
     import matplotlib.backends.backend_agg  # noqa: F401
 
     import fibredyn.network.plots  # noqa: F401

@@ -278,7 +278,7 @@ def _run_pool(pending: list[RunSpec], runs_dir: Path, run_fn, n_workers: int, th
                   MKL_NUM_THREADS=tv), _sigint_ignored():
             ex = ProcessPoolExecutor(max_workers=1 if isolate else min(n_workers, len(batch)),
                                      mp_context=ctx, initializer=init_worker,
-                                     initargs=(threads,))
+                                     initargs=(threads, os.getpid()))
             try:
                 futs = {ex.submit(run_one, s.run_id, s.config, str(runs_dir / s.run_id),
                                   run_fn, threads, token): s for s in batch}

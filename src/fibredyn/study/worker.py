@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from fibredyn._files import atomic_output, now_iso, write_json, write_text
+from fibredyn._parent_watch import exit_with_parent
 from fibredyn.errors import ConfigError, FibredynError
 from fibredyn.run_folder import RunFolder
 
@@ -47,11 +48,15 @@ def _worker_sigint(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def init_worker(threads: int | None) -> None:
+def init_worker(threads: int | None, parent_pid: int | None = None) -> None:
     """ProcessPool initializer: one (or ``threads``) Numba/BLAS threads per worker;
-    Ctrl-C handled by :func:`_worker_sigint`."""
+    Ctrl-C handled by :func:`_worker_sigint`; the worker ends when the study's process
+    ``parent_pid`` is gone (:func:`fibredyn._parent_watch.exit_with_parent`: a killed
+    sweep leaves no worker behind)."""
     global _IN_POOL_WORKER
     _IN_POOL_WORKER = True
+    if parent_pid is not None:
+        exit_with_parent(parent_pid)
     with contextlib.suppress(ValueError, OSError):
         signal.signal(signal.SIGINT, _worker_sigint)
     if threads:
