@@ -241,6 +241,11 @@ def test_combine_overrides_user_keys_win_over_smoke():
             smoke, {"network.length_density": 0.2, "network.n_fibres": 5}))
     assert cf.combine_overrides(smoke, {}) == smoke
     assert list(cf.combine_overrides({"a": 1, "b": 2}, {"a": 3})) == ["b", "a"]
+    # an amount key switched off ("none") is no amount given: smoke's n_fibres stays
+    for off in ("none", None):
+        c = apply_overrides(CaseConfig(), cf.combine_overrides(
+            smoke, {"network.length_density": off}))
+        assert c.network.n_fibres == smoke["network.n_fibres"], off
 
 
 def test_wrong_orientation_string_lists_every_form():

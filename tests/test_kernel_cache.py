@@ -51,3 +51,27 @@ def test_a_read_only_package_is_left_alone(tmp_path, monkeypatch):
     assert not kc.refresh(pkg)
     assert all((pkg / rel).stat().st_mtime == old for rel in kc.KERNEL_MODULES)
     assert not (pkg / "__pycache__").exists()
+
+
+def test_a_digest_that_cannot_be_written_touches_nothing(tmp_path):
+    """Where the digest cannot be saved (here: its folder would be inside a file), the
+    sources are not touched: else every import would recompile every kernel."""
+    pkg = _copy(tmp_path)
+    old = 1_000_000.0
+    for rel in kc.KERNEL_MODULES:
+        os.utime(pkg / rel, (old, old))
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    stamp = blocker / "sub" / "kernel_sources.sha256"
+    for _ in range(2):
+        assert not kc.refresh(pkg, stamp)
+        assert all((pkg / rel).stat().st_mtime == old for rel in kc.KERNEL_MODULES)
+
+
+def test_a_corrupt_digest_is_not_an_import_error(tmp_path):
+    pkg = _copy(tmp_path)
+    stamp = pkg / "__pycache__" / "kernel_sources.sha256"
+    stamp.parent.mkdir()
+    stamp.write_bytes(b"\xff\xfe not ascii")
+    assert kc.refresh(pkg)  # read as "not the digest": refreshed
+    assert stamp.read_text().strip() == kc.digest(pkg)

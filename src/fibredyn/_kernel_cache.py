@@ -62,20 +62,27 @@ def refresh(package: Path = PACKAGE, stamp: Path | None = None) -> bool:
     try:
         if stamp.read_text(encoding="ascii").strip() == now:
             return False
-    except OSError:
+    except (OSError, ValueError):  # missing, unreadable or not ASCII: not the digest
         pass
     if not os.access(package, os.W_OK):
+        return False
+    # the new digest is written first: where it cannot be (a __pycache__ of another
+    # owner, a full disk) nothing is touched, or every import would recompile
+    tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
+    try:
+        stamp.parent.mkdir(exist_ok=True)
+        tmp.write_text(now + "\n", encoding="ascii")
+    except OSError:
         return False
     try:
         for rel in KERNEL_MODULES:
             p = package / rel
             if p.is_file():
                 os.utime(p)  # a new modification time: Numba's index no longer matches
-        stamp.parent.mkdir(exist_ok=True)
-        tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
-        tmp.write_text(now + "\n", encoding="ascii")
         os.replace(tmp, stamp)
     except OSError:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
         return False
     return True
 

@@ -733,7 +733,8 @@ def combine_overrides(first: Mapping[str, Any], then: Mapping[str, Any]) -> dict
     group, so ``--smoke --set network.length_density=0.2`` replaces the smoke case's
     ``n_fibres``, while two amount keys in ``then`` stay an error."""
     dropped = {f"{sec}.{k}" for sec, group in _EXCLUSIVE
-               if any(f"{sec}.{k}" in then for k in group) for k in group}
+               if any(f"{sec}.{k}" in then and _given(_plain(then[f"{sec}.{k}"]))
+                      for k in group) for k in group}
     out = {k: v for k, v in first.items() if k not in then and k not in dropped}
     out.update(then)
     return out

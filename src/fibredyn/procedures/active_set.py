@@ -913,9 +913,9 @@ def deposit_active(network: Network, materials: list[ElastoPlastic], opt: Deposi
             rec = run.stage(group, last)
             if path is not None:
                 if time.perf_counter() - last_save >= checkpoint_every_s or last:
+                    pending = None  # (an interrupt during the save keeps its file)
                     run.save(path)
                     last_save = time.perf_counter()
-                    pending = None
                 else:
                     pending = run.snapshot()
             if on_stage is not None:
