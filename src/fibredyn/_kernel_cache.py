@@ -13,9 +13,12 @@ SHA-256 of the sources of every module that defines kernels (:data:`KERNEL_MODUL
 ``fibredyn/__pycache__/kernel_sources.sha256``. When it differs from the sources (or is
 missing while the package folder is writable), it touches all of those files, so
 Numba recompiles each kernel once (about 3 minutes on 2 cores), wherever the cache
-lives (``NUMBA_CACHE_DIR`` included), and writes the new digest. A read-only
-installation changes only by reinstalling, which writes new files anyway: nothing
-is done there. It costs ≈ 1 ms per process (16 files read and hashed).
+lives (``NUMBA_CACHE_DIR`` included), and writes the new digest (first: where it cannot be written, nothing is touched). A
+package folder this process cannot write is left alone: a reinstall writes new files
+anyway, but a read-only checkout that someone else updates (``git pull``) with a
+``NUMBA_CACHE_DIR`` of its users is not covered; clear that cache after an update. Nor
+is an edit made while a process runs (a notebook that imported ``fibredyn`` before
+it): restart it. It costs ≈ 1.5 ms per process (15 files read and hashed).
 """
 
 from __future__ import annotations
