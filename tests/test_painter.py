@@ -16,6 +16,7 @@ from fibredyn import threads
 from fibredyn.case import run_case
 from fibredyn.config import CaseConfig, apply_overrides
 from fibredyn.painter import Painter
+from orphans import running, start_parent, survivors_of_kill
 
 
 # -- picture jobs (top level: they travel to the worker by reference) ---------------
@@ -163,53 +164,20 @@ def sleep_in_worker(seconds: float) -> dict[str, Path]:
     return {}
 
 
-def _running(pid: int) -> bool:
-    """Whether process ``pid`` runs (a zombie waiting for its reaper does not)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return True
-    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-
-
 @pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="no SIGKILL here")
 @pytest.mark.parametrize("state", ["idle", "busy"])
 def test_the_worker_and_the_resource_tracker_exit_when_the_run_is_killed(tmp_path, state):
     """``kill -9`` of a run: its picture worker (idle, or drawing) and multiprocessing's
     resource tracker must not live on (they hold the run's stdout: ``| tee`` would
     never return)."""
-    import subprocess
-    import sys
-    import time
-
-    err = tmp_path / "stderr.txt"
-    with err.open("w") as err_file:  # not a pipe: the processes left behind hold it
-        proc = subprocess.Popen(
-            [sys.executable, "-c", _KILLED_PARENT, str(Path(__file__).parent),
-             str(tmp_path), state], stdout=subprocess.DEVNULL, stderr=err_file)
+    proc = start_parent(_KILLED_PARENT, [str(Path(__file__).parent), str(tmp_path), state],
+                        tmp_path, tmp_path / "ready")
     try:
-        t_end = time.monotonic() + 120
-        while not (tmp_path / "ready").exists():
-            assert proc.poll() is None, err.read_text()[-2000:]
-            assert time.monotonic() < t_end, "the parent never started its worker"
-            time.sleep(0.05)
         worker = int((tmp_path / "worker.pid").read_text())
         tracker = int((tmp_path / "tracker.pid").read_text())
-        assert worker != proc.pid and _running(worker) and _running(tracker)
-    finally:
+        assert worker != proc.pid and running(worker) and running(tracker)
+    except BaseException:
         proc.kill()
-        proc.wait()
-    t_end = time.monotonic() + 5.0
-    while (_running(worker) or _running(tracker)) and time.monotonic() < t_end:
-        time.sleep(0.05)
-    left = {name: pid for name, pid in (("worker", worker), ("resource tracker", tracker))
-            if _running(pid)}
-    for pid in left.values():  # do not leave them behind for the next test
-        os.kill(pid, signal.SIGKILL)
+        raise
+    left = survivors_of_kill(proc, {"worker": worker, "resource tracker": tracker})
     assert not left, f"still running 5 s after the run was killed: {left}"

@@ -535,34 +535,16 @@ def pid_then_sleep(path: str) -> None:
 def test_a_killed_sweep_leaves_no_worker_behind(tmp_path):
     """``kill -9`` of a sweep: its pool worker (running a run) ends within 5 s instead of
     waiting for work forever (it held the sweep's stdout)."""
-    import signal
-    import subprocess
-    import sys
-    import time
+    from orphans import running, start_parent, survivors_of_kill
 
-    from test_painter import _running
-
-    err = tmp_path / "stderr.txt"
-    with err.open("w") as err_file:
-        proc = subprocess.Popen([sys.executable, "-c", _KILLED_SWEEP,
-                                 str(Path(__file__).parent), str(tmp_path)],
-                                stdout=subprocess.DEVNULL, stderr=err_file)
+    proc = start_parent(_KILLED_SWEEP, [str(Path(__file__).parent), str(tmp_path)], tmp_path,
+                        tmp_path / "worker.pid")
     try:
-        t_end = time.monotonic() + 120
-        while not (tmp_path / "worker.pid").exists():
-            assert proc.poll() is None, err.read_text()[-2000:]
-            assert time.monotonic() < t_end, "the sweep never started its worker"
-            time.sleep(0.05)
-        time.sleep(0.2)
         worker = int((tmp_path / "worker.pid").read_text())
-        assert _running(worker)
-    finally:
+        assert running(worker)
+    except BaseException:
         proc.kill()
-        proc.wait()
-    t_end = time.monotonic() + 5.0
-    while _running(worker) and time.monotonic() < t_end:
-        time.sleep(0.05)
-    alive = _running(worker)
-    if alive:
-        os.kill(worker, signal.SIGKILL)
-    assert not alive, "the worker still runs 5 s after its sweep was killed"
+        raise
+    left = survivors_of_kill(proc, {"worker": worker})
+    assert not left, "the worker still runs 5 s after its sweep was killed"
+
