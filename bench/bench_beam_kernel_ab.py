@@ -54,7 +54,8 @@ def kernel_call(kern, bf: BeamForces, es: dict, x: np.ndarray, R: np.ndarray,
                 f: np.ndarray):
     """(function, arguments) of one kernel call; trees before the scalar element take a
     (C, 4, 3, 3) scratch ``w2`` after ``w1``."""
-    fn = kern.beam_internal_forces if bf.n_chunks > 1 else kern.beam_internal_forces_serial
+    chunked = bf.n_chunks > 1 or bf.conn.shape[0] >= getattr(kern, "GUFUNC_MIN_ELEMENTS", 10**9)
+    fn = kern.beam_internal_forces if chunked else kern.beam_internal_forces_serial
     (conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, scratch, sums,
      failure, active) = bf.kernel_arrays(es)
     names = list(inspect.signature(fn.py_func).parameters)
@@ -79,6 +80,49 @@ def states(network, bf: BeamForces):
     return [("elastic", xe, np.tile(np.eye(3), (n, 1, 1))), ("elasto-plastic", xp, rot)]
 
 
+def interleaved(call, n_variants: int, blocks: int, calls: int):
+    """(same bits, µs per call per variant) of ``n_variants`` kernel calls timed block
+    after block: ``call(k)`` gives variant k's ``(fn, args, outputs)`` on a fresh state
+    (``outputs``: arrays ``fn`` writes). Each variant runs three times first and its
+    outputs and return value are compared with variant 0's; then ``blocks`` rounds of
+    ``calls`` calls per variant, alternated, CPU time."""
+    outs = []
+    for k in range(n_variants):
+        fn, args, arrays = call(k)
+        for _ in range(3):
+            r = fn(*args)
+        outs.append(([np.copy(u) for u in arrays], r))
+    same = all(len(o[0]) == len(outs[0][0]) and o[1] == outs[0][1]
+               and all(np.array_equal(u, v) for u, v in zip(o[0], outs[0][0], strict=True))
+               for o in outs[1:])
+    t_us: list[list[float]] = [[] for _ in range(n_variants)]
+    for _ in range(blocks):
+        for k in range(n_variants):
+            fn, args, _ = call(k)
+            fn(*args)
+            t0 = time.process_time()
+            for _ in range(calls):
+                fn(*args)
+            t_us[k].append((time.process_time() - t0) / calls * 1e6)
+    return same, t_us
+
+
+def case2_beams(network: str | None) -> tuple:
+    """(network, BeamForces) of a deposited network.npz, or of case 2 generated and
+    deposited here (``network`` None)."""
+    cfg = CaseConfig()
+    if network:
+        from fibredyn.io.network_file import load_network
+
+        net = load_network(network)
+    else:
+        from fibredyn.procedures.deposit import deposit
+
+        net = deposit(cfg.generate_network(), cfg.to_materials(),
+                      cfg.to_deposition_options()).network
+    return net, BeamForces(Model.from_network(net, cfg.to_materials()))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--trees", nargs=2, required=True, metavar=("OLD", "NEW"),
@@ -88,17 +132,7 @@ def main() -> None:
     ap.add_argument("--blocks", type=int, default=7, help="blocks per tree and state")
     a = ap.parse_args()
     numba.set_num_threads(1)
-    cfg = CaseConfig()
-    if a.network:
-        from fibredyn.io.network_file import load_network
-
-        net = load_network(a.network)
-    else:
-        from fibredyn.procedures.deposit import deposit
-
-        net = deposit(cfg.generate_network(), cfg.to_materials(),
-                      cfg.to_deposition_options()).network
-    bf = BeamForces(Model.from_network(net, cfg.to_materials()))
+    net, bf = case2_beams(a.network)
     root = Path(tempfile.mkdtemp(prefix="beam_ab_"))
     sys.path.insert(0, str(root))
     kerns = [load_tree(Path(t).resolve(), f"fd_tree{i}", root) for i, t in enumerate(a.trees)]
@@ -108,26 +142,13 @@ def main() -> None:
           f"points, one thread, {a.blocks} × {a.calls} calls per tree, interleaved")
     for label, x, R in states(net, bf):
         t_us: list[list[float]] = [[], []]
-        outs = []
-        for kern in kerns:  # the same state for both: compile, compare bits
+        def call(k, x=x, R=R):
             es = bf.init_state()
             f = np.zeros((x.shape[0], 6))
-            fn, args = kernel_call(kern, bf, es, x, R, f)
-            for _ in range(3):
-                r = fn(*args)
-            outs.append((f.copy(), es["el_out"].copy(), es["eps_p"].copy(), r))
-        same = all(np.array_equal(u, v) for u, v in zip(outs[0][:3], outs[1][:3],
-                                                        strict=True)) and outs[0][3] == outs[1][3]
-        for _ in range(a.blocks):
-            for k, kern in enumerate(kerns):
-                es = bf.init_state()
-                f = np.zeros((x.shape[0], 6))
-                fn, args = kernel_call(kern, bf, es, x, R, f)
-                fn(*args)
-                t0 = time.process_time()
-                for _ in range(a.calls):
-                    fn(*args)
-                t_us[k].append((time.process_time() - t0) / a.calls * 1e6)
+            fn, args = kernel_call(kerns[k], bf, es, x, R, f)
+            return fn, args, (f, es["el_out"], es["eps_p"])
+
+        same, t_us = interleaved(call, 2, a.blocks, a.calls)
         old, new = np.array(t_us[0]), np.array(t_us[1])
         ratios = old / new
         print(f"{label}: old {np.median(old):.1f} µs/call ({old.min():.1f}–{old.max():.1f}), "

@@ -245,6 +245,36 @@ def test_elastic_shortcut_matches_section_integration():
     assert U2 == pytest.approx(U1, rel=1e-10)
 
 
+@pytest.mark.parametrize("n_elements", [8, 32, 100])
+def test_both_drivers_give_the_same_bits_on_one_chunk(n_elements):
+    """The chunked driver (used from GUFUNC_MIN_ELEMENTS elements on, one chunk or more)
+    and its serial twin: the same forces, state and sums, bit for bit, on a plastic
+    fibre of one chunk; ``BeamForces.compute`` picks the chunked one from 32 elements."""
+    from fibredyn.elements import _beam_kernel as bk
+
+    rng = np.random.default_rng(11)
+    pts, x, R = _random_config(rng, n_nodes=n_elements + 1, spin=0.2, strain=0.05)
+    bf = beam(pts, ElastoPlastic.bilinear(E, 0.05, 1.0, poisson=NU))
+    assert bf.n_chunks == 1
+    assert bk.use_chunked_kernel(n_elements, 1) == (n_elements >= bk.GUFUNC_MIN_ELEMENTS)
+    out = []
+    for kern in (bk.beam_internal_forces_serial, bk.beam_internal_forces):
+        es = bf.init_state()
+        f = np.zeros((x.shape[0], 6))
+        (conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, scratch, sums,
+         failure, active) = bf.kernel_arrays(es)
+        r = kern(np.ascontiguousarray(x), np.ascontiguousarray(R), conn, e0, L0, radius, mat,
+                 props, table, ntab, shear_k, qy, qz, qw, es["eps_p"], es["alpha"],
+                 es["yielded"], active, failure, es["f_el"], es["el_out"], scratch, sums, f)
+        out.append((f, es, r))
+    (f1, es1, r1), (f2, es2, r2) = out
+    assert es1["yielded"].any()  # the section loops ran
+    assert np.array_equal(f1, f2) and r1 == r2
+    assert all(np.array_equal(es1[k], es2[k]) for k in ("eps_p", "alpha", "f_el", "el_out"))
+    f3, _, es3 = forces(bf, x, R)  # the driver BeamForces picks: the same bits again
+    assert np.array_equal(f3, f1) and np.array_equal(es3["eps_p"], es1["eps_p"])
+
+
 # ------------------------------------------------------------------ return mapping
 def _bilinear(Et=0.1853, sy=0.46307):
     m = ElastoPlastic.bilinear(E, sy, Et)

@@ -18,7 +18,11 @@ from numba import njit
 
 from .contact._block import CI_ALARM, CONTACT_OK, contact_step
 from .contact._forces import plane_step
-from .elements._beam_kernel import beam_internal_forces, beam_internal_forces_serial
+from .elements._beam_kernel import (
+    beam_internal_forces,
+    beam_internal_forces_serial,
+    use_chunked_kernel,
+)
 from .nodal_forces import add_constant_forces
 from .rotations import rotvec_to_matrix, update_rotations
 
@@ -343,7 +347,7 @@ def run_steps(n_max, history_every, x, v, w, R, f_int, f_con, f_ext, react, m, J
     eps_p, alpha_s, yielded, active, f_el, el_out = es
     q_node, q_dof, q_f, q_x0 = pull
     w_node, w_dof, w_bound, w_src = watch
-    chunked = w1.shape[0] > 1
+    chunked = use_chunked_kernel(b_conn.shape[0], w1.shape[0])
     k = 0
     while k < n_max:
         for j in range(dyn_g.shape[0]):

@@ -408,6 +408,23 @@ def _sum_chunks_and_scatter(conn, f_el, f, part):
     return U, dWp, n_fail
 
 
+#: models with at least this many elements use the chunked kernel
+#: (:func:`beam_internal_forces`) also when they have a single chunk or run on one
+#: thread: its compiled chunk loop (Numba's parallel lowering: NumPy error model, no
+#: aliasing) is 1.06-1.08x faster than the serial twin's at 32 elements and 1.2-1.3x
+#: at 96-127, while the start of its parallel region costs about 1.5 µs
+#: (docs/performance.md "One chunk on the chunked kernel"); the chunks and their sums
+#: are the same, so are the bits
+GUFUNC_MIN_ELEMENTS = 32
+
+
+@njit(cache=True, inline="always")
+def use_chunked_kernel(n_elements, n_chunks):
+    """Whether a model of ``n_elements`` in ``n_chunks`` chunks calls
+    :func:`beam_internal_forces` (else :func:`beam_internal_forces_serial`)."""
+    return n_chunks > 1 or n_elements >= GUFUNC_MIN_ELEMENTS
+
+
 @njit(cache=True, parallel=True)
 def beam_internal_forces(
     x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k,

@@ -13,6 +13,7 @@ from ..model import Model
 from ._beam_kernel import (
     beam_internal_forces,
     beam_internal_forces_serial,
+    use_chunked_kernel,
 )
 from .section import CircularSection, cowper_shear_factor
 
@@ -116,9 +117,10 @@ class BeamForces:
         and rotations ``R``; update the section state ``es``.
 
         Returns ``(U, dW_plastic, n_new_failures)`` in nJ, nJ, count."""
-        # the chunked kernel also on one thread: its compiled loop is faster than the
-        # serial twin's (measured 1.4-1.7x at 450 elements), and the bits are the same
-        kern = beam_internal_forces if self.n_chunks > 1 else beam_internal_forces_serial
+        # the chunked kernel also on one thread and for one chunk: its compiled loop is
+        # faster than the serial twin's (1.3x at 450 elements), and the bits are the same
+        kern = beam_internal_forces if use_chunked_kernel(self.conn.shape[0], self.n_chunks) \
+            else beam_internal_forces_serial
         (conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, scratch,
          sums, failure, active) = self.kernel_arrays(es)
         return kern(x, R, conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw,
