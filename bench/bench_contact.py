@@ -15,7 +15,8 @@ Per step it times, best of ``--reps``:
 (b) the contact force kernel (``beam_contact_forces``) and the whole
     ``BeamContact.compute`` (check + kernel + history sort);
 (c) the beam element kernel (``BeamForces.compute``);
-(d) ``Simulation.step`` over a short run with contact on and off, and the slowdown;
+(d) ``Simulation.run`` (compiled blocks of steps) over a short run with contact on and
+    off, and the slowdown, both on the Numba thread count in effect (not tuned);
 (e) the contact cost per step over a run in which the mat is still, or stretched in x
     (an affine motion whose edge moves at the paper's frame speed, 10 µm/µs, the rest
     proportionally, as in the tensile test before fibres break), or stretched with 2 %
@@ -204,15 +205,19 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
                                                       max(reps, 10))
 
     # short runs, contact on and off (same model, fresh simulations)
+    # both on the thread count in effect: an automatic choice would time 1 and 2 threads
+    # in turn, and the second run would take over the first's winner untimed
+    n_thr = numba.get_num_threads()
     sim_on = Simulation(model, CentralDifference(), contact=[BeamContact()], failure=False,
-                        history_every=10**9)
+                        history_every=10**9, threads=n_thr)
     sim_on.run(n_steps=5)
     b0 = sim_on.contact[0].nlist.n_builds
     t0 = time.perf_counter()
     sim_on.run(n_steps=steps)
     t_on = (time.perf_counter() - t0) / steps
     builds = sim_on.contact[0].nlist.n_builds - b0
-    sim_off = Simulation(model, CentralDifference(), failure=False, history_every=10**9)
+    sim_off = Simulation(model, CentralDifference(), failure=False, history_every=10**9,
+                         threads=n_thr)
     sim_off.run(n_steps=5)
     t0 = time.perf_counter()
     sim_off.run(n_steps=steps)

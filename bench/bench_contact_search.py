@@ -1,4 +1,10 @@
-"""Benchmark of the contact search: broad phase (cell list build) + narrow phase.
+"""Benchmark of the contact search: the broad phase (a full build of the neighbour list).
+
+Only the list build is timed. The closest points and forces of the candidates are
+computed inside the contact force kernel (``contact._forces.beam_contact_step``, which
+skips most candidates by the list's gap bound); they are timed, on the path runs
+take, by ``bench_contact.py`` and ``bench_tensile.py``. An earlier version timed the
+stand-alone ``contact.narrowphase.narrowphase`` here, which runs do not call.
 
 Random fibre-like networks: straight fibres of ``--fibre-length`` µm made of 1 µm
 elements, diameter 0.6 µm, random in-plane (x–z) directions with a small tilt in y,
@@ -20,7 +26,6 @@ import time
 import numpy as np
 
 from fibredyn.contact.broadphase import NeighbourList
-from fibredyn.contact.narrowphase import narrowphase
 
 
 def fibre_mat(n_elements, fibre_length=100.0, diameter=0.6, thickness=5.0, phi=0.1, seed=0):
@@ -82,8 +87,7 @@ def run(sizes, skin, reps, fibre_length, phi):
         f"thickness 5 µm; times: best (median) of {reps}"
     )
     print(
-        f"{'elements':>9} {'box µm':>7} {'pairs':>9} {'contacts':>9} {'build ms':>16} "
-        f"{'narrow ms':>16} {'µs/elem':>8}"
+        f"{'elements':>9} {'box µm':>7} {'pairs':>9} {'build ms':>16} {'µs/elem':>8}"
     )
     for n in sizes:
         print(_bench_one(n, skin, reps, fibre_length, phi))
@@ -99,21 +103,9 @@ def _bench_one(n, skin, reps, fibre_length, phi):
         nl.update(x, conn, radius, active, fibre, arc0, arc1)
 
     tb, tbm = _best_ms(build, reps)
-    pairs = nl.pairs
-    m = len(pairs)
-    out_s, out_t, out_g, out_n = np.empty(m), np.empty(m), np.empty(m), np.empty((m, 3))
-
-    def narrow():
-        narrowphase(x, conn, radius, pairs, m, out_s, out_t, out_g, out_n)
-
-    narrow()
-    tn, tnm = _best_ms(narrow, reps)
+    m = len(nl.pairs)
     n_el = conn.shape[0]
-    return (
-        f"{n_el:9d} {box:7.1f} {m:9d} {int((out_g < 0).sum()):9d} "
-        f"{tb:7.2f} ({tbm:6.2f}) {tn:7.2f} ({tnm:6.2f}) {1e3 * (tb + tn) / n_el:8.3f}"
-    )
-
+    return f"{n_el:9d} {box:7.1f} {m:9d} {tb:7.2f} ({tbm:6.2f}) {1e3 * tb / n_el:8.3f}"
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

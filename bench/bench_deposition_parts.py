@@ -12,7 +12,16 @@ changed) carry a comparison better than the wall times.
 
 ``parts``: one step of a mid-deposition sub-model (build ``--build`` of the 100-fibre
 deposition) and of case 2's tensile test (at step ``--test-step``), each force family
-and integration kernel timed alone on that state (µs per call).
+and integration kernel timed alone on that state (µs per call) through its Python entry
+point: ``BeamForces.compute``, each provider's ``compute`` (after a fill of ``f_con``),
+``velocity_update``, ``energy_increments``, ``update_rotations``. Inside the compiled
+blocks the same kernels run in one call per block (``run_steps``, which calls the
+providers' compiled steps, not their ``compute``), so each figure carries one
+Python-to-Numba call (a few µs) that the block does not pay: the small parts (the
+substrate, the collector pull) are upper bounds. The beam forces are repeated at the
+same positions, so after the first call no section point flows (the elasto-plastic
+cost of flowing points is ``bench_elements.py``'s). ``step_in_blocks`` is the step as
+runs take it. ``bench_tensile.py`` splits the compiled step itself.
 
 Run::
 

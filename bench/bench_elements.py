@@ -6,7 +6,7 @@ time (first call, from a cold cache it is the real compile; later runs load the 
 and the fixed cross-code case: 50 straight fibres × 100 elements of 1 µm (r = 0.3 µm,
 E = 20.77 GPa, ρ = 1180 kg/m³), random directions in a plane, one end clamped, the
 other pulled along the fibre at 1 m/s, elastic — element-steps per second of the
-whole time loop (``Simulation.step``).
+whole time loop (``Simulation.run``: compiled blocks of steps, ``run_steps``).
 
 Run: ``python bench/bench_elements.py [--quick]``.
 """
@@ -100,6 +100,16 @@ def fixed_case(threads: int, t_end: float) -> tuple[float, int, float]:
     return m.n_elements * steps / wall, steps, wall
 
 
+def node_bytes(sim: Simulation) -> float:
+    """Bytes per node of every array of ``sim`` and of its state whose first axis runs
+    over the nodes (positions, velocities, rotations, forces, masses, masks, scratch)."""
+    n = sim.model.n_nodes
+    arrays = [*vars(sim).values(), *vars(sim.state).values()]
+    total = sum(a.nbytes for a in arrays
+                if isinstance(a, np.ndarray) and a.ndim >= 1 and a.shape[0] == n)
+    return total / n
+
+
 # the paper's Table 1 (bilinear), and a 4-point hardening table (the general path)
 MATERIALS = [
     ("elastic", pan_table1(), False),
@@ -121,7 +131,8 @@ def main() -> None:
     t = time.perf_counter()
     m_small = random_fibres(2, 10, pan_table1())
     kernel_rate(m_small, False, 1, 1)
-    print(f"first call (compile or cache load): {time.perf_counter() - t:.2f} s")
+    print(f"first call of the beam kernel (serial twin; compile or cache load): "
+          f"{time.perf_counter() - t:.2f} s")
     sizes = [10_000] if args.quick else [10_000, 100_000]
     print("| elements | material | threads | M element-steps/s |")
     print("|---:|---|---:|---:|")
@@ -135,9 +146,10 @@ def main() -> None:
     es = b.init_state()
     per_el = sum(a.nbytes for a in es.values()) / b.conn.shape[0]
     per_el += (b.e0.nbytes + b.L0.nbytes + b.radius.nbytes + b.mat.nbytes + b.conn.nbytes) / b.conn.shape[0]
-    per_node = (3 + 3 + 9 + 3 + 6 * 4 + 2) * 8
+    per_node = node_bytes(Simulation(random_fibres(10, 100, pan_table1()),
+                                     CentralDifference()))
     print(f"memory: {per_el:.0f} B per element (section state {b.qw.size} points) "
-          f"+ {per_node} B per node")
+          f"+ {per_node:.0f} B per node (every (N, …) array of the simulation and its state)")
     for th in sorted({1, ncores}):
         rate, steps, wall = fixed_case(th, 0.3 if args.quick else 1.0)
         print(f"fixed case 50 × 100 elements, elastic, {th} thread(s): {rate / 1e6:.2f} M "

@@ -1,22 +1,25 @@
 """Benchmark of a study's local parallelism: N workers against 1 on the same study.
 
 The study: ``--runs`` realizations (seeds) of the smoke case (:meth:`CaseConfig.smoke`,
-4 fibres in a 40 µm cell, strain 0.25) without the optional outputs (ParaView,
-plots, LS-DYNA deck); ``--set key=value`` changes the case (e.g. ``--set
-network.n_fibres=8``) to make each run longer.
+4 fibres in a 40 µm cell, strain 0.25), or with ``--paper`` of the paper's case 2,
+without the optional outputs (ParaView, plots, LS-DYNA deck); ``--set key=value``
+changes the case (e.g. ``--set network.n_fibres=8``).
 
 Timed, each into a fresh folder, after one untimed warm-up run (it compiles the Numba
 kernels into their on-disk cache, so no configuration pays for compilation):
 
-* ``workers=1``: every run in this process, Numba with its default threads;
-* ``workers=1, 1 thread``: the same limited to one Numba thread (the per-core baseline);
+* ``workers=1``: every run in this process, the automatic thread choice
+  (:mod:`fibredyn.threads`: one thread below 1 024 elements, so the smoke case runs on
+  one thread; a larger ``--set network.n_fibres`` is timed on 1 and 2 threads);
+* ``workers=1, 1 thread``: the same limited to one Numba thread (the per-core baseline;
+  for the smoke case the same as ``workers=1``);
 * ``workers=N``: a spawn process pool, one Numba thread per worker (the default of
   ``fibredyn sweep``); its time includes starting the workers.
 
 It prints the wall times, the speed-ups, whether every configuration gave the same
 per-run metrics, and the machine (platform, CPU count, load average) and date.
 
-Usage: ``python bench/bench_study.py [--runs 4] [--workers 2] [--repeat 1] [--set key=value ...]``
+Usage: ``python bench/bench_study.py [--runs 4] [--workers 2] [--repeat 1] [--paper] [--set key=value ...]``
 """
 
 from __future__ import annotations
@@ -37,7 +40,9 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=4, help="realizations in the study (default 4)")
     ap.add_argument("--workers", type=int, default=2, help="pool size to compare (default 2)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="case override on top of the smoke case (repeatable)")
+                    help="case override on top of the base case (repeatable)")
+    ap.add_argument("--paper", action="store_true",
+                    help="the paper's case 2 as the base case instead of the smoke case")
     ap.add_argument("--repeat", type=int, default=1,
                     help="time each configuration this many times and keep the best "
                          "(helps on a shared machine)")
@@ -53,7 +58,7 @@ def main(argv=None) -> int:
 
     over = {"output.vtk_frames": 0, "output.plots": False, "output.lsdyna": False}
     over.update(dict(parse_override(s) for s in args.set))
-    base = apply_overrides(CaseConfig.smoke(), over)
+    base = apply_overrides(CaseConfig.paper_case(2) if args.paper else CaseConfig.smoke(), over)
     study = Study.create("bench", base=base, realizations=args.runs)
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -63,7 +68,7 @@ def main(argv=None) -> int:
     print(f"cpus      : {os.cpu_count()} (usable {cores}); load average before {load}")
     print(f"software  : fibredyn {__version__}, Python {platform.python_version()}, "
           f"numba {numba.__version__} (default threads {numba.config.NUMBA_NUM_THREADS})")
-    print(f"study     : {args.runs} runs of the smoke case"
+    print(f"study     : {args.runs} runs of the {'paper case 2' if args.paper else 'smoke case'}"
           + (f" with {', '.join(args.set)}" if args.set else ""))
 
     root = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bench_study_"))
