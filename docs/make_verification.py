@@ -45,13 +45,22 @@ def _machine() -> str:
             f"{load:.1f} at the start, one Numba thread per case")
 
 
+def _status(r) -> str:
+    """pass, **FAIL**, or **FAIL (open)** for an open finding (docs/verification.md)."""
+    if r.passed:
+        return "pass"
+    return "**FAIL (open)**" if r.open_finding else "**FAIL**"
+
+
 def readme_table(results, labels) -> str:
     n_solver = len(verify.CASES)
     n_contact = len(results) - n_solver
     lines = [BEGIN,
              f"`fibredyn verify` runs {len(results)} cases ({n_solver} solver, {n_contact} "
              "contact), every one with the settings the pipeline uses unless its row says "
-             "otherwise; this table is written by `docs/make_verification.py` "
+             "otherwise (its full conditions: `fibredyn verify --notes`); FAIL (open) marks "
+             "an open finding, a known shortcoming of the model (docs/verification.md, "
+             "\"Open findings\"); this table is written by `docs/make_verification.py` "
              f"({_machine()}).", "",
              "| case | what is checked | reference | computed | unit | rel. error | tolerance | |",
              "|---|---|---|---|---|---|---|---|"]
@@ -59,7 +68,7 @@ def readme_table(results, labels) -> str:
         lines.append(f"| `{r.name}` | {labels[r.name]} | {_num(r.reference)} | "
                      f"{_num(r.computed)} | {r.unit or '-'} | {r.rel_error:.2g} | "
                      f"{r.tolerance:.2g} | "
-                     f"{'pass' if r.passed else '**FAIL**'} |")
+                     f"{_status(r)} |")
     lines.append(END)
     return "\n".join(lines)
 
@@ -71,13 +80,14 @@ def main(argv=None) -> int:
     reg = verify.all_cases()
     labels = {name: _label(fn) for name, fn in reg}
     results = verify.run_all(cases=reg, progress=lambda r: print(
-        f"{r.name:30s} {'pass' if r.passed else 'FAIL'} {r.runtime_s:6.1f} s", flush=True))
-    ok = all(r.passed for r in results)
+        f"{r.name:30s} {_status(r).strip('*')} {r.runtime_s:6.1f} s", flush=True))
+    ok = not any(r.counts_as_failure for r in results)
     if args.check:
         return 0 if ok else 1
     table = "\n".join([BEGIN, f"Output of `fibredyn verify` ({_machine()}), written by "
                        "`docs/make_verification.py`; `fibredyn verify --notes` explains "
-                       "each case. Exit code 1 if any case fails.", "", "```",
+                       "each case. Exit code 1 if any case fails (an open finding's "
+                       "expected failure aside).", "", "```",
                        verify.format_table(results), "```", END])
     for path, block in ((ROOT / "docs" / "verification.md", table),
                         (ROOT / "README.md", readme_table(results, labels))):

@@ -429,6 +429,36 @@ def test_capstan_law_in_steady_sliding_with_default_contact(case):
     assert r.details["friction_work"] > 0
 
 
+@pytest.mark.parametrize("case", [vf.case_capstan_paper_half_pi, vf.case_capstan_paper_pi])
+def test_capstan_at_the_papers_friction_is_an_open_finding(case):
+    """The pipeline's fibre and the paper's friction (μ = 0.7) over a fibre: the capstan
+    ratio falls short (docs/verification.md, Open findings). The case runs to a finite
+    result, is marked open, and still fails: a fix of the sliding friction makes this
+    test fail, so that the case becomes an ordinary one (remove its open_finding)."""
+    r = case(quick=True)
+    assert r.open_finding and math.isfinite(r.computed), r.note
+    assert r.details["friction_work"] > 0
+    assert not r.passed, f"{r.name} passes now ({r.note}): promote it to an ordinary case"
+    assert not r.counts_as_failure
+    assert r.computed < r.reference  # short of the law, not beyond it
+
+
+def test_open_findings_in_the_table_and_the_exit_code(capsys, monkeypatch):
+    from fibredyn import verify
+    from fibredyn.verify.harness import CaseResult, format_table
+
+    ok = CaseResult("a", 1.0, 1.0, 0.0, 0.01, True, unit="1")
+    open_ = CaseResult("b", 1.0, 0.5, 0.5, 0.01, False, unit="1", open_finding="known")
+    bad = CaseResult("c", 1.0, 0.5, 0.5, 0.01, False, unit="1")
+    table = format_table([ok, open_])
+    assert "FAIL (open)" in table and "1 FAIL (open)" in table and "1/2 passed" in table
+    assert "FAIL (open)" not in format_table([ok, bad])
+    for results, rc in (([ok, open_], 0), ([ok, open_, bad], 1)):
+        monkeypatch.setattr(verify, "run_all", lambda **kw: results)  # noqa: B023
+        assert verify.main([]) == rc
+    capsys.readouterr()
+
+
 def test_capstan_reference_is_the_thick_fibre_capstan_law():
     from fibredyn.verify.references import capstan_ratio
 

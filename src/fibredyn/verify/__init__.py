@@ -89,6 +89,8 @@ CONTACT_CASES: list[tuple[str, Callable[..., CaseResult]]] = [
     ("contact_capstan_fibre_90", friction.case_capstan_fibre_half_pi),
     ("contact_capstan_fibre_180", friction.case_capstan_fibre_pi),
     ("contact_capstan_sphere_180", friction.case_capstan_sphere),
+    ("contact_capstan_paper_90", friction.case_capstan_paper_half_pi),
+    ("contact_capstan_paper_180", friction.case_capstan_paper_pi),
     ("contact_capstan_stick", friction.case_capstan_stick),
     ("contact_damping_energy", contact.case_damping_energy),
     ("contact_adhesion_pull_off_90", adhesion.case_adhesion_pull_off),
@@ -120,7 +122,7 @@ def run_all(quick: bool = False, names: Sequence[str] | None = None,
     return harness.run_all(quick, names, progress, CASES if cases is None else cases)
 def main(argv: Sequence[str] | None = None) -> int:
     """``fibredyn verify [--quick] [--case NAME ...] [--notes] [--json FILE] [--list]``;
-    returns 1 if any case fails, else 0."""
+    returns 1 if any case fails (an open finding's expected failure aside), else 0."""
     ap = argparse.ArgumentParser(prog="fibredyn verify",
                                  description="Run the solver verification suite.")
     ap.add_argument("--quick", action="store_true", help="coarser, faster settings")
@@ -147,7 +149,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(format_table(results, notes=args.notes))
     if args.json:
         write_json(args.json, [asdict(r) for r in results])
-    return 0 if all(r.passed for r in results) else 1
+    return 1 if any(r.counts_as_failure for r in results) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -5,6 +5,7 @@ and the capstan law of a fibre wrapped over a fibre or a rigid sphere (issue 12)
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -96,14 +97,16 @@ def _static_slide(quick: bool) -> dict:
 
 def case_friction_static(quick: bool = False) -> CaseResult:
     """Slow pulling (5e-4 m/s, DC·v = 0.05, paper's DC = 100 s/m): the pulling force
-    peaks near FS·N (μ(v) = FD + (FS − FD)·exp(−0.05) = 0.985; quasi-static, mass
-    scaled to dt = 2e-3 µs)."""
+    peaks at μ(v)·N, eq. (1) at the pulling speed (μ(v) = FD + (FS − FD)·exp(−0.05) =
+    0.9854; quasi-static, mass scaled to dt = 2e-3 µs); the tolerance (0.5 %) is a third
+    of the gap to FS·N, so that a friction without its velocity dependence fails."""
     r = cached(("slide_static", quick), lambda: _static_slide(quick))
     peak = float(np.max(r["fx"]))
     mu_v = 0.7 + 0.3 * math.exp(-100.0 * 5e-4)
-    return result("contact_friction_static", 1.0 * LOAD, peak, 0.03,
+    return result("contact_friction_static", mu_v * LOAD, peak, 0.005,
                    f"peak pulling force / N = {peak / LOAD:.4f}; eq. (1) at the pulling "
-                   f"speed gives μ = {mu_v:.4f}", mu_at_v=mu_v, unit="mN")
+                   f"speed gives μ = {mu_v:.4f} (FS·N would be {(1.0 / mu_v - 1):.2%} above)",
+                   mu_at_v=mu_v, unit="mN")
 
 
 def case_sliding_energy(quick: bool = False) -> CaseResult:
@@ -187,78 +190,109 @@ CAPSTAN_T = 1e-3
 CAPSTAN_V = 0.1
 
 
-def wrapped_fibre(theta: float, body: str = "fibre") -> tuple[Model, np.ndarray, np.ndarray]:
-    """A thin PAN fibre (D = CAPSTAN_D, 0.1 µm elements) wrapped by the angle ``theta``
-    (rad) in the x–y plane over a drum of radius R = CAPSTAN_R at the origin, with
+@dataclass(frozen=True)
+class CapstanSetup:
+    """A capstan set-up: drum radius R, wrapped fibre diameter D, its element length and
+    straight legs (µm), held tension T (mN), pulling speed V (m/s), friction (FS, FD,
+    DC) and mass scaling ``target_dt`` (µs, None: none)."""
+
+    R: float
+    D: float
+    element: float
+    leg: float
+    T: float
+    V: float
+    friction: tuple[float, float, float]
+    target_dt: float | None
+
+
+#: the thin fibre of the issue-12 cases: μ = 0.3, mass scaled to 1 ns
+THIN = CapstanSetup(CAPSTAN_R, CAPSTAN_D, CAPSTAN_ELEMENT, CAPSTAN_LEG, CAPSTAN_T,
+                    CAPSTAN_V, CAPSTAN_FRICTION, 1e-3)
+#: the pipeline's fibre (D = 0.6 µm, 2 µm elements), the paper's friction (FS = 1.0,
+#: FD = 0.7, DC = 100 s/m: μ = 0.70005 at 0.1 m/s) and no mass scaling, over a drum of
+#: R = 10 µm (long legs, so that the slide never pulls an end onto the drum)
+PIPELINE = CapstanSetup(10.0, 0.6, 2.0, 10.0, 0.01, 0.1,
+                        (Friction().fs, Friction().fd, Friction().dc), None)
+
+
+def wrapped_fibre(theta: float, body: str = "fibre",
+                  setup: CapstanSetup = THIN) -> tuple[Model, np.ndarray, np.ndarray]:
+    """A PAN fibre (``setup``: by default D = CAPSTAN_D, 0.1 µm elements) wrapped by the
+    angle ``theta`` (rad) in the x–y plane over a drum of radius R at the origin, with
     straight legs tangent to the wrap: the hold leg comes in along t0, the pull leg
     leaves along t1. ``body="fibre"``: the drum is a second fibre along z (D = 2R, 1 µm
     elements, the wrap at its mid-element); ``"sphere"``: no second fibre (a
     :class:`RigidSphere` is added by the caller). Returns (model, t0, t1)."""
     mat = pan_elastic()
     m = Model()
-    rho = CAPSTAN_R + 0.5 * CAPSTAN_D
+    rho = setup.R + 0.5 * setup.D
     ph0 = 0.5 * math.pi + 0.5 * theta
     ph1 = 0.5 * math.pi - 0.5 * theta
     phs = np.linspace(ph0, ph1, 400)
     arc = np.stack([rho * np.cos(phs), rho * np.sin(phs), np.zeros_like(phs)], axis=1)
     t0 = np.array([math.sin(ph0), -math.cos(ph0), 0.0])
     t1 = np.array([math.sin(ph1), -math.cos(ph1), 0.0])
-    pts = np.vstack([arc[0] - CAPSTAN_LEG * t0, arc, arc[-1] + CAPSTAN_LEG * t1])
-    m.add_fibre(pts, CAPSTAN_D, mat, element_length=CAPSTAN_ELEMENT)
+    pts = np.vstack([arc[0] - setup.leg * t0, arc, arc[-1] + setup.leg * t1])
+    m.add_fibre(pts, setup.D, mat, element_length=setup.element)
     if body == "fibre":
-        m.add_fibre(np.array([[0.0, 0.0, -2.5], [0.0, 0.0, 2.5]]), 2.0 * CAPSTAN_R, mat,
+        m.add_fibre(np.array([[0.0, 0.0, -2.5], [0.0, 0.0, 2.5]]), 2.0 * setup.R, mat,
                     element_length=1.0)
     elif body != "sphere":
         raise ValueError(f"body = {body!r}: allowed 'fibre', 'sphere'")
     return m, t0, t1
 
 
-def capstan_reference(theta: float, body: str, mu: float = CAPSTAN_FRICTION[1]) -> float:
+def capstan_reference(theta: float, body: str, mu: float | None = None,
+                      setup: CapstanSetup = THIN) -> float:
     """T_pull/T_hold of steady sliding, :func:`fibredyn.verify.references.capstan_ratio`: over
     the fibre the friction acts at the drum's surface (radius R) while the tension runs
-    along the wrapped fibre's axis (R + r), so e^{μθ·R/(R+r)} (2.4 % below e^{μθ} at
+    along the wrapped fibre's axis (R + r), so e^{μθ·R/(R+r)} (2.3 % below e^{μθ} at
     θ = π here); the rigid sphere's node contact applies the friction at the node (the
     fibre's axis), so there e^{μθ} itself."""
+    mu = setup.friction[1] if mu is None else mu
     if body == "fibre":
-        return capstan_ratio(mu, theta, CAPSTAN_R, CAPSTAN_R + 0.5 * CAPSTAN_D)
+        return capstan_ratio(mu, theta, setup.R, setup.R + 0.5 * setup.D)
     return capstan_ratio(mu, theta)
 
 
 def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
-                 pull_force: float | None = None, safety: float | None = None) -> dict:
+                 pull_force: float | None = None, safety: float | None = None,
+                 setup: CapstanSetup = THIN) -> dict:
     """The wrapped fibre with the contact defaults of the pipeline (no damping or
-    tangential setting given): held tension CAPSTAN_T on the hold end (ramped), the
+    tangential setting given): held tension setup.T on the hold end (ramped), the
     fibre kept in its plane (z, rx, ry held). ``pull``: the pull end is pulled along t1
-    at CAPSTAN_V (smooth start) in steady sliding; T_pull is the reaction there.
+    at setup.V (smooth start) in steady sliding; T_pull is the reaction there.
     ``pull_force``: instead, a force (mN) on the pull end, ramped with the hold force
-    (a stick test below the static limit). Mass scaled to dt = 1e-3 µs; ``safety`` of
-    the integrator (None: the pipeline's default)."""
-    fs, fd, dc = CAPSTAN_FRICTION
+    (a stick test below the static limit). ``setup``: the geometry, friction and mass
+    scaling (:data:`THIN`: mass scaled to dt = 1e-3 µs); ``safety`` of the integrator
+    (None: the pipeline's default)."""
+    fs, fd, dc = setup.friction
     integ = CentralDifference() if safety is None else CentralDifference(safety=safety)
-    model, t0, t1 = wrapped_fibre(theta, body)
+    model, t0, t1 = wrapped_fibre(theta, body, setup)
     n_thin = int(model.fibre_nodes[1])
     thin = np.arange(n_thin)
     fric = Friction(fs=fs, fd=fd, dc=dc)
     contact: list[BeamContact | RigidSphere] = (
         [BeamContact(friction=fric)] if body == "fibre"
-        else [RigidSphere((0.0, 0.0, 0.0), CAPSTAN_R, friction=fric)])
-    mass = MassOptions(target_dt=1e-3)
+        else [RigidSphere((0.0, 0.0, 0.0), setup.R, friction=fric)])
+    mass = MassOptions(target_dt=setup.target_dt)
     dt = Simulation(model, integ, failure=False, mass=mass).dt
     t_load = 500 * dt
     t_set = 1000 * dt
-    t_ramp = 0.05 / CAPSTAN_V
+    t_ramp = 0.05 / setup.V
     slide = 0.4 if quick else 0.6
     ramp = lambda t: smooth(t, 0.0, t_load)  # noqa: E731
     cons: list = [NodalMotion(thin, dofs=("z", "rx", "ry"), name="plane")]
-    loads = [PointLoad([0], "x", -CAPSTAN_T * t0[0], history=ramp),
-             PointLoad([0], "y", -CAPSTAN_T * t0[1], history=ramp)]
+    loads = [PointLoad([0], "x", -setup.T * t0[0], history=ramp),
+             PointLoad([0], "y", -setup.T * t0[1], history=ramp)]
     end = n_thin - 1
     if pull_force is None:
         def vel(t: float, c: float) -> float:
-            return c * CAPSTAN_V * smooth(t, t_set, t_set + t_ramp)
+            return c * setup.V * smooth(t, t_set, t_set + t_ramp)
         cons += [NodalMotion([end], dofs="x", velocity=lambda t: vel(t, t1[0]), name="pull_x"),
                  NodalMotion([end], dofs="y", velocity=lambda t: vel(t, t1[1]), name="pull_y")]
-        t_end = t_set + t_ramp + slide / CAPSTAN_V
+        t_end = t_set + t_ramp + slide / setup.V
     else:
         loads += [PointLoad([end], "x", pull_force * t1[0], history=ramp),
                   PointLoad([end], "y", pull_force * t1[1], history=ramp)]
@@ -278,15 +312,15 @@ def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
                  "contact_damping_work": float(h["contact_damping_work"][-1])}
     if pull_force is None:
         tp = h["pull_x.fx"] * t1[0] + h["pull_y.fy"] * t1[1]
-        steady = h["time"] > t_end - 0.5 * slide / CAPSTAN_V
-        out.update(ratio=float(tp[steady].mean() / CAPSTAN_T),
-                   ratio_sd=float(tp[steady].std() / CAPSTAN_T), slide=slide)
+        steady = h["time"] > t_end - 0.5 * slide / setup.V
+        out.update(ratio=float(tp[steady].mean() / setup.T),
+                   ratio_sd=float(tp[steady].std() / setup.T), slide=slide)
     else:
         _, pv = probe.arrays()
         pt = pv[:, 0]
         # arc length the middle node moved along the wrap after the load is on
         ang = np.unwrap(np.arctan2(pv[:, 2], pv[:, 1]))
-        rho = CAPSTAN_R + 0.5 * CAPSTAN_D
+        rho = setup.R + 0.5 * setup.D
         s_arc = rho * (ang - ang[0])
         # held from 4 load ramps on (the loading's micro-slip has settled): creep =
         # change of the mean position from the first to the last tenth of that time
@@ -302,22 +336,52 @@ def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
     return out
 
 
-def _capstan_case(name: str, theta: float, body: str, quick: bool) -> CaseResult:
-    r = cached(("capstan", theta, body, quick), lambda: _capstan_run(theta, body, quick))
-    ref = capstan_reference(theta, body)
-    plain = math.exp(CAPSTAN_FRICTION[1] * theta)
+def _capstan_case(name: str, theta: float, body: str, quick: bool,
+                  setup: CapstanSetup = THIN, open_finding: str = "") -> CaseResult:
+    r = cached(("capstan", theta, body, quick, setup),
+               lambda: _capstan_run(theta, body, quick, setup=setup))
+    ref = capstan_reference(theta, body, setup=setup)
+    fs, fd, dc = setup.friction
+    mu = fd + (fs - fd) * math.exp(-dc * setup.V)
+    plain = math.exp(mu * theta)
     return result(name, ref, r["ratio"], 0.03,
                    f"T_pull/T_hold in steady sliding (mean of the last {0.5 * r['slide']:.2g} µm "
-                   f"of {r['slide']:.2g} µm at {CAPSTAN_V} m/s, sd {r['ratio_sd']:.3f}); "
-                   f"e^(μθ) = {plain:.4f} ({r['ratio'] / plain - 1:+.2%}); contact defaults "
-                   f"(damping_ratio {_beam_contact.DEFAULT_DAMPING_RATIO}, tangential_ratio "
-                   f"{_beam_contact.DEFAULT_TANGENTIAL_RATIO})", plain_capstan=plain, unit="1", **r)
+                   f"of {r['slide']:.2g} µm at {setup.V} m/s, sd {r['ratio_sd']:.3f}); "
+                   f"e^(μθ) = {plain:.4f} ({r['ratio'] / plain - 1:+.2%}); fibre D = "
+                   f"{setup.D} µm, {setup.element} µm elements, drum R = {setup.R} µm, FS/FD/DC "
+                   f"= {fs:g}/{fd:g}/{dc:g}, mass scaling "
+                   f"{'to ' + format(setup.target_dt, 'g') + ' µs' if setup.target_dt else 'none'}"
+                   f"; contact defaults (damping_ratio {_beam_contact.DEFAULT_DAMPING_RATIO}, "
+                   f"tangential_ratio {_beam_contact.DEFAULT_TANGENTIAL_RATIO})",
+                   plain_capstan=plain, unit="1", open_finding=open_finding, **r)
+
+
+#: why the capstan cases at the paper's friction fail (docs/verification.md, "Open
+#: findings")
+PAPER_MU_FINDING = ("sliding beam–beam friction at the paper's μ = 0.7 falls short of the "
+                    "capstan law (docs/verification.md, Open findings)")
+
+
+def case_capstan_paper_half_pi(quick: bool = False) -> CaseResult:
+    """The pipeline's fibre (D = 0.6 µm, 2 µm elements) wrapped by π/2 over a fixed
+    fibre of R = 10 µm, pulled in steady sliding at 0.1 m/s with the paper's friction
+    (FS = 1.0, FD = 0.7, DC = 100 s/m) and no mass scaling: T_pull/T_hold against the
+    capstan law. An open finding: it falls short."""
+    return _capstan_case("contact_capstan_paper_90", 0.5 * math.pi, "fibre", quick,
+                         PIPELINE, PAPER_MU_FINDING)
+
+
+def case_capstan_paper_pi(quick: bool = False) -> CaseResult:
+    """As :func:`case_capstan_paper_half_pi`, wrapped by π (an open finding)."""
+    return _capstan_case("contact_capstan_paper_180", math.pi, "fibre", quick, PIPELINE,
+                         PAPER_MU_FINDING)
 
 
 def case_capstan_fibre_half_pi(quick: bool = False) -> CaseResult:
-    """A thin flexible fibre wrapped by π/2 over a fixed thick fibre, pulled in steady
-    sliding at 0.1 m/s (FS = 0.4, FD = 0.3, DC = 1e3 s/m): T_pull/T_hold follows the
-    capstan law (see :func:`capstan_reference`)."""
+    """A thin flexible fibre (D = 0.05 µm) wrapped by π/2 over a fixed thick fibre, pulled in steady
+    sliding at 0.1 m/s with μ = 0.3 (FS = 0.4, FD = 0.3, DC = 1e3 s/m; mass scaled to 1 ns),
+    not the paper's friction: T_pull/T_hold follows the capstan law (see
+    :func:`capstan_reference`)."""
     return _capstan_case("contact_capstan_fibre_90", 0.5 * math.pi, "fibre", quick)
 
 

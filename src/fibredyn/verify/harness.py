@@ -28,7 +28,10 @@ class CaseResult:
     error measure itself, already normalised (see ``note``). ``unit`` is the unit of
     ``reference`` and ``computed`` in fibredyn's system (µm, µs, µg → mN, GPa, nJ;
     "m/s" = µm/µs, "MHz" = 1/µs, "1" for ratios, strains and counts); "" where a case
-    did not run to a result (an error).
+    did not run to a result (an error). ``open_finding``: for a case that shows a known
+    shortcoming of the model, the reason (where it is documented); such a case is
+    expected to fail, is shown as "FAIL (open)" and does not fail the suite, and a
+    test checks that it still fails (so that a fix promotes it to an ordinary case).
     """
 
     name: str
@@ -41,15 +44,21 @@ class CaseResult:
     runtime_s: float = 0.0
     details: dict = field(default_factory=dict)
     unit: str = ""
+    open_finding: str = ""
+
+    @property
+    def counts_as_failure(self) -> bool:
+        """Whether this result fails the suite: a failed case that is no open finding."""
+        return not self.passed and not self.open_finding
 
 
 def result(name: str, reference: float, computed: float, tolerance: float, note: str = "",
            rel_error: float | None = None, passed: bool | None = None, *, unit: str,
-           **details) -> CaseResult:
+           open_finding: str = "", **details) -> CaseResult:
     """The case's result: ``rel_error`` defaults to |computed − reference| / |reference|;
     it passes if ``rel_error`` is finite and within ``tolerance`` (and ``passed``, if
     given, is true). ``unit`` (required): the unit of ``reference`` and ``computed``
-    (see :class:`CaseResult`)."""
+    (see :class:`CaseResult`); ``open_finding``: see :class:`CaseResult`."""
     if not isinstance(unit, str) or not unit.strip():
         raise ValueError(f"verification case {name!r}: unit = {unit!r}; allowed: the unit of "
                          "its reference and computed values, e.g. 'mN', 'm/s' or '1'")
@@ -60,7 +69,7 @@ def result(name: str, reference: float, computed: float, tolerance: float, note:
     if passed is not None:
         ok = ok and bool(passed)
     return CaseResult(name, float(reference), float(computed), rel_error, float(tolerance),
-                      ok, note, 0.0, details, unit)
+                      ok, note, 0.0, details, unit, open_finding)
 
 
 class Probe:
@@ -170,7 +179,7 @@ def format_table(results: Sequence[CaseResult], notes: bool = False) -> str:
     head = ["case", "reference", "computed", "unit", "rel. error", "tol", "pass/fail",
             "time s"]
     rows = [[r.name, _fmt(r.reference), _fmt(r.computed), r.unit or "-", f"{r.rel_error:.2e}",
-             f"{r.tolerance:.1e}", "pass" if r.passed else "FAIL", f"{r.runtime_s:.1f}"]
+             f"{r.tolerance:.1e}", _status(r), f"{r.runtime_s:.1f}"]
             for r in results]
     w = [max(len(h), *(len(row[i]) for row in rows)) if rows else len(h)
          for i, h in enumerate(head)]
@@ -183,6 +192,17 @@ def format_table(results: Sequence[CaseResult], notes: bool = False) -> str:
         out.append(line(row))
         if notes and r.note:
             out.append("    " + r.note)
-    n_fail = sum(not r.passed for r in results)
-    out.append(f"{len(results) - n_fail}/{len(results)} passed")
+    n_pass = sum(r.passed for r in results)
+    n_open = sum(not r.passed and bool(r.open_finding) for r in results)
+    tail = f"{n_pass}/{len(results)} passed"
+    if n_open:
+        tail += (f"; {n_open} FAIL (open): known shortcomings of the model, documented in "
+                 "docs/verification.md (\"Open findings\"), not failures of this install")
+    out.append(tail)
     return "\n".join(out)
+
+
+def _status(r: CaseResult) -> str:
+    if r.passed:
+        return "pass (fixed?)" if r.open_finding else "pass"
+    return "FAIL (open)" if r.open_finding else "FAIL"
