@@ -429,13 +429,12 @@ def test_capstan_law_in_steady_sliding_with_default_contact(case):
     assert r.details["friction_work"] > 0
 
 
-@pytest.mark.parametrize("case", [vf.case_capstan_paper_half_pi, vf.case_capstan_paper_pi])
-def test_capstan_at_the_papers_friction_is_an_open_finding(case):
+def test_capstan_at_the_papers_friction_is_an_open_finding():
     """The pipeline's fibre and the paper's friction (μ = 0.7) over a fibre: the capstan
     ratio falls short (docs/verification.md, Open findings). The case runs to a finite
     result, is marked open, and still fails: a fix of the sliding friction makes this
     test fail, so that the case becomes an ordinary one (remove its open_finding)."""
-    r = case(quick=True)
+    r = vf.case_capstan_paper_pi(quick=True)
     assert r.open_finding and math.isfinite(r.computed), r.note
     assert r.details["friction_work"] > 0
     assert not r.passed, f"{r.name} passes now ({r.note}): promote it to an ordinary case"

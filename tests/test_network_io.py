@@ -167,6 +167,14 @@ def test_npz_truncated_garbage_and_foreign_files(tmp_path, net):
         with pytest.raises(NetworkFileError) as exc:
             load_network(tmp_path / name)
         assert name in str(exc.value)
+    # a damaged "version needed to extract" in the central directory (the zip module
+    # raises NotImplementedError for versions above 6.3; found by test_hostile_files)
+    raw = bytearray(data)
+    cd = raw.find(b"PK\x01\x02")
+    raw[cd + 6:cd + 8] = struct.pack("<H", 64)
+    (tmp_path / "version.npz").write_bytes(bytes(raw))
+    with pytest.raises(NetworkFileError, match="zip file version 6.4"):
+        load_network(tmp_path / "version.npz")
     # a flipped byte inside a stored member (CRC mismatch)
     raw = bytearray(data)
     i = raw.find(b"NUMPY", raw.find(b"points_um.npy")) + 200

@@ -247,6 +247,9 @@ def load_network(path: str | os.PathLike) -> Network:
     except zipfile.BadZipFile:
         raise NetworkFileError(path, "not an .npz (zip) archive (corrupt, truncated or "
                                "another kind of file)") from None
+    except NotImplementedError as exc:  # a (damaged) header asks for an unknown zip feature
+        raise NetworkFileError(path, f"not an .npz archive this reader supports ({exc}; "
+                               "corrupt, or written by another program)") from None
     except OSError as exc:
         raise NetworkFileError(path, f"cannot be opened ({exc})") from None
     with zf:

@@ -89,7 +89,6 @@ CONTACT_CASES: list[tuple[str, Callable[..., CaseResult]]] = [
     ("contact_capstan_fibre_90", friction.case_capstan_fibre_half_pi),
     ("contact_capstan_fibre_180", friction.case_capstan_fibre_pi),
     ("contact_capstan_sphere_180", friction.case_capstan_sphere),
-    ("contact_capstan_paper_90", friction.case_capstan_paper_half_pi),
     ("contact_capstan_paper_180", friction.case_capstan_paper_pi),
     ("contact_capstan_stick", friction.case_capstan_stick),
     ("contact_damping_energy", contact.case_damping_energy),

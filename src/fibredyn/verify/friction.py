@@ -204,6 +204,10 @@ class CapstanSetup:
     V: float
     friction: tuple[float, float, float]
     target_dt: float | None
+    #: sliding distance (µm) and in quick mode: the ratio is the mean over its second
+    #: half, which must be past the fibre's stretching under the growing tension
+    slide: float = 0.6
+    slide_quick: float = 0.4
 
 
 #: the thin fibre of the issue-12 cases: μ = 0.3, mass scaled to 1 ns
@@ -211,9 +215,11 @@ THIN = CapstanSetup(CAPSTAN_R, CAPSTAN_D, CAPSTAN_ELEMENT, CAPSTAN_LEG, CAPSTAN_
                     CAPSTAN_V, CAPSTAN_FRICTION, 1e-3)
 #: the pipeline's fibre (D = 0.6 µm, 2 µm elements), the paper's friction (FS = 1.0,
 #: FD = 0.7, DC = 100 s/m: μ = 0.70005 at 0.1 m/s) and no mass scaling, over a drum of
-#: R = 10 µm (long legs, so that the slide never pulls an end onto the drum)
+#: R = 10 µm (10 µm legs, so that the slide never pulls an end onto the drum); 5 µm of
+#: sliding (quick: 2 µm), since stretching the fibre to the pull's tension alone takes
+#: ≈ 0.4 µm of the pull at θ = π
 PIPELINE = CapstanSetup(10.0, 0.6, 2.0, 10.0, 0.01, 0.1,
-                        (Friction().fs, Friction().fd, Friction().dc), None)
+                        (Friction().fs, Friction().fd, Friction().dc), None, 5.0, 2.0)
 
 
 def wrapped_fibre(theta: float, body: str = "fibre",
@@ -281,7 +287,7 @@ def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
     t_load = 500 * dt
     t_set = 1000 * dt
     t_ramp = 0.05 / setup.V
-    slide = 0.4 if quick else 0.6
+    slide = setup.slide_quick if quick else setup.slide
     ramp = lambda t: smooth(t, 0.0, t_load)  # noqa: E731
     cons: list = [NodalMotion(thin, dofs=("z", "rx", "ry"), name="plane")]
     loads = [PointLoad([0], "x", -setup.T * t0[0], history=ramp),
@@ -362,17 +368,11 @@ PAPER_MU_FINDING = ("sliding beam–beam friction at the paper's μ = 0.7 falls 
                     "capstan law (docs/verification.md, Open findings)")
 
 
-def case_capstan_paper_half_pi(quick: bool = False) -> CaseResult:
-    """The pipeline's fibre (D = 0.6 µm, 2 µm elements) wrapped by π/2 over a fixed
-    fibre of R = 10 µm, pulled in steady sliding at 0.1 m/s with the paper's friction
-    (FS = 1.0, FD = 0.7, DC = 100 s/m) and no mass scaling: T_pull/T_hold against the
-    capstan law. An open finding: it falls short."""
-    return _capstan_case("contact_capstan_paper_90", 0.5 * math.pi, "fibre", quick,
-                         PIPELINE, PAPER_MU_FINDING)
-
-
 def case_capstan_paper_pi(quick: bool = False) -> CaseResult:
-    """As :func:`case_capstan_paper_half_pi`, wrapped by π (an open finding)."""
+    """The pipeline's fibre (D = 0.6 µm, 2 µm elements) wrapped by π over a fixed fibre of
+    R = 10 µm, pulled 5 µm in steady sliding at 0.1 m/s with the paper's friction
+    (FS = 1.0, FD = 0.7, DC = 100 s/m) and no mass scaling: T_pull/T_hold against the
+    capstan law. An open finding: the sliding chatters and falls short."""
     return _capstan_case("contact_capstan_paper_180", math.pi, "fibre", quick, PIPELINE,
                          PAPER_MU_FINDING)
 

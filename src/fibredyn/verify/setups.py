@@ -53,7 +53,7 @@ def penalty_stiffness(contact: BeamContact, sim: Simulation, i: int, j: int) -> 
     """Normal penalty stiffness (mN/µm) of the element pair (i, j) as the contact
     kernel computes it: ``base·penalty_scale·m_i m_j/(m_i + m_j)/dt²``, m = half
     element mass (after mass scaling); ``contact`` must have been set up by a run."""
-    base = getattr(_beam_contact, "PENALTY_BASE", 0.1)
+    base = _beam_contact.PENALTY_BASE
     mi, mj = float(contact.m_el[i]), float(contact.m_el[j])
     return base * contact.penalty_scale * mi * mj / ((mi + mj) * sim.dt**2)
 
