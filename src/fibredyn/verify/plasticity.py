@@ -81,7 +81,11 @@ def _tension_run(quick: bool) -> dict:
 
 def case_tension_curve(quick: bool = False) -> CaseResult:
     """Nominal stress (pull reaction / A0) vs engineering strain of a single PAN fibre
-    vs the bilinear law, at 13 strains from 0.005 to 0.7."""
+    pulled quasi-statically (1 m/s over 20 µm, 0.05 /µs, started over 20 axial periods)
+    vs the bilinear law, at 13 strains from 0.005 to 0.7: the material law. (At the
+    test's 20 m/s over 100 µm with 2 µm elements it holds within 0.45 %; with the test's
+    start, a ramp over a strain of 0.005, the fibre rings and the stress below ε = 0.02
+    is off by up to 7.6 %: docs/verification.md.)"""
     r = cached(("tension", quick), lambda: _tension_run(quick))
     mat = r["mat"]
     eps, sig = r["eps"], r["sig"]
@@ -102,7 +106,9 @@ def case_tension_curve(quick: bool = False) -> CaseResult:
 
 
 def case_tension_break(quick: bool = False) -> CaseResult:
-    """Engineering strain (end displacement / L) at the first break vs ε_f = 0.726."""
+    """Engineering strain (end displacement / L) at the first break vs ε_f = 0.726, pulled
+    quasi-statically as in the case above. (At the test's 20 m/s over 100 µm: −0.18 %
+    with a slow start, −1.7 % with the test's ramp over a strain of 0.005.)"""
     r = cached(("tension", quick), lambda: _tension_run(quick))
     ef = r["mat"].failure_strain
     if not r["breaks"]:
