@@ -141,7 +141,6 @@ def main() -> None:
           f"{os.getloadavg()[0]:.2f}; {bf.conn.shape[0]} elements, {bf.qw.size} section "
           f"points, one thread, {a.blocks} × {a.calls} calls per tree, interleaved")
     for label, x, R in states(net, bf):
-        t_us: list[list[float]] = [[], []]
         def call(k, x=x, R=R):
             es = bf.init_state()
             f = np.zeros((x.shape[0], 6))

@@ -4,9 +4,10 @@ beam elements, contact (issue 3; docs/performance.md "In the tensile test itself
 The test steps in compiled blocks (:func:`fibredyn._integrator_kernels.run_steps`:
 integration, beam forces, beam–beam contact, energies, guard in one call), so the parts
 cannot be timed from Python one call at a time. Instead the test runs once, the
-arguments of its block calls are copied at a quarter, a half and three quarters of
-its calls (the same states as in the run: yielded elements, the contact list, broken
-fibres), and from each copy ``--steps`` steps are timed three ways:
+arguments of ``--states`` of its block calls, evenly spread over the run, are copied
+(the states of the run: yielded elements, the contact list, broken fibres), and from
+each copy the block is timed three ways, each over the same steps (up to the block's
+stop for Python, at most the steps its prescribed-value tables hold):
 
 * **full**: the block as the run steps it;
 * **no contact**: the beam–beam contact left out (``has_contact`` off);
@@ -14,10 +15,10 @@ fibres), and from each copy ``--steps`` steps are timed three ways:
   forces and scatters), leaving the integration, constraints, energies and guard.
 
 Contact = full − no contact, beam elements = no contact − no element work, the rest =
-no element work. The states drift apart once a part is left out, so the numbers are
-a split of the cost per step, not a simulation. Prints the test's wall time, steps
-and list work, and µs per step of each part (median over the three states and
-``--repeats`` timings), with the machine, load and date.
+no element work, each summed over the states (best of ``--repeats`` per state) and
+divided by the steps replayed; Python between blocks = the test's wall time per step −
+full. The states drift apart once a part is left out, so the numbers are a split of
+the cost per step, not a simulation. Prints the machine, load and date.
 
 Run: ``python bench/bench_tensile.py [--fibres 10] [--mode sequential]``
 (``--fibres 100``: a 4 717-element network, its deposition about a minute).
@@ -37,7 +38,7 @@ import numba
 import numpy as np
 
 import fibredyn.solver as solver
-from fibredyn._integrator_kernels import run_steps
+from fibredyn._integrator_kernels import I_NF, I_THREADS, run_steps
 from fibredyn.config import CaseConfig, apply_overrides
 from fibredyn.procedures.deposit import deposit
 from fibredyn.procedures.tensile import tensile_test
@@ -72,7 +73,7 @@ def block_us(args: list, steps: int | None, *, contact: bool, elements: bool,
     at most 500 steps), else exactly that many steps."""
     best = float("inf")
     done = 0
-    numba.set_num_threads(int(args[_IX["si"]][2]))  # the run's thread count (I_THREADS)
+    numba.set_num_threads(int(args[_IX["si"]][I_THREADS]))  # the run's thread count
     for _ in range(repeats):
         b = copy.deepcopy(args)
         b[_IX["history_every"]] = 10 ** 9
@@ -84,15 +85,16 @@ def block_us(args: list, steps: int | None, *, contact: bool, elements: bool,
             b[_IX["beam"]] = tuple(beam)
         done = 0
         t0 = time.perf_counter()
+        cap = int(args[_IX["n_max"]])  # the prescribed-value tables hold this many rows
         if steps is None:
-            b[_IX["n_max"]] = 500
+            b[_IX["n_max"]] = cap
             done, _how = run_steps(*b)
         else:
             while done < steps:
-                b[_IX["n_max"]] = steps - done
+                b[_IX["n_max"]] = min(steps - done, cap)
                 k, _how = run_steps(*b)
                 done += k
-                b[_IX["si"]][1] = 0  # a new failure: Python's turn in a run
+                b[_IX["si"]][I_NF] = 0  # a new failure: Python's turn in a run
         best = min(best, (time.perf_counter() - t0) * 1e6)
     return done, best
 
@@ -156,7 +158,7 @@ def main(argv=None) -> None:
                                            repeats=a.repeats)[1]
     us = {k: v / n_steps for k, v in tot.items()}
     step_wall = wall / s["n_steps"] * 1e6
-    threads = sorted({int(st[_IX["si"]][2]) for st in states})
+    threads = sorted({int(st[_IX["si"]][I_THREADS]) for st in states})
     print(f"{len(states)} states of the run, {n_steps} steps replayed (each state up to "
           f"its block's stop for Python) on the run's {threads} thread(s), best of "
           f"{a.repeats}")

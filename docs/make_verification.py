@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from fibredyn import verify
+from fibredyn.verify import harness
 
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- verification:begin -->", "<!-- verification:end -->"
@@ -46,10 +47,9 @@ def _machine() -> str:
 
 
 def _status(r) -> str:
-    """pass, **FAIL**, or **FAIL (open)** for an open finding (docs/verification.md)."""
-    if r.passed:
-        return "pass"
-    return "**FAIL (open)**" if r.open_finding else "**FAIL**"
+    """:func:`fibredyn.verify.harness.status`, bold where it is a failure."""
+    word = harness.status(r)
+    return word if r.passed else f"**{word}**"
 
 
 def readme_table(results, labels) -> str:

@@ -246,7 +246,7 @@ def test_elastic_shortcut_matches_section_integration():
 
 
 @pytest.mark.parametrize("n_elements", [8, 32, 100])
-def test_both_drivers_give_the_same_bits_on_one_chunk(n_elements):
+def test_both_drivers_give_the_same_bits_on_one_chunk(n_elements, monkeypatch):
     """The chunked driver (used from GUFUNC_MIN_ELEMENTS elements on, one chunk or more)
     and its serial twin: the same forces, state and sums, bit for bit, on a plastic
     fibre of one chunk; ``BeamForces.compute`` picks the chunked one from 32 elements."""
@@ -273,6 +273,17 @@ def test_both_drivers_give_the_same_bits_on_one_chunk(n_elements):
     assert all(np.array_equal(es1[k], es2[k]) for k in ("eps_p", "alpha", "f_el", "el_out"))
     f3, _, es3 = forces(bf, x, R)  # the driver BeamForces picks: the same bits again
     assert np.array_equal(f3, f1) and np.array_equal(es3["eps_p"], es1["eps_p"])
+    # and it is the chunked one from GUFUNC_MIN_ELEMENTS on
+    import fibredyn.elements.beam as beam_mod
+
+    called = []
+    for name in ("beam_internal_forces", "beam_internal_forces_serial"):
+        real = getattr(beam_mod, name)
+        monkeypatch.setattr(beam_mod, name,
+                            lambda *a, _r=real, _n=name: called.append(_n) or _r(*a))
+    forces(bf, x, R)
+    chunked = n_elements >= bk.GUFUNC_MIN_ELEMENTS
+    assert called == ["beam_internal_forces" if chunked else "beam_internal_forces_serial"]
 
 
 # ------------------------------------------------------------------ return mapping

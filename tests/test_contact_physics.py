@@ -420,7 +420,7 @@ def test_contact_result_does_not_depend_on_thread_count(work):
 # (issue 12) the verification cases use the pipeline's contact defaults (no damping or
 # tangential setting given); quick mode slides 0.4 µm in ~4500 steps of a 60-element fibre
 @pytest.mark.parametrize("case", [vf.case_capstan_fibre_half_pi, vf.case_capstan_fibre_pi,
-                                  vf.case_capstan_sphere])
+                                  vf.case_capstan_sphere, vf.case_capstan_paper_pi])
 def test_capstan_law_in_steady_sliding_with_default_contact(case):
     r = case(quick=True)
     _ok(r)
@@ -429,14 +429,15 @@ def test_capstan_law_in_steady_sliding_with_default_contact(case):
     assert r.details["friction_work"] > 0
 
 
-def test_capstan_at_the_papers_friction_is_an_open_finding():
-    """The pipeline's fibre and the paper's friction (μ = 0.7) over a fibre: the capstan
-    ratio falls short (docs/verification.md, Open findings). The case runs to a finite
-    result, is marked open, and still fails: a fix of the sliding friction makes this
-    test fail, so that the case becomes an ordinary one (remove its open_finding)."""
-    r = vf.case_capstan_paper_pi(quick=True)
+def test_capstan_at_a_short_time_step_is_an_open_finding():
+    """The paper-friction capstan with the time step halved by the drum's elements (its
+    contacts 3.6 times as stiff): the sliding chatters and the ratio falls short
+    (docs/verification.md, Open findings). The case runs to a finite result, is marked
+    open, and still fails short of the law: a fix makes this test fail, so that the
+    case becomes an ordinary one (remove its open_finding)."""
+    r = vf.case_capstan_paper_short_dt(quick=True)
     assert r.open_finding and math.isfinite(r.computed), r.note
-    assert r.details["friction_work"] > 0
+    assert r.details["dt"] < 0.6 * vf.case_capstan_paper_pi(quick=True).details["dt"]
     assert not r.passed, f"{r.name} passes now ({r.note}): promote it to an ordinary case"
     assert not r.counts_as_failure
     assert r.computed < r.reference  # short of the law, not beyond it

@@ -453,8 +453,8 @@ def beam_internal_forces_serial(
 
 beam_internal_forces.__doc__ = _DOC
 beam_internal_forces_serial.__doc__ = _DOC + (
-    "\n    Single-threaded twin (the same chunks and sums, so the same bits), used on one\n"
-    "    thread or for models of one chunk.\n")
+    "\n    Single-threaded twin (the same chunks and sums, so the same bits), used for\n"
+    "    models below GUFUNC_MIN_ELEMENTS elements (use_chunked_kernel).\n")
 
 @njit(cache=True)
 def scatter_element_forces(conn, f_el, f):

@@ -118,7 +118,8 @@ class BeamForces:
 
         Returns ``(U, dW_plastic, n_new_failures)`` in nJ, nJ, count."""
         # the chunked kernel also on one thread and for one chunk: its compiled loop is
-        # faster than the serial twin's (1.3x at 450 elements), and the bits are the same
+        # faster than the serial twin's (134 against 176 µs at 447 elements, one thread,
+        # 2026-12-24; docs/performance.md), and the bits are the same
         kern = beam_internal_forces if use_chunked_kernel(self.conn.shape[0], self.n_chunks) \
             else beam_internal_forces_serial
         (conn, e0, L0, radius, mat, props, table, ntab, shear_k, qy, qz, qw, scratch,

@@ -90,6 +90,7 @@ CONTACT_CASES: list[tuple[str, Callable[..., CaseResult]]] = [
     ("contact_capstan_fibre_180", friction.case_capstan_fibre_pi),
     ("contact_capstan_sphere_180", friction.case_capstan_sphere),
     ("contact_capstan_paper_180", friction.case_capstan_paper_pi),
+    ("contact_capstan_paper_180_short_dt", friction.case_capstan_paper_short_dt),
     ("contact_capstan_stick", friction.case_capstan_stick),
     ("contact_damping_energy", contact.case_damping_energy),
     ("contact_adhesion_pull_off_90", adhesion.case_adhesion_pull_off),

@@ -4,6 +4,7 @@ and the capstan law of a fibre wrapped over a fibre or a rigid sphere (issue 12)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -208,18 +209,25 @@ class CapstanSetup:
     #: half, which must be past the fibre's stretching under the growing tension
     slide: float = 0.6
     slide_quick: float = 0.4
+    #: the drum fibre's half length and element length (µm): the wrap lies at the middle
+    #: of an element; elements short against the drum's diameter would set the time
+    #: step of the whole model
+    drum_half: float = 2.5
+    drum_element: float = 1.0
 
 
 #: the thin fibre of the issue-12 cases: μ = 0.3, mass scaled to 1 ns
 THIN = CapstanSetup(CAPSTAN_R, CAPSTAN_D, CAPSTAN_ELEMENT, CAPSTAN_LEG, CAPSTAN_T,
                     CAPSTAN_V, CAPSTAN_FRICTION, 1e-3)
 #: the pipeline's fibre (D = 0.6 µm, 2 µm elements), the paper's friction (FS = 1.0,
-#: FD = 0.7, DC = 100 s/m: μ = 0.70005 at 0.1 m/s) and no mass scaling, over a drum of
-#: R = 10 µm (10 µm legs, so that the slide never pulls an end onto the drum); 5 µm of
-#: sliding (quick: 2 µm), since stretching the fibre to the pull's tension alone takes
-#: ≈ 0.4 µm of the pull at θ = π
+#: FD = 0.7, DC = 100 s/m: μ = 0.700014 at 0.1 m/s) and no mass scaling, over a drum of
+#: R = 10 µm (10 µm legs, so that the slide never pulls an end onto the drum), the drum
+#: in one 6 µm element (so that the fibre sets the time step); 5 µm of sliding, also in
+#: quick mode (after 2 µm the sliding has not settled: −9 %), since stretching the fibre
+#: to the pull's tension alone takes ≈ 0.4 µm of the pull at θ = π
 PIPELINE = CapstanSetup(10.0, 0.6, 2.0, 10.0, 0.01, 0.1,
-                        (Friction().fs, Friction().fd, Friction().dc), None, 5.0, 2.0)
+                        (Friction().fs, Friction().fd, Friction().dc), None, 5.0, 5.0,
+                        drum_half=3.0, drum_element=6.0)
 
 
 def wrapped_fibre(theta: float, body: str = "fibre",
@@ -232,7 +240,9 @@ def wrapped_fibre(theta: float, body: str = "fibre",
     :class:`RigidSphere` is added by the caller). Returns (model, t0, t1)."""
     mat = pan_elastic()
     m = Model()
-    rho = setup.R + 0.5 * setup.D
+    # the nodes a little outside R + r, so that the elements' chords (whose middles
+    # carry the contact) just touch the drum instead of starting inside it
+    rho = (setup.R + 0.5 * setup.D) / math.cos(0.5 * setup.element / (setup.R + 0.5 * setup.D))
     ph0 = 0.5 * math.pi + 0.5 * theta
     ph1 = 0.5 * math.pi - 0.5 * theta
     phs = np.linspace(ph0, ph1, 400)
@@ -242,8 +252,9 @@ def wrapped_fibre(theta: float, body: str = "fibre",
     pts = np.vstack([arc[0] - setup.leg * t0, arc, arc[-1] + setup.leg * t1])
     m.add_fibre(pts, setup.D, mat, element_length=setup.element)
     if body == "fibre":
-        m.add_fibre(np.array([[0.0, 0.0, -2.5], [0.0, 0.0, 2.5]]), 2.0 * setup.R, mat,
-                    element_length=1.0)
+        h = setup.drum_half
+        m.add_fibre(np.array([[0.0, 0.0, -h], [0.0, 0.0, h]]), 2.0 * setup.R, mat,
+                    element_length=setup.drum_element)
     elif body != "sphere":
         raise ValueError(f"body = {body!r}: allowed 'fibre', 'sphere'")
     return m, t0, t1
@@ -264,7 +275,8 @@ def capstan_reference(theta: float, body: str, mu: float | None = None,
 
 def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
                  pull_force: float | None = None, safety: float | None = None,
-                 setup: CapstanSetup = THIN) -> dict:
+                 setup: CapstanSetup = THIN, contact_kw: dict | None = None,
+                 damping: float = 0.0, rotary_scale: str | float = "auto") -> dict:
     """The wrapped fibre with the contact defaults of the pipeline (no damping or
     tangential setting given): held tension setup.T on the hold end (ramped), the
     fibre kept in its plane (z, rx, ry held). ``pull``: the pull end is pulled along t1
@@ -272,17 +284,24 @@ def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
     ``pull_force``: instead, a force (mN) on the pull end, ramped with the hold force
     (a stick test below the static limit). ``setup``: the geometry, friction and mass
     scaling (:data:`THIN`: mass scaled to dt = 1e-3 µs); ``safety`` of the integrator
-    (None: the pipeline's default)."""
+    (None: the pipeline's default). For studies of the set-up (``bench/bench_capstan.py``;
+    the cases use the defaults): ``contact_kw`` more :class:`BeamContact` arguments
+    (e.g. ``damping_ratio``), ``damping`` the integrator's mass-proportional damping
+    (1/µs), ``rotary_scale`` of :class:`MassOptions`. A pulled fibre over a fibre also
+    returns the state at the end: ``wrap_speed`` (µm/µs, along the pull, median of the
+    nodes on the drum), ``wrap_spin`` (|ω_z| rad/µs, their median), ``spin_kinematic``
+    (V/ρ) and ``slip_fraction`` (median ft/(μ fn) of the contacts)."""
     fs, fd, dc = setup.friction
-    integ = CentralDifference() if safety is None else CentralDifference(safety=safety)
+    integ = (CentralDifference(damping=damping) if safety is None
+             else CentralDifference(safety=safety, damping=damping))
     model, t0, t1 = wrapped_fibre(theta, body, setup)
     n_thin = int(model.fibre_nodes[1])
     thin = np.arange(n_thin)
     fric = Friction(fs=fs, fd=fd, dc=dc)
     contact: list[BeamContact | RigidSphere] = (
-        [BeamContact(friction=fric)] if body == "fibre"
+        [BeamContact(friction=fric, **(contact_kw or {}))] if body == "fibre"
         else [RigidSphere((0.0, 0.0, 0.0), setup.R, friction=fric)])
-    mass = MassOptions(target_dt=setup.target_dt)
+    mass = MassOptions(target_dt=setup.target_dt, rotary_scale=rotary_scale)
     dt = Simulation(model, integ, failure=False, mass=mass).dt
     t_load = 500 * dt
     t_set = 1000 * dt
@@ -321,6 +340,8 @@ def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
         steady = h["time"] > t_end - 0.5 * slide / setup.V
         out.update(ratio=float(tp[steady].mean() / setup.T),
                    ratio_sd=float(tp[steady].std() / setup.T), slide=slide)
+        if isinstance(contact[0], BeamContact):
+            out.update(_wrap_state(sim, contact[0], n_thin, setup))
     else:
         _, pv = probe.arrays()
         pt = pv[:, 0]
@@ -340,6 +361,23 @@ def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
             kn = penalty_stiffness(bc, sim, 0, model.n_elements - 1)
             out["elastic_slip"] = float(fs * bc.contacts()["fn"].max() / (bc.tangential_ratio * kn))
     return out
+
+
+def _wrap_state(sim: Simulation, bc: BeamContact, n_thin: int, setup: CapstanSetup) -> dict:
+    """The pulled wrap at the end of a run (see :func:`_capstan_run`)."""
+    x = sim.state.x[:n_thin]
+    rad = np.hypot(x[:, 0], x[:, 1])
+    rho = setup.R + 0.5 * setup.D
+    on = rad < rho + 0.05
+    # the pull runs clockwise about z (from the hold leg to the pull leg)
+    cw = np.stack([x[:, 1], -x[:, 0], np.zeros(n_thin)], axis=1) / rad[:, None]
+    speed = (sim.state.v[:n_thin] * cw).sum(axis=1)[on]
+    spin = np.abs(sim.state.w[:n_thin, 2][on])
+    c = bc.contacts()
+    frac = c["ft"] / (c["mu"] * np.maximum(c["fn"], 1e-300)) if len(c["fn"]) else np.ones(1)
+    return {"wrap_speed": float(np.median(speed)) if speed.size else math.nan,
+            "wrap_spin": float(np.median(spin)) if spin.size else math.nan,
+            "spin_kinematic": setup.V / rho, "slip_fraction": float(np.median(frac))}
 
 
 def _capstan_case(name: str, theta: float, body: str, quick: bool,
@@ -362,19 +400,30 @@ def _capstan_case(name: str, theta: float, body: str, quick: bool,
                    plain_capstan=plain, unit="1", open_finding=open_finding, **r)
 
 
-#: why the capstan cases at the paper's friction fail (docs/verification.md, "Open
-#: findings")
-PAPER_MU_FINDING = ("sliding beam–beam friction at the paper's μ = 0.7 falls short of the "
-                    "capstan law (docs/verification.md, Open findings)")
+#: the pipeline set-up with the time step halved by the drum's short elements: every
+#: contact stiffer than the pipeline's for this fibre (k ∝ m/Δt²)
+PIPELINE_SHORT_DT = dataclasses.replace(PIPELINE, drum_half=2.5, drum_element=1.0)
+
+#: why the short-time-step capstan fails (docs/verification.md, "Open findings")
+SHORT_DT_FINDING = ("with a time step below the fibre's own (contacts stiffer, k ∝ m/Δt²) "
+                    "the sliding at μ = 0.7 chatters and falls short of the capstan law "
+                    "(docs/verification.md, Open findings)")
 
 
 def case_capstan_paper_pi(quick: bool = False) -> CaseResult:
     """The pipeline's fibre (D = 0.6 µm, 2 µm elements) wrapped by π over a fixed fibre of
     R = 10 µm, pulled 5 µm in steady sliding at 0.1 m/s with the paper's friction
-    (FS = 1.0, FD = 0.7, DC = 100 s/m) and no mass scaling: T_pull/T_hold against the
-    capstan law. An open finding: the sliding chatters and falls short."""
-    return _capstan_case("contact_capstan_paper_180", math.pi, "fibre", quick, PIPELINE,
-                         PAPER_MU_FINDING)
+    (FS = 1.0, FD = 0.7, DC = 100 s/m), no mass scaling, at the fibre's own time step:
+    T_pull/T_hold follows the capstan law."""
+    return _capstan_case("contact_capstan_paper_180", math.pi, "fibre", quick, PIPELINE)
+
+
+def case_capstan_paper_short_dt(quick: bool = False) -> CaseResult:
+    """As the case above, with the time step halved by the drum's 1 µm elements
+    (1.9e-4 instead of 3.6e-4 µs), so that every contact is 3.6 times as stiff: the
+    sliding chatters and falls short (an open finding)."""
+    return _capstan_case("contact_capstan_paper_180_short_dt", math.pi, "fibre", quick,
+                         PIPELINE_SHORT_DT, SHORT_DT_FINDING)
 
 
 def case_capstan_fibre_half_pi(quick: bool = False) -> CaseResult:

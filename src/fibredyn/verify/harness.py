@@ -15,7 +15,7 @@ import numpy as np
 
 from ..solver import Simulation
 
-__all__ = ["CaseResult", "result", "Probe", "CACHE", "cached", "clear_cache", "single_thread",
+__all__ = ["CaseResult", "result", "status", "Probe", "CACHE", "cached", "clear_cache", "single_thread",
            "Registry", "run_case", "run_all", "format_table"]
 
 
@@ -179,7 +179,7 @@ def format_table(results: Sequence[CaseResult], notes: bool = False) -> str:
     head = ["case", "reference", "computed", "unit", "rel. error", "tol", "pass/fail",
             "time s"]
     rows = [[r.name, _fmt(r.reference), _fmt(r.computed), r.unit or "-", f"{r.rel_error:.2e}",
-             f"{r.tolerance:.1e}", _status(r), f"{r.runtime_s:.1f}"]
+             f"{r.tolerance:.1e}", status(r), f"{r.runtime_s:.1f}"]
             for r in results]
     w = [max(len(h), *(len(row[i]) for row in rows)) if rows else len(h)
          for i, h in enumerate(head)]
@@ -202,7 +202,9 @@ def format_table(results: Sequence[CaseResult], notes: bool = False) -> str:
     return "\n".join(out)
 
 
-def _status(r: CaseResult) -> str:
+def status(r: CaseResult) -> str:
+    """A result's pass/fail word: pass, FAIL, or for an open finding FAIL (open) (or
+    "pass (fixed?)" once it passes)."""
     if r.passed:
         return "pass (fixed?)" if r.open_finding else "pass"
     return "FAIL (open)" if r.open_finding else "FAIL"
