@@ -20,9 +20,8 @@ import datetime
 import os
 import platform
 
-import numba
 import numpy as np
-from bench_beam_kernel_ab import case2_beams, interleaved, states
+from bench_beam_kernel_ab import interleaved, parse_timing_args, states
 
 from fibredyn.elements._beam_kernel import (
     GUFUNC_MIN_ELEMENTS,
@@ -47,12 +46,7 @@ def call_args(bf: BeamForces, es: dict, x: np.ndarray, R: np.ndarray, n: int) ->
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[8, 16, 32, 48, 96, 127])
-    ap.add_argument("--network", help="a deposited network.npz (default: case 2)")
-    ap.add_argument("--calls", type=int, default=4000, help="kernel calls per block")
-    ap.add_argument("--blocks", type=int, default=5, help="blocks per driver, size, state")
-    a = ap.parse_args()
-    numba.set_num_threads(1)
-    net, bf = case2_beams(a.network)
+    a, net, bf = parse_timing_args(ap, 4000, 5, "driver, size, state")
     print(f"# {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, {platform.node()}, "
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
           f"{os.getloadavg()[0]:.2f}; one chunk, one thread, {a.blocks} × {a.calls} calls "

@@ -107,6 +107,17 @@ def interleaved(call, n_variants: int, blocks: int, calls: int):
     return same, t_us
 
 
+def parse_timing_args(ap: argparse.ArgumentParser, calls: int, blocks: int, what: str):
+    """Add ``--network``, ``--calls``, ``--blocks`` to ``ap``, parse, set one Numba
+    thread; returns (args, network, BeamForces) (:func:`case2_beams`)."""
+    ap.add_argument("--network", help="a deposited network.npz (default: case 2)")
+    ap.add_argument("--calls", type=int, default=calls, help="kernel calls per block")
+    ap.add_argument("--blocks", type=int, default=blocks, help=f"blocks per {what}")
+    a = ap.parse_args()
+    numba.set_num_threads(1)
+    return (a, *case2_beams(a.network))
+
+
 def case2_beams(network: str | None) -> tuple:
     """(network, BeamForces) of a deposited network.npz, or of case 2 generated and
     deposited here (``network`` None)."""
@@ -127,12 +138,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--trees", nargs=2, required=True, metavar=("OLD", "NEW"),
                     help="two src/ folders holding fibredyn/")
-    ap.add_argument("--network", help="a deposited network.npz (default: case 2)")
-    ap.add_argument("--calls", type=int, default=1000, help="kernel calls per block")
-    ap.add_argument("--blocks", type=int, default=7, help="blocks per tree and state")
-    a = ap.parse_args()
-    numba.set_num_threads(1)
-    net, bf = case2_beams(a.network)
+    a, net, bf = parse_timing_args(ap, 1000, 7, "tree and state")
     root = Path(tempfile.mkdtemp(prefix="beam_ab_"))
     sys.path.insert(0, str(root))
     kerns = [load_tree(Path(t).resolve(), f"fd_tree{i}", root) for i, t in enumerate(a.trees)]
