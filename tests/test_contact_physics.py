@@ -429,18 +429,37 @@ def test_capstan_law_in_steady_sliding_with_default_contact(case):
     assert r.details["friction_work"] > 0
 
 
-def test_capstan_at_a_short_time_step_is_an_open_finding():
+def test_capstan_at_a_short_time_step():
     """The paper-friction capstan with the time step halved by the drum's elements (its
-    contacts 3.6 times as stiff): the sliding chatters and the ratio falls short
-    (docs/verification.md, Open findings). The case runs to a finite result, is marked
-    open, and still fails short of the law: a fix makes this test fail, so that the
-    case becomes an ordinary one (remove its open_finding)."""
+    contacts 4 times as stiff) holds the capstan law as at the fibre's own step."""
     r = vf.case_capstan_paper_short_dt(quick=True)
-    assert r.open_finding and math.isfinite(r.computed), r.note
+    _ok(r)
     assert r.details["dt"] < 0.6 * vf.case_capstan_paper_pi(quick=True).details["dt"]
-    assert not r.passed, f"{r.name} passes now ({r.note}): promote it to an ordinary case"
-    assert not r.counts_as_failure
-    assert r.computed < r.reference  # short of the law, not beyond it
+    assert r.details["ratio_sd"] < 0.05 * r.reference, r.note
+
+
+@pytest.mark.slow
+def test_capstan_with_every_friction_moment_chatters():
+    """Why the default is "torsion" (docs/verification.md, "Friction moments"): with every
+    moment of the friction (``friction_moments = "full"``) the wrap of the pipeline's
+    fibre at the paper's μ does not slide steadily — its nodes' bending rotations take
+    up the slip, the pulling force fluctuates and falls far short of the capstan law;
+    without the bending moments ("torsion", "none") it holds the law."""
+    out = {}
+    for mom in ("full", "torsion", "none"):
+        with single_thread():
+            out[mom] = vf._capstan_run(math.pi, "fibre", True, setup=vf.PIPELINE,
+                                       contact_kw={"friction_moments": mom})
+    ref = vf.capstan_reference(math.pi, "fibre", setup=vf.PIPELINE)
+    full_ref = vf.capstan_reference(math.pi, "fibre", setup=vf.PIPELINE, moments="full")
+    assert out["full"]["ratio"] < 0.85 * full_ref
+    assert out["full"]["wrap_spin"] > 20 * out["full"]["spin_kinematic"]
+    for mom in ("torsion", "none"):
+        assert out[mom]["ratio"] == pytest.approx(ref, rel=0.02), mom
+        assert out[mom]["ratio_sd"] < 0.02 * ref
+        assert out[mom]["wrap_spin"] < 3 * out[mom]["spin_kinematic"]
+    # the torsion-only moments vanish here: about the bending axis, not the fibre's own
+    assert out["torsion"]["ratio"] == pytest.approx(out["none"]["ratio"], rel=1e-6)
 
 
 def test_open_findings_in_the_table_and_the_exit_code(capsys, monkeypatch):
@@ -463,9 +482,12 @@ def test_capstan_reference_is_the_thick_fibre_capstan_law():
     from fibredyn.verify.references import capstan_ratio
 
     assert capstan_ratio(0.3, math.pi) == pytest.approx(math.exp(0.3 * math.pi), rel=1e-15)
-    # friction at the drum surface R, tension on the fibre axis R + r
-    assert vf.capstan_reference(math.pi, "fibre") == pytest.approx(
+    # every friction moment: the friction at the drum surface R, the tension on the fibre
+    # axis R + r; the default torsion-only moments: the textbook law
+    assert vf.capstan_reference(math.pi, "fibre", moments="full") == pytest.approx(
         math.exp(0.3 * math.pi / 1.025), rel=1e-12)
+    assert vf.capstan_reference(math.pi, "fibre") == pytest.approx(
+        math.exp(0.3 * math.pi), rel=1e-12)
     with pytest.raises(ValueError, match="mu"):
         capstan_ratio(-0.1, 1.0)
     with pytest.raises(ValueError, match="theta"):
@@ -544,19 +566,69 @@ def test_contact_settings_come_from_the_case_configuration():
     assert c.contact.tangential_ratio == DEFAULT_TANGENTIAL_RATIO
     c2 = apply_overrides(c, {"contact.damping_ratio": 0.5, "contact.tangential_ratio": 0.2,
                              "contact.plane_damping_ratio": 0.4,
-                             "contact.plane_tangential_ratio": 0.3})
+                             "contact.plane_tangential_ratio": 0.3,
+                             "contact.friction_moments": "none"})
     ten = c2.to_tensile_options().contact
     dep = c2.to_deposition_options().contact
     assert ten == dep
     assert ten.beam() == {"damping_ratio": 0.5, "tangential_ratio": 0.2,
-                          "work_of_adhesion": 0.0,
+                          "friction_moments": "none", "work_of_adhesion": 0.0,
                           "adhesion_range": c.contact.adhesion_range}
+    assert c.contact.friction_moments == "torsion"
+    with pytest.raises(ConfigError, match="friction_moments"):
+        apply_overrides(c, {"contact.friction_moments": "axes"})
     assert ten.rigid() == {"damping_ratio": 0.4, "tangential_ratio": 0.3}
     text = default_config_text()
     for key in ("damping_ratio", "tangential_ratio", "plane_damping_ratio",
-                "plane_tangential_ratio"):
+                "plane_tangential_ratio", "friction_moments"):
         assert f"\n{key} = " in text
     for key, bad, allowed in (("damping_ratio", 1.5, "<= 1"), ("tangential_ratio", 0, "> 0"),
                               ("plane_damping_ratio", -0.1, ">= 0")):
         with pytest.raises(ConfigError, match=rf"contact\.{key} = {bad}.*{allowed}"):
             apply_overrides(c, {f"contact.{key}": bad})
+
+
+def _rolling_run(moments: str) -> dict:
+    """Fibre B (a rigid body free to spin about its own axis, z) pressed onto the fixed
+    fibre A and moved along A's axis (x) at 0.1 m/s: it can roll instead of sliding."""
+    from fibredyn.bc import Fixed, PointLoad, RigidBody
+    from fibredyn.contact.beam_contact import Friction
+    from fibredyn.verify.setups import LOAD, crossed_pair, fibre_nodes, smooth
+
+    model = crossed_pair(xc=0.0, length_b=3.0)
+    a = fibre_nodes(model, 0)
+    b = fibre_nodes(model, 1)
+    dt = Simulation(model, CentralDifference(), failure=False).dt
+    t_load, t_set, t_ramp, v = 1500 * dt, 3000 * dt, 0.5, 0.1
+    body = RigidBody(b, {"x": lambda t: v * smooth(t, t_set, t_set + t_ramp), "z": 0.0,
+                         "rx": 0.0, "ry": 0.0}, name="B")
+    sim = Simulation(model, CentralDifference(),
+                     contact=[BeamContact(friction=Friction(), friction_moments=moments)],
+                     constraints=[Fixed(a, name="A"), body],
+                     loads=[PointLoad(b, "y", -LOAD / len(b),
+                                      history=lambda t: smooth(t, 0.0, t_load))],
+                     failure=False, history_every=20)
+    with single_thread():
+        sim.run(t_end=t_set + t_ramp + 2.0)
+    h = sim.histories()
+    late = h["time"] > t_set + t_ramp + 1.0
+    return {"fx": float(np.abs(h["B.fx"][late]).mean()),
+            "spin": float(np.median(sim.state.w[b, 2])), "v": v, "err": sim.energy_error()}
+
+
+def test_a_fibre_rolls_on_another_with_torsion_moments():
+    """A fibre free to spin about its own axis and moved along the fibre it lies on
+    rolls (ω = V/r, no slip): with the default torsion moments the friction force it
+    needs is below 0.1 % of μN (measured 4e-7); with the friction at the axes it slides
+    against the full μ(v)·N."""
+    from fibredyn.verify.setups import LOAD, D
+
+    mu = 0.7 + 0.3 * math.exp(-100.0 * 0.1)
+    out = {m: _rolling_run(m) for m in ("torsion", "none")}
+    roll, slide = out["torsion"], out["none"]
+    assert slide["fx"] == pytest.approx(mu * LOAD, rel=0.03)
+    assert roll["fx"] < 1e-3 * mu * LOAD
+    assert abs(roll["spin"]) == pytest.approx(roll["v"] / (0.5 * D), rel=1e-3)
+    assert abs(slide["spin"]) < 1e-6
+    for r in out.values():
+        assert abs(r["err"]) < 0.01

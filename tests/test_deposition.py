@@ -286,15 +286,18 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
 
 
 def test_checkpoints_of_the_version_before_wake_relative_still_resume():
-    """The fingerprint of the default case's deposition is the one the version before
-    ``wake_relative`` wrote into its checkpoints (3ea6974), so those still resume; with
-    the option on it differs."""
+    """With the friction moments of that version (``"full"``) the fingerprint of the
+    default case's deposition is the one the version before ``wake_relative`` wrote
+    into its checkpoints (3ea6974), so those still resume; with the option on, or with
+    today's default torsion-only moments (other physics), it differs."""
     from fibredyn.procedures.active_set import _fingerprint
 
     net, mats, opt = _default_case()
-    assert _fingerprint(net, mats, opt, 0.0).startswith("cbb5cf499e410b81")
-    assert not _fingerprint(net, mats, opt.replace(wake_relative=0.2), 0.0).startswith(
+    old = opt.replace(contact=opt.contact.model_copy(update={"friction_moments": "full"}))
+    assert _fingerprint(net, mats, old, 0.0).startswith("cbb5cf499e410b81")
+    assert not _fingerprint(net, mats, old.replace(wake_relative=0.2), 0.0).startswith(
         "cbb5cf499e410b81")
+    assert not _fingerprint(net, mats, opt, 0.0).startswith("cbb5cf499e410b81")
 
 
 def test_active_set_options_named():

@@ -14,7 +14,10 @@ before the fused step kernel), on 2026-12-16 with 2 Numba threads, by::
     cd /tmp/ref && PYTHONPATH=/tmp/ref/src python3 tests/data/stepping_reference.py
 
 ``tests/test_stepping_reference.py`` runs the same scenarios with the current code and
-compares every history and the final state.
+compares every history and the final state. The contacts are built by :func:`_contact`
+with the friction moments of that code (every moment, ``friction_moments="full"``, the
+default until 2026-12-24); with the code of c00d7d3, which has no such argument, it
+builds them with the defaults, which were those.
 """
 
 from __future__ import annotations
@@ -30,6 +33,16 @@ FIBRES = [((0.0, 4.0), (30.0, 22.0)), ((0.0, 25.0), (30.0, 6.0)), ((0.0, 12.0), 
 CELL = 30.0
 
 
+def _contact():
+    """The beam contact of the reference runs: every friction moment (see above)."""
+    from fibredyn import BeamContact
+
+    try:
+        return BeamContact(friction_moments="full")
+    except TypeError:  # the code that made the stored file
+        return BeamContact()
+
+
 def _model(material):
     from fibredyn import Model
 
@@ -43,7 +56,7 @@ def _model(material):
 
 
 def tensile() -> dict[str, np.ndarray]:
-    from fibredyn import BeamContact, RigidBody, Simulation
+    from fibredyn import RigidBody, Simulation
     from fibredyn.materials import ElastoPlastic
     from fibredyn.solver import CentralDifference
 
@@ -62,14 +75,14 @@ def tensile() -> dict[str, np.ndarray]:
     cons = [RigidBody.clamped(left, name="left"),
             RigidBody(right, prescribed={d: 0.0 for d in range(1, 6)}, displacement={0: u},
                       name="right")]
-    sim = Simulation(model, CentralDifference(safety=0.8), contact=[BeamContact()],
+    sim = Simulation(model, CentralDifference(safety=0.8), contact=[_contact()],
                      constraints=cons, history_every=25)
     sim.run(n_steps=2500)
     return _pack(sim)
 
 
 def deposition() -> dict[str, np.ndarray]:
-    from fibredyn import BeamContact, NodalMotion, PointLoad, RigidPlane, Simulation
+    from fibredyn import NodalMotion, PointLoad, RigidPlane, Simulation
     from fibredyn.contact.beam_contact import Friction
     from fibredyn.materials import pan_table1
     from fibredyn.solver import CentralDifference
@@ -95,7 +108,7 @@ def deposition() -> dict[str, np.ndarray]:
             return 1.0 if t >= 0.2 * f else 0.0
         loads.append(PointLoad(interior, "y", -2e-4, history=hist, name=f"pull_{f}"))
     sim = Simulation(model, CentralDifference(damping=0.5, safety=0.9),
-                     contact=[BeamContact(),
+                     contact=[_contact(),
                               RigidPlane(point=(0.0, y_sub, 0.0), friction=Friction())],
                      constraints=cons, loads=loads, failure=False, history_every=20)
     sim.run(n_steps=2000)

@@ -44,7 +44,16 @@ import numpy as np
 from numba import njit
 
 from ..rotations import matrix_to_rotvec, rotvec_to_matrix
-from ._forces import _damped_normal, _distribute, _find_key, _node_friction, _parallel_weight
+from ._forces import (
+    FRICTION_FULL,
+    _damped_normal,
+    _distribute,
+    _find_key,
+    _node_friction,
+    _parallel_weight,
+    distribute_friction,
+    surface_velocity,
+)
 from .narrowphase import closest_of_nodes
 
 #: indices of the law array of :func:`bond_forces`
@@ -181,21 +190,6 @@ def _relative_rotation(R, a, b, c, d, s, t, g0, psi, ri, rj, m1, th):
 
 
 @njit(cache=True, inline="always")
-def _surface_velocity(v, w, a, b, c, d, s, t, ri, rj, n, vt, wi, wj):
-    """Relative velocity ``vt`` (3,) of the surface points of elements (a, b) at s and
-    (c, d) at t (i minus j), the contact normal ``n`` from j to i: the axis points'
-    velocities plus ω_i × (−r_i n) − ω_j × (r_j n), as in the contact kernel (µm/µs).
-    wi, wj : (3,) scratch."""
-    for q in range(3):
-        vt[q] = ((1.0 - s) * v[a, q] + s * v[b, q]) - ((1.0 - t) * v[c, q] + t * v[d, q])
-        wi[q] = (1.0 - s) * w[a, q] + s * w[b, q]
-        wj[q] = (1.0 - t) * w[c, q] + t * w[d, q]
-    vt[0] += -ri * (wi[1] * n[2] - wi[2] * n[1]) - rj * (wj[1] * n[2] - wj[2] * n[1])
-    vt[1] += -ri * (wi[2] * n[0] - wi[0] * n[2]) - rj * (wj[2] * n[0] - wj[0] * n[2])
-    vt[2] += -ri * (wi[0] * n[1] - wi[1] * n[0]) - rj * (wj[0] * n[1] - wj[1] * n[0])
-
-
-@njit(cache=True, inline="always")
 def _inherited(prev_keys, n_prev, fibre, i, j, n_el):
     """Row of the history of pair (i, j) in the sorted ``prev_keys[:n_prev]``, else of
     a pair next to it (element ±1 along either fibre), else −1."""
@@ -306,7 +300,7 @@ def bond_forces(x, v, w, R, conn, radius, active, m_el, j_el, bi, bj, bs, bt, br
             jj = j_el[j]
             kr = kr_scale * ji * jj / ((ji + jj) * dt * dt)
             e_r = 0.5 * kr * (psi[0] ** 2 + psi[1] ** 2 + psi[2] ** 2)
-        _surface_velocity(v, w, a, b, c, d, s, t, ri, rj, n, vt, wi, wj)
+        surface_velocity(x, v, w, a, b, c, d, s, t, ri, rj, n, FRICTION_FULL, vt, wi, wj)
         for q in range(3):
             vn += vt[q] * n[q]
         kt = kt_ratio * kn
@@ -356,7 +350,7 @@ def bond_forces(x, v, w, R, conn, radius, active, m_el, j_el, bi, bj, bs, bt, br
 @njit(cache=True)
 def unbonded_friction(x, v, w, conn, radius, fibre, m_el, info, n_act, bond_keys, n_bond,
                       prev_keys, prev_spring, n_prev, new_keys, new_spring, dt, k_scale,
-                      kt_ratio, damp_ratio, adhesive, fs, fd, dc, f_con):
+                      kt_ratio, damp_ratio, adhesive, fs, fd, dc, moments, f_con):
     """Friction of eq. (1) at the contacts of the ``bonded`` mode that no intact bond
     holds (broken bonds, contacts made after the bonding): the contacts of this step
     (``info`` (P, 8) rows ``[i, j, s, t, gap, F_n, |F_t|, μ]`` of the contact kernel)
@@ -368,6 +362,7 @@ def unbonded_friction(x, v, w, conn, radius, fibre, m_el, info, n_act, bond_keys
     onto μ times the repulsive part of F_n (the damped penalty force, ξ = damp_ratio,
     recomputed; the contact kernel's Derjaguin law). Writes this step's history to
     ``new_keys``/``new_spring`` (in the order of ``info``) and |F_t| to ``info[:, 6]``.
+    ``moments``: the friction moments (``_forces.FRICTION_*``), as in the contact kernel.
     Returns ``(n_new, stored, dissipated)`` (count, nJ, nJ)."""
     n_el = conn.shape[0]
     n_new = 0
@@ -404,7 +399,7 @@ def unbonded_friction(x, v, w, conn, radius, fibre, m_el, info, n_act, bond_keys
             sp[0, q] = prev_spring[h, q] if h >= 0 else 0.0
         ri = radius[i]
         rj = radius[j]
-        _surface_velocity(v, w, a, b, c, d, s, t, ri, rj, nrm, vr, wi, wj)
+        surface_velocity(x, v, w, a, b, c, d, s, t, ri, rj, nrm, moments, vr, wi, wj)
         mi = m_el[i]
         mj = m_el[j]
         kn = _parallel_weight(x, a, b, c, d, nrm) * k_scale * mi * mj / ((mi + mj) * dt * dt)
@@ -427,7 +422,8 @@ def unbonded_friction(x, v, w, conn, radius, fibre, m_el, info, n_act, bond_keys
             new_spring[n_new, q] = sp[0, q]
         n_new += 1
         info[m, 6] = np.sqrt(sp[0, 0] ** 2 + sp[0, 1] ** 2 + sp[0, 2] ** 2)
-        _distribute(f_con, a, b, c, d, s, t, ri, rj, 0.0, nrm, sp[0], 0, f_con.shape[0])
+        distribute_friction(f_con, x, a, b, c, d, s, t, ri, rj, 0.0, nrm, sp[0], 0,
+                            f_con.shape[0], moments)
     return n_new, stored, dissip
 
 

@@ -18,7 +18,11 @@ to i), gap g = d − (r_i + r_j):
   ``μ = FD + (FS − FD)·exp(−DC·|v_rel|)`` with v_rel in µm/µs (= m/s) and DC in
   µs/µm (= s/m);
 * the force on i acts at its surface point ``c_i − r_i n``: nodes get it split
-  (1 − s, s) together with the moment ``r_i n × f_t``; j gets the opposite force.
+  (1 − s, s) together with the moment ``r_i n × f_t``, and the slip velocity includes
+  the surface points' spin terms ``ω × r``; j gets the opposite force
+  (``friction_moments = "full"``). ``"torsion"`` keeps only the moments and spin about
+  each fibre's own axis (rolling), ``"none"`` applies the friction at the axes (forces
+  only; ``contact.settings.FRICTION_MOMENTS``).
 
 A closest point at a node shared with the next element of the same fibre
 (s = 1 or t = 1) is left to that next element (where it has s = 0 or t = 0), so a
@@ -141,6 +145,92 @@ def _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp, lo, hi):
             f_con[d, 3 + q] += t * rj * mq
 
 
+#: where the friction of a beam–beam contact acts (the ``moments`` kernel parameter,
+#: ``settings.FRICTION_MOMENTS`` names them): at the surface points with every moment
+#: ``r n × f_t``; at the surface points with only the moments about each fibre's own
+#: axis (torsion: a fibre rolls on another, its bending rotations do not enter the
+#: slip); at the axes (forces only)
+FRICTION_FULL = 0
+FRICTION_TORSION = 1
+FRICTION_AXES = 2
+#: (the names, ``ContactConfig.friction_moments``, are :data:`.settings.FRICTION_MOMENTS`
+#: in this order)
+
+
+@njit(cache=True, inline="always")
+def _axial_part(x, a, b, w):
+    """In place: ``w`` (3,) ← its component along the element axis x[b] − x[a]."""
+    ex = x[b, 0] - x[a, 0]
+    ey = x[b, 1] - x[a, 1]
+    ez = x[b, 2] - x[a, 2]
+    ll = ex * ex + ey * ey + ez * ez
+    if ll <= 0.0:
+        return
+    f = (w[0] * ex + w[1] * ey + w[2] * ez) / ll
+    w[0] = f * ex
+    w[1] = f * ey
+    w[2] = f * ez
+
+
+@njit(cache=True, inline="always")
+def surface_velocity(x, v, w, a, b, c, d, s, t, ri, rj, n, moments, vt, wi, wj):
+    """Relative velocity ``vt`` (3,) of the contact points of elements (a, b) at s and
+    (c, d) at t (i minus j; µm/µs), the normal ``n`` from j to i: the axis points'
+    velocities plus the surface points' spin terms ω_i × (−r_i n) − ω_j × (r_j n) —
+    with every component of ω (``moments`` = FRICTION_FULL), only its component along
+    each element's axis (FRICTION_TORSION) or none (FRICTION_AXES). wi, wj : (3,)
+    scratch, left holding the angular velocities used."""
+    for q in range(3):
+        vt[q] = ((1.0 - s) * v[a, q] + s * v[b, q]) - ((1.0 - t) * v[c, q] + t * v[d, q])
+        wi[q] = (1.0 - s) * w[a, q] + s * w[b, q]
+        wj[q] = (1.0 - t) * w[c, q] + t * w[d, q]
+    if moments == FRICTION_AXES:
+        return
+    if moments == FRICTION_TORSION:
+        _axial_part(x, a, b, wi)
+        _axial_part(x, c, d, wj)
+    vt[0] += -ri * (wi[1] * n[2] - wi[2] * n[1]) - rj * (wj[1] * n[2] - wj[2] * n[1])
+    vt[1] += -ri * (wi[2] * n[0] - wi[0] * n[2]) - rj * (wj[2] * n[0] - wj[0] * n[2])
+    vt[2] += -ri * (wi[0] * n[1] - wi[1] * n[0]) - rj * (wj[0] * n[1] - wj[1] * n[0])
+
+
+@njit(cache=True, inline="always")
+def distribute_friction(f_con, x, a, b, c, d, s, t, ri, rj, fn, n, sp, lo, hi, moments):
+    """:func:`_distribute` with the friction moments ``moments`` says
+    (FRICTION_FULL / _TORSION / _AXES): all of ``r (n × sp)``, only their components along
+    each element's axis (torsion), or none (the friction at the axes)."""
+    if moments == FRICTION_FULL:
+        _distribute(f_con, a, b, c, d, s, t, ri, rj, fn, n, sp, lo, hi)
+        return
+    if moments == FRICTION_AXES:
+        _distribute(f_con, a, b, c, d, s, t, 0.0, 0.0, fn, n, sp, lo, hi)
+        return
+    mx = n[1] * sp[2] - n[2] * sp[1]
+    my = n[2] * sp[0] - n[0] * sp[2]
+    mz = n[0] * sp[1] - n[1] * sp[0]
+    for side in range(2):
+        p = a if side == 0 else c
+        r = b if side == 0 else d
+        ex = x[r, 0] - x[p, 0]
+        ey = x[r, 1] - x[p, 1]
+        ez = x[r, 2] - x[p, 2]
+        ll = ex * ex + ey * ey + ez * ez
+        g = 0.0 if ll <= 0.0 else (mx * ex + my * ey + mz * ez) / ll
+        g *= ri if side == 0 else rj
+        wp = (1.0 - s) if side == 0 else (1.0 - t)
+        wr = s if side == 0 else t
+        sg = 1.0 if side == 0 else -1.0
+        for q in range(3):
+            fq = sg * (fn * n[q] - sp[q])
+            eq = ex if q == 0 else (ey if q == 1 else ez)
+            if lo <= p < hi:
+                f_con[p, q] += wp * fq
+                f_con[p, 3 + q] += wp * g * eq
+            if lo <= r < hi:
+                f_con[r, q] += wr * fq
+                f_con[r, 3 + q] += wr * g * eq
+
+
 # Columns of the per-pair work array of :func:`beam_contact_forces` (pass 1 writes a
 # row for every candidate in contact, pass 2 reads it).
 _W_S = 0
@@ -197,6 +287,7 @@ def _pair_contact(k, row, x, v, w, conn, radius, active, fibre, m_el, pairs, par
     dc = par[6]
     w_adh = par[7]
     adh_range = par[8]
+    moments = int(par[9])
     n_el = conn.shape[0]
     i = pairs[k, 0]
     j = pairs[k, 1]
@@ -270,16 +361,9 @@ def _pair_contact(k, row, x, v, w, conn, radius, active, fibre, m_el, pairs, par
     kn = wpar * k_scale * mi * mj / ((mi + mj) * dt * dt)
     if kn <= 0.0:
         return False, cur, cur_key
-    # relative velocity of the surface points (i minus j)
-    for q in range(3):
-        vrel[q] = ((1.0 - s) * v[a, q] + s * v[b, q]) - ((1.0 - t) * v[c, q] + t * v[d, q])
-        # angular velocities at the closest points, for the surface terms below
-        pi[q] = (1.0 - s) * w[a, q] + s * w[b, q]
-        pj[q] = (1.0 - t) * w[c, q] + t * w[d, q]
-    # ω_i × (−r_i n) − ω_j × (r_j n)
-    vrel[0] += -ri * (pi[1] * n[2] - pi[2] * n[1]) - rj * (pj[1] * n[2] - pj[2] * n[1])
-    vrel[1] += -ri * (pi[2] * n[0] - pi[0] * n[2]) - rj * (pj[2] * n[0] - pj[0] * n[2])
-    vrel[2] += -ri * (pi[0] * n[1] - pi[1] * n[0]) - rj * (pj[0] * n[1] - pj[1] * n[0])
+    # relative velocity of the contact points (i minus j), with the spin terms the
+    # friction moments call for
+    surface_velocity(x, v, w, a, b, c, d, s, t, ri, rj, n, moments, vrel, pi, pj)
     vn = vrel[0] * n[0] + vrel[1] * n[1] + vrel[2] * n[2]
     fn = 0.0
     damp_w = 0.0
@@ -381,10 +465,11 @@ def beam_contact_forces(
 ):
     """Add contact forces of the candidate pairs into ``f_con`` (N, 6).
 
-    law : the contact law, a tuple of 8 floats named by :data:`KERNEL_PARAMS`:
-    ``(k_scale, kt_ratio, damp_ratio, fs, fd, dc, w_adh, adh_range)`` — penalty factor,
-    k_t/k_n, normal damping ξ, friction FS, FD, DC µs/µm (seed paper eq. 1), work of
-    adhesion mN/µm and its range µm; mode : MODE_FRICTIONAL / MODE_FRICTIONLESS /
+    law : the contact law, a tuple of 9 floats named by :data:`KERNEL_PARAMS`:
+    ``(k_scale, kt_ratio, damp_ratio, fs, fd, dc, w_adh, adh_range, moments)`` — penalty
+    factor, k_t/k_n, normal damping ξ, friction FS, FD, DC µs/µm (seed paper eq. 1), work
+    of adhesion mN/µm and its range µm, the friction moments (FRICTION_FULL,
+    FRICTION_TORSION or FRICTION_AXES, as a float); mode : MODE_FRICTIONAL / MODE_FRICTIONLESS /
     MODE_BONDED. m_el : (E,) half element mass (µg) used for the penalty stiffness
     ``k = k_scale·m_i m_j/(m_i + m_j)/dt²``. prev_keys/prev_spring : sorted pair keys
     ``i·E + j`` and tangential springs (mN) of the previous step. new_keys/new_spring
@@ -427,8 +512,9 @@ def beam_contact_forces(
     penetrations in µm and as a fraction of r_i + r_j; worst_contact indexes ``info``.
     """
     n_el = conn.shape[0]
-    k_scale, kt_ratio, damp_ratio, fs, fd, dc, w_adh, adh_range = law
-    par = np.array([dt, k_scale, kt_ratio, damp_ratio, fs, fd, dc, w_adh, adh_range])
+    k_scale, kt_ratio, damp_ratio, fs, fd, dc, w_adh, adh_range, moments = law
+    par = np.array([dt, k_scale, kt_ratio, damp_ratio, fs, fd, dc, w_adh, adh_range, moments])
+    mom = int(moments)
     n_chunks = min(max(1, n_pairs // 512), 256)
     c_hits = np.zeros(n_chunks + 1, dtype=np.int64)
     c_sum = np.zeros((n_chunks, 6))
@@ -539,7 +625,7 @@ def beam_contact_forces(
             max_rel = c_sum[ch, 3]
             worst_rel = c_at[ch, 1]
     n_act = c_hits[n_chunks]
-    _scatter_contacts(cnod, cdat, info, new_spring, n_act, max(1, n_threads), f_con)
+    _scatter_contacts(x, cnod, cdat, info, new_spring, n_act, max(1, n_threads), mom, f_con)
     keys_sorted = True
     for m in range(1, n_act):
         if new_keys[m] < new_keys[m - 1]:
@@ -554,7 +640,8 @@ def beam_contact_forces(
 KERNEL_ARRAYS = ("conn", "radius", "fibre", "m_el", "keys", "springs", "new_keys",
                  "new_springs", "info", "rows", "cnod", "cdat", "work")
 #: its parameters (a tuple of floats), in this order
-KERNEL_PARAMS = ("k_scale", "kt_ratio", "damp_ratio", "fs", "fd", "dc", "w_adh", "adh_range")
+KERNEL_PARAMS = ("k_scale", "kt_ratio", "damp_ratio", "fs", "fd", "dc", "w_adh", "adh_range",
+                 "moments")
 
 
 @njit(cache=True)
@@ -570,8 +657,8 @@ def beam_contact_step(x, v, w, active, dt, n_threads, f_con, inputs, n_keys, swa
     :data:`KERNEL_ARRAYS` (conn (E, 2), radius (E,) µm, fibre (E,), m_el (E,) µg, the
     two history buffers keys (K,) / springs (K, 3) mN and new_keys / new_springs, info
     (P, 8), scratch rows (P,), cnod (P, 4), cdat (P, 5), work (P, WORK_COLUMNS)),
-    params (8 floats) named by :data:`KERNEL_PARAMS` (penalty factor, k_t/k_n, ξ, fs, fd, dc
-    µm, W mN/µm, adhesion reach µm), mode (MODE_*). ``swapped`` = 0: the previous
+    params (9 floats) named by :data:`KERNEL_PARAMS` (penalty factor, k_t/k_n, ξ, fs, fd, dc
+    µm, W mN/µm, adhesion reach µm, FRICTION_* code), mode (MODE_*). ``swapped`` = 0: the previous
     step's history is in keys/springs (``n_keys`` entries) and this step's goes to
     new_keys/new_springs; 1: the other way round. pairs (P, 2), n_pairs, gap0 (P,) µm,
     stretch σ, gap_shift µm, max_displacement µm and edisp2 (E,) µm² come from the
@@ -602,7 +689,7 @@ def beam_contact_step(x, v, w, active, dt, n_threads, f_con, inputs, n_keys, swa
 
 
 @njit(cache=True, parallel=True)
-def _scatter_contacts(cnod, cdat, info, spring, n_act, n_ranges, f_con):
+def _scatter_contacts(x, cnod, cdat, info, spring, n_act, n_ranges, moments, f_con):
     """Pass 3 of :func:`beam_contact_forces`: add the contact forces to the nodes, from
     the packed contacts (nodes ``cnod``, normal and radii ``cdat``, s/t/F_n in ``info``,
     tangential force ``spring``). The nodes are split into ranges, one per thread;
@@ -625,8 +712,8 @@ def _scatter_contacts(cnod, cdat, info, spring, n_act, n_ranges, f_con):
             for q in range(3):
                 n[q] = cdat[m, q]
                 sp[q] = spring[m, q]
-            _distribute(f_con, a, b, c, d, info[m, 2], info[m, 3], cdat[m, 3], cdat[m, 4],
-                        info[m, 5], n, sp, lo, hi)
+            distribute_friction(f_con, x, a, b, c, d, info[m, 2], info[m, 3], cdat[m, 3],
+                                cdat[m, 4], info[m, 5], n, sp, lo, hi, moments)
 
 
 @njit(cache=True, inline="always")

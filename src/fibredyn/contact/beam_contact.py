@@ -29,7 +29,9 @@ from .broadphase import NeighbourList
 from .settings import (
     DEFAULT_ADHESION_RANGE,
     DEFAULT_DAMPING_RATIO,
+    DEFAULT_FRICTION_MOMENTS,
     DEFAULT_TANGENTIAL_RATIO,
+    FRICTION_MOMENTS,
     ContactConfig,
     Friction,
 )
@@ -94,6 +96,14 @@ class BeamContact:
         it opens, the total normal force clipped at 0 (no adhesion). Its work is
         reported apart from the friction work (``contact_damping_work``). Default
         DEFAULT_DAMPING_RATIO.
+    friction_moments : where the friction acts (:data:`.settings.FRICTION_MOMENTS`):
+        "torsion" (default, DEFAULT_FRICTION_MOMENTS) at the contact points on the
+        fibres' surfaces, c − r n, with only the moments ``r n × f_t`` and the spin
+        terms ``ω × r`` about each fibre's own axis (fibres roll on each other; their
+        bending rotations stay out of the slip); "full" with every moment and spin term;
+        "none" at the closest points of the axes, translational forces only
+        (docs/verification.md, "Friction moments": with every moment the sliding at
+        μ = 0.7 chatters and falls short of the capstan law).
     work_of_adhesion : W, mN/µm (= nJ/µm²; 1 J/m² = 1e-3 mN/µm), >= 0. Default 0: no
         adhesion. W > 0: element pairs closer than ``adhesion_range`` attract; the
         attraction reaches the DMT pull-off force ``2π W √(r_i r_j)/sin θ`` (θ the
@@ -121,6 +131,7 @@ class BeamContact:
                  penalty_scale: float = 1.0,
                  tangential_ratio: float = DEFAULT_TANGENTIAL_RATIO,
                  damping_ratio: float = DEFAULT_DAMPING_RATIO, skin: float | None = None,
+                 friction_moments: str = DEFAULT_FRICTION_MOMENTS,
                  exclusion_factor: float = 1.5, max_penetration: float = 0.5,
                  work_of_adhesion: float = 0.0,
                  adhesion_range: float = DEFAULT_ADHESION_RANGE,
@@ -132,6 +143,8 @@ class BeamContact:
         self.penalty_scale = _field("penalty_scale", penalty_scale)
         self.tangential_ratio = _field("tangential_ratio", tangential_ratio)
         self.damping_ratio = _field("damping_ratio", damping_ratio)
+        self.friction_moments = str(check_field(ContactConfig, "friction_moments",
+                                                friction_moments, "contact.friction_moments"))
         self.skin = None if skin is None else _check("skin", skin, 0.0, lo_open=True)
         self.exclusion_factor = _check("exclusion_factor", exclusion_factor, 0.0)
         self.max_penetration = _check("max_penetration", max_penetration, 0.0, 1.0,
@@ -229,7 +242,7 @@ class BeamContact:
         conn (E, 2), radius (E,) µm, fibre (E,), half element masses m_el (E,) µg; the
         history buffers keys (K,) / springs (K, 3) mN holding the previous step's
         :attr:`n_keys` entries and new_keys / new_springs for this step's; info (P, 8)
-        and the kernel's scratch), grown first to hold ``n_pairs``; params a tuple of 8
+        and the kernel's scratch), grown first to hold ``n_pairs``; params a tuple of 9
         floats named by :data:`._forces.KERNEL_PARAMS`; mode (``MODES[self.mode]``). Valid until
         the next step of this provider (buffers may be replaced)."""
         self._buffers(n_pairs)
@@ -239,7 +252,8 @@ class BeamContact:
                   self._cdat, self._work)
         params = (float(PENALTY_BASE * self.penalty_scale), float(self.tangential_ratio),
                   float(self.damping_ratio), float(fr.fs), float(fr.fd), float(fr.dc),
-                  float(self.work_of_adhesion), float(self._adhesion_reach()))
+                  float(self.work_of_adhesion), float(self._adhesion_reach()),
+                  float(FRICTION_MOMENTS.index(self.friction_moments)))
         return arrays, params, MODES[self.mode]
 
     def commit_steps(self, swapped: bool, n_keys: int, last_relative: float,
@@ -362,7 +376,7 @@ class BeamContact:
             self._intact, self._intact.shape[0], self.fric_keys, self.fric_springs,
             self.fric_keys.shape[0], new_keys, new_spr, sim.dt, k_scale,
             self.tangential_ratio, self.damping_ratio, self.work_of_adhesion > 0.0, fr.fs,
-            fr.fd, fr.dc, s.f_con)
+            fr.fd, fr.dc, FRICTION_MOMENTS.index(self.friction_moments), s.f_con)
         o = np.argsort(new_keys[:n_new], kind="stable")
         self.fric_keys = new_keys[:n_new][o]
         self.fric_springs = new_spr[:n_new][o]

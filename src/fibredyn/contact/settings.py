@@ -16,6 +16,7 @@ from ..schema import NonNegFloat, PosFloat, Section, UnitFloat, field_error
 from ..units import J_PER_M2
 
 __all__ = ["Friction", "ContactConfig", "ContactSettings", "CONTACT_MODES",
+           "FRICTION_MOMENTS", "DEFAULT_FRICTION_MOMENTS",
            "DEFAULT_DAMPING_RATIO", "DEFAULT_TANGENTIAL_RATIO", "DEFAULT_ADHESION_RANGE",
            "MAX_ADHESION_RANGE"]
 
@@ -33,6 +34,17 @@ DEFAULT_ADHESION_RANGE = 0.01
 #: largest allowed adhesion range, µm (the deposition's collar covers 1 µm beyond
 #: contact, the fibres are 0.6 µm thick)
 MAX_ADHESION_RANGE = 0.1
+#: where the fibre–fibre friction acts (in the order of the kernel's codes
+#: ``_forces.FRICTION_FULL``, ``FRICTION_TORSION``, ``FRICTION_AXES``): "full" — at the contact points on the surfaces, with every moment
+#: r n × F_t and every spin term ω × r in the slip; "torsion" — the same with only the
+#: moments and spin about each fibre's own axis (a fibre rolls on another); "none" — at
+#: the axes, forces only
+FRICTION_MOMENTS = ("full", "torsion", "none")
+#: the default: "full" makes the nodes' bending rotations take part in the slip, and
+#: at the paper's μ = 0.7 sustained sliding then chatters and falls up to 33 % short of
+#: the capstan law (docs/verification.md, "Friction moments"); "torsion" keeps the
+#: rolling of fibres about their axes and holds the law within 0.6 % at any time step
+DEFAULT_FRICTION_MOMENTS = "torsion"
 #: interfibre contact modes of the test
 CONTACT_MODES = ("frictional", "frictionless", "bonded", "none")
 
@@ -79,6 +91,11 @@ class ContactConfig(Friction, _Mode):
     tangential_ratio: PosFloat = Field(
         default=DEFAULT_TANGENTIAL_RATIO,
         description="stick spring stiffness k_t / penalty stiffness k_n (> 0)")
+    friction_moments: Literal[FRICTION_MOMENTS] = Field(  # type: ignore[valid-type]
+        default=DEFAULT_FRICTION_MOMENTS,
+        description="fibre-fibre friction moments: \"torsion\" (about each fibre's own "
+                    "axis: fibres roll), \"full\" (every moment: chatters at mu = 0.7) or "
+                    "\"none\" (the friction at the axes)")
     plane_damping_ratio: UnitFloat = Field(
         default=DEFAULT_DAMPING_RATIO,
         description="normal damping of the rigid substrate (deposition), fraction of "
@@ -107,7 +124,7 @@ class ContactConfig(Friction, _Mode):
         """Keyword arguments of :class:`~fibredyn.contact.beam_contact.BeamContact`
         besides mode, friction, penalty and bonds."""
         return {"damping_ratio": self.damping_ratio, "tangential_ratio": self.tangential_ratio,
-                "work_of_adhesion": self.work_of_adhesion,
+                "friction_moments": self.friction_moments, "work_of_adhesion": self.work_of_adhesion,
                 "adhesion_range": self.adhesion_range}
 
     def rigid(self) -> dict[str, float]:

@@ -185,10 +185,12 @@ class _Store:
             self.es[k] = np.array(arr[f"es_{k}"], dtype=self.es[k].dtype)
 
 
-#: deposition options added after checkpoints were written, with the value that
-#: computes what the version before them computed: left out of the fingerprint at that
-#: value, so that a checkpoint of the earlier version still resumes
-_NEUTRAL_LATER_OPTIONS = {"wake_relative": 0.0}
+#: deposition options added after checkpoints were written (dotted: a field of a
+#: nested record), with the value that computes what the version before them computed:
+#: left out of the fingerprint at that value, so that a checkpoint of the earlier
+#: version still resumes when that value is asked for (the friction moments' default
+#: changed with them, so an earlier checkpoint resumes with ``friction_moments="full"``)
+_NEUTRAL_LATER_OPTIONS = {"wake_relative": 0.0, "contact.friction_moments": "full"}
 
 
 def _fingerprint(network: Network, materials: list[ElastoPlastic], opt: DepositionOptions,
@@ -201,8 +203,12 @@ def _fingerprint(network: Network, materials: list[ElastoPlastic], opt: Depositi
               network.cell):
         h.update(np.ascontiguousarray(a).tobytes())
     text = repr((materials, opt, y_sub))
-    for name, neutral in _NEUTRAL_LATER_OPTIONS.items():
-        if getattr(opt, name) == neutral:
+    for path, neutral in _NEUTRAL_LATER_OPTIONS.items():
+        value: object = opt
+        for part in path.split("."):
+            value = getattr(value, part)
+        if value == neutral:
+            name = path.rsplit(".", 1)[-1]
             text = text.replace(f", {name}={neutral!r}", "", 1)
     h.update(text.encode())
     return h.hexdigest()

@@ -13,6 +13,7 @@ import numpy as np
 from ..bc import Fixed, NodalMotion, PointLoad, RigidBody
 from ..contact import beam_contact as _beam_contact
 from ..contact.beam_contact import BeamContact, Friction, RigidSphere
+from ..contact.settings import DEFAULT_FRICTION_MOMENTS
 from ..model import Model
 from ..solver import CentralDifference, MassOptions, Simulation
 from .harness import CaseResult, Probe, cached, result
@@ -221,11 +222,13 @@ THIN = CapstanSetup(CAPSTAN_R, CAPSTAN_D, CAPSTAN_ELEMENT, CAPSTAN_LEG, CAPSTAN_
                     CAPSTAN_V, CAPSTAN_FRICTION, 1e-3)
 #: the pipeline's fibre (D = 0.6 µm, 2 µm elements), the paper's friction (FS = 1.0,
 #: FD = 0.7, DC = 100 s/m: μ = 0.700014 at 0.1 m/s) and no mass scaling, over a drum of
-#: R = 10 µm (10 µm legs, so that the slide never pulls an end onto the drum), the drum
+#: R = 30 µm (10 µm legs, so that the slide never pulls an end onto the drum), the drum
 #: in one 6 µm element (so that the fibre sets the time step); 5 µm of sliding, also in
 #: quick mode (after 2 µm the sliding has not settled: −9 %), since stretching the fibre
-#: to the pull's tension alone takes ≈ 0.4 µm of the pull at θ = π
-PIPELINE = CapstanSetup(10.0, 0.6, 2.0, 10.0, 0.01, 0.1,
+#: to the pull's tension alone takes ≈ 0.4 µm of the pull at θ = π. The wrap is
+#: flexible, as the capstan law assumes: EI/(T ρ²) ≈ 0.013 at the held end (over a drum
+#: of R = 10 µm, 0.12, the bending stiffness lifts the ratio 4.4 % above the law)
+PIPELINE = CapstanSetup(30.0, 0.6, 2.0, 10.0, 0.01, 0.1,
                         (Friction().fs, Friction().fd, Friction().dc), None, 5.0, 5.0,
                         drum_half=3.0, drum_element=6.0)
 
@@ -261,14 +264,17 @@ def wrapped_fibre(theta: float, body: str = "fibre",
 
 
 def capstan_reference(theta: float, body: str, mu: float | None = None,
-                      setup: CapstanSetup = THIN) -> float:
-    """T_pull/T_hold of steady sliding, :func:`fibredyn.verify.references.capstan_ratio`: over
-    the fibre the friction acts at the drum's surface (radius R) while the tension runs
-    along the wrapped fibre's axis (R + r), so e^{μθ·R/(R+r)} (2.3 % below e^{μθ} at
-    θ = π here); the rigid sphere's node contact applies the friction at the node (the
-    fibre's axis), so there e^{μθ} itself."""
+                      setup: CapstanSetup = THIN,
+                      moments: str = DEFAULT_FRICTION_MOMENTS) -> float:
+    """T_pull/T_hold of steady sliding, :func:`fibredyn.verify.references.capstan_ratio`:
+    e^{μθ}. Over a fibre with ``moments = "full"`` (every friction moment, the friction
+    acting at the drum's surface, radius R, while the tension runs along the wrapped
+    fibre's axis, R + r) e^{μθ·R/(R+r)}; with the default "torsion" the moment of the
+    friction about the wrapped fibre's bending axis is not applied (it is about no
+    fibre's own axis here), nor with "none": e^{μθ}. The rigid sphere's node contact
+    applies the friction at the node (the fibre's axis): e^{μθ}."""
     mu = setup.friction[1] if mu is None else mu
-    if body == "fibre":
+    if body == "fibre" and moments == "full":
         return capstan_ratio(mu, theta, setup.R, setup.R + 0.5 * setup.D)
     return capstan_ratio(mu, theta)
 
@@ -288,8 +294,9 @@ def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
     the cases use the defaults): ``contact_kw`` more :class:`BeamContact` arguments
     (e.g. ``damping_ratio``), ``damping`` the integrator's mass-proportional damping
     (1/µs), ``rotary_scale`` of :class:`MassOptions`. A pulled fibre over a fibre also
-    returns the state at the end: ``wrap_speed`` (µm/µs, along the pull, median of the
-    nodes on the drum), ``wrap_spin`` (|ω_z| rad/µs, their median), ``spin_kinematic``
+    returns ``wrap_speed`` (µm/µs, the middle node's mean speed along the wrap in the
+    pull's sense over the steady window: V in steady sliding) and the state at the end:
+    ``wrap_spin`` (|ω_z| rad/µs, median of the nodes on the drum), ``spin_kinematic``
     (V/ρ) and ``slip_fraction`` (median ft/(μ fn) of the contacts)."""
     fs, fd, dc = setup.friction
     integ = (CentralDifference(damping=damping) if safety is None
@@ -342,6 +349,13 @@ def _capstan_run(theta: float, body: str, quick: bool, pull: bool = True,
                    ratio_sd=float(tp[steady].std() / setup.T), slide=slide)
         if isinstance(contact[0], BeamContact):
             out.update(_wrap_state(sim, contact[0], n_thin, setup))
+            # the middle node's mean speed along the wrap, in the pull's sense (clockwise
+            # about z), over the steady window
+            _, pv = probe.arrays()
+            ang = np.unwrap(np.arctan2(pv[:, 2], pv[:, 1]))
+            win = pv[:, 0] > t_end - 0.5 * slide / setup.V
+            out["wrap_speed"] = float(-np.polyfit(pv[win, 0], ang[win], 1)[0]
+                                      * (setup.R + 0.5 * setup.D))
     else:
         _, pv = probe.arrays()
         pt = pv[:, 0]
@@ -369,14 +383,10 @@ def _wrap_state(sim: Simulation, bc: BeamContact, n_thin: int, setup: CapstanSet
     rad = np.hypot(x[:, 0], x[:, 1])
     rho = setup.R + 0.5 * setup.D
     on = rad < rho + 0.05
-    # the pull runs clockwise about z (from the hold leg to the pull leg)
-    cw = np.stack([x[:, 1], -x[:, 0], np.zeros(n_thin)], axis=1) / rad[:, None]
-    speed = (sim.state.v[:n_thin] * cw).sum(axis=1)[on]
     spin = np.abs(sim.state.w[:n_thin, 2][on])
     c = bc.contacts()
     frac = c["ft"] / (c["mu"] * np.maximum(c["fn"], 1e-300)) if len(c["fn"]) else np.ones(1)
-    return {"wrap_speed": float(np.median(speed)) if speed.size else math.nan,
-            "wrap_spin": float(np.median(spin)) if spin.size else math.nan,
+    return {"wrap_spin": float(np.median(spin)) if spin.size else math.nan,
             "spin_kinematic": setup.V / rho, "slip_fraction": float(np.median(frac))}
 
 
@@ -396,23 +406,20 @@ def _capstan_case(name: str, theta: float, body: str, quick: bool,
                    f"= {fs:g}/{fd:g}/{dc:g}, mass scaling "
                    f"{'to ' + format(setup.target_dt, 'g') + ' µs' if setup.target_dt else 'none'}"
                    f"; contact defaults (damping_ratio {_beam_contact.DEFAULT_DAMPING_RATIO}, "
-                   f"tangential_ratio {_beam_contact.DEFAULT_TANGENTIAL_RATIO})",
+                   f"tangential_ratio {_beam_contact.DEFAULT_TANGENTIAL_RATIO}, "
+                   f"friction_moments {DEFAULT_FRICTION_MOMENTS})",
                    plain_capstan=plain, unit="1", open_finding=open_finding, **r)
 
 
 #: the pipeline set-up with the time step halved by the drum's short elements: every
-#: contact stiffer than the pipeline's for this fibre (k ∝ m/Δt²)
+#: contact stiffer than the pipeline's for this fibre (k ∝ m/Δt²), as in a network
+#: whose shortest element is shorter than the wrapped fibre's
 PIPELINE_SHORT_DT = dataclasses.replace(PIPELINE, drum_half=2.5, drum_element=1.0)
-
-#: why the short-time-step capstan fails (docs/verification.md, "Open findings")
-SHORT_DT_FINDING = ("with a time step below the fibre's own (contacts stiffer, k ∝ m/Δt²) "
-                    "the sliding at μ = 0.7 chatters and falls short of the capstan law "
-                    "(docs/verification.md, Open findings)")
 
 
 def case_capstan_paper_pi(quick: bool = False) -> CaseResult:
     """The pipeline's fibre (D = 0.6 µm, 2 µm elements) wrapped by π over a fixed fibre of
-    R = 10 µm, pulled 5 µm in steady sliding at 0.1 m/s with the paper's friction
+    R = 30 µm, pulled 5 µm in steady sliding at 0.1 m/s with the paper's friction
     (FS = 1.0, FD = 0.7, DC = 100 s/m), no mass scaling, at the fibre's own time step:
     T_pull/T_hold follows the capstan law."""
     return _capstan_case("contact_capstan_paper_180", math.pi, "fibre", quick, PIPELINE)
@@ -420,10 +427,11 @@ def case_capstan_paper_pi(quick: bool = False) -> CaseResult:
 
 def case_capstan_paper_short_dt(quick: bool = False) -> CaseResult:
     """As the case above, with the time step halved by the drum's 1 µm elements
-    (1.9e-4 instead of 3.6e-4 µs), so that every contact is 3.6 times as stiff: the
-    sliding chatters and falls short (an open finding)."""
+    (1.9e-4 instead of 3.8e-4 µs), so that every contact is 4 times as stiff: the
+    capstan law holds as well (with every friction moment, ``friction_moments = "full"``,
+    it fell 60 % short here: docs/verification.md, "Friction moments")."""
     return _capstan_case("contact_capstan_paper_180_short_dt", math.pi, "fibre", quick,
-                         PIPELINE_SHORT_DT, SHORT_DT_FINDING)
+                         PIPELINE_SHORT_DT)
 
 
 def case_capstan_fibre_half_pi(quick: bool = False) -> CaseResult:
@@ -462,7 +470,7 @@ STICK_SAFETY = 0.9
 
 def case_capstan_stick(quick: bool = False) -> CaseResult:
     """The fibre wrapped by π/2 over the fixed fibre, loaded by forces at both ends,
-    T_pull = T_hold·e^{0.7·FS·θ·R/(R+r)} (below the static limit): it sticks — the
+    T_pull = T_hold·e^{0.7·FS·θ} (below the static limit): it sticks — the
     wrap creeps, over the hold time, by less than the
     tangential spring's elastic slip FS·F_n/k_t (mean positions over the first and
     the last tenth of the hold time, from 4 load-ramp times on)."""
