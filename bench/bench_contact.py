@@ -167,19 +167,15 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
     pairs = nl.pairs
     n_pairs = pairs.shape[0]
     bc._buffers(n_pairs)
-    fr = bc.friction
     f_con = np.zeros_like(s.f_con)
-    from fibredyn.contact import beam_contact as bcm
-    base = getattr(bcm, "PENALTY_BASE", 0.1)
 
     gap_all = np.full(n_pairs, -np.inf)  # every candidate tested: the worst case
+    law = bc.kernel_inputs(n_pairs)[1]  # the provider's contact law (KERNEL_PARAMS)
 
     def kernel():
         f_con[:] = 0.0
         beam_contact_forces(s.x, s.v, s.w, bc.conn, bc.radius, active, bc.fibre, bc.m_el,
-                            pairs, n_pairs, sim.dt,
-                            (base * bc.penalty_scale, bc.tangential_ratio, bc.damping_ratio,
-                             fr.fs, fr.fd, fr.dc, 0.0, 0.0), MODE_FRICTIONAL, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
+                            pairs, n_pairs, sim.dt, law, MODE_FRICTIONAL, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
                             bc.new_springs, bc.info, bc._rows, bc._cnod, bc._cdat, bc._work,
                             gap_all, 1.0, 0.0,
                             np.inf, np.full(E, np.inf),

@@ -632,3 +632,44 @@ def test_a_fibre_rolls_on_another_with_torsion_moments():
     assert abs(slide["spin"]) < 1e-6
     for r in out.values():
         assert abs(r["err"]) < 0.01
+
+
+@pytest.mark.parametrize("moments", ["full", "torsion", "none"])
+def test_friction_moments_are_work_conjugate_to_the_slip(moments):
+    """For every friction-moment mode the power of the friction's nodal forces and
+    moments, Σ f·v + M·ω, is that of the tangential force on the slip velocity the
+    kernel uses, −f_t·v_slip (so the energy balance books the friction work exactly),
+    and the node-range split of the parallel scatter gives the same sums as one range."""
+    from fibredyn.contact._forces import distribute_friction, surface_velocity
+    from fibredyn.contact.settings import FRICTION_MOMENTS
+
+    code = FRICTION_MOMENTS.index(moments)
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        x = rng.normal(size=(4, 3))
+        v = rng.normal(size=(4, 3))
+        w = rng.normal(size=(4, 3))
+        s, t = rng.uniform(size=2)
+        ri, rj = rng.uniform(0.1, 0.5, size=2)
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        sp = rng.normal(size=3)
+        sp -= (sp @ n) * n
+        vt, wi, wj = np.empty(3), np.empty(3), np.empty(3)
+        surface_velocity(x, v, w, 0, 1, 2, 3, s, t, ri, rj, n, code, vt, wi, wj)
+        f = np.zeros((4, 6))
+        distribute_friction(f, x, 0, 1, 2, 3, s, t, ri, rj, 0.0, n, sp, 0, 4, code)
+        power = float((f[:, :3] * v).sum() + (f[:, 3:] * w).sum())
+        assert power == pytest.approx(-float(sp @ vt), rel=1e-12, abs=1e-12)
+        g = np.zeros((4, 6))
+        for lo, hi in ((0, 1), (1, 3), (3, 4)):
+            distribute_friction(g, x, 0, 1, 2, 3, s, t, ri, rj, 0.0, n, sp, lo, hi, code)
+        assert np.array_equal(f, g)
+        if moments == "none":
+            assert not np.any(f[:, 3:])
+        if moments == "torsion":  # each element's moment lies along its own axis
+            for a, b in ((0, 1), (2, 3)):
+                e = x[b] - x[a]
+                for node in (a, b):
+                    assert np.linalg.norm(np.cross(f[node, 3:], e)) <= 1e-12 * (
+                        1.0 + np.linalg.norm(f[node, 3:]) * np.linalg.norm(e))

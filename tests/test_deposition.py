@@ -447,22 +447,26 @@ def test_constant_forces_book_their_work_as_stored_energy():
 @pytest.mark.slow
 def test_pinned_earlier_deposition_is_the_published_one():
     """The pins of the published study files (sliding ends, holding-force wake, sleep on
-    the end speed) give the earlier default deposition of case 2 bit for bit: the points
-    md5 and step count recorded in docs/performance.md (compiled blocks section)."""
+    the end speed, every friction moment) give the earlier default deposition of case 2
+    bit for bit: the points md5 and step count recorded in docs/performance.md (compiled
+    blocks section)."""
     import hashlib
 
     net, mats, opt = _default_case()
+    full = opt.contact.model_copy(update={"friction_moments": "full"})
     res = deposit(net, mats, opt.replace(end_slide=True, wake="holding", sleep_speed=0.01,
                                          sleep_window=0.0, local_damping=0.0, velocity=5.0,
-                                         end_block="reaction"))
+                                         end_block="reaction", contact=full))
     assert res.n_steps == 33600
     assert hashlib.md5(res.network.points.tobytes()).hexdigest().startswith("6200d2ae")
 
 
 def test_published_study_files_pin_the_earlier_deposition():
     """Every study file whose results are published (docs/paper.md, README) pins the
-    deposition and test rate they were made with; the five realizations of case 2 are
-    redrawn with the current defaults (docs/make_images.py) and pin nothing."""
+    deposition and test rate they were made with, and the friction moments of that time
+    (every moment, "full"), but the density study, rerun with today's (2026-12-24); the
+    five realizations of case 2 are redrawn with the current defaults
+    (docs/make_images.py) and pin nothing."""
     from pathlib import Path
 
     from fibredyn.study import load_study
@@ -480,6 +484,8 @@ def test_published_study_files_pin_the_earlier_deposition():
                                                  "reaction"), name
             if name != "quasistatic_study":  # which compares rates up to 0.4 /µs
                 assert t.strain_rate is not None and t.strain_rate <= 0.1, name
+            moments = run.config.contact.friction_moments
+            assert moments == ("torsion" if name == "density_study" else "full"), name
     from fibredyn.procedures.deposit import DepositionConfig
     from fibredyn.procedures.tensile import TestConfig
 
@@ -488,14 +494,18 @@ def test_published_study_files_pin_the_earlier_deposition():
         d = run.config.deposition
         assert (d.end_slide, d.local_damping, d.velocity, d.end_block) == (False, 0.0, 5.0,
                                                                           "reaction")
+        assert run.config.contact.friction_moments == "full"
     # made with local damping and 20 m/s, before the contact end-block rule
     for run in load_study(root / "quasistatic_study_300_reaction_rule.toml").runs():
         assert run.config.deposition.end_block == "reaction"
+        assert run.config.contact.friction_moments == "full"
     # its rerun: every deposition setting at today's default
     for run in load_study(root / "quasistatic_study_300.toml").runs():
         assert run.config.deposition == DepositionConfig()
+        assert run.config.contact.friction_moments == "full"
     for run in load_study(root / "paper_realizations.toml").runs():
         assert run.config.deposition == DepositionConfig()
+        assert run.config.contact == type(run.config.contact)()
         assert run.config.test.strain_rate == TestConfig().strain_rate
 
 

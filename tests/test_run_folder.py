@@ -97,3 +97,17 @@ def test_resume_state(tmp_path):
     assert folder.checkpoint_rows() is None
     folder.remove_checkpoint()
     assert not folder.has("test_checkpoint")
+
+
+def test_a_folder_of_the_version_before_friction_moments_resumes_with_every_moment(tmp_path):
+    """A run folder's config.toml lists every value; one written before
+    ``contact.friction_moments`` existed ran with every friction moment, and a resume
+    must continue with those physics, not with today's default."""
+    text = dumps_config(CaseConfig())
+    assert "\nfriction_moments = " in text
+    folder = RunFolder(tmp_path)
+    folder.file("config").write_text(text, encoding="utf-8")
+    assert folder.saved_config().contact.friction_moments == "torsion"
+    old = "\n".join(ln for ln in text.splitlines() if not ln.startswith("friction_moments"))
+    folder.file("config").write_text(old, encoding="utf-8")
+    assert folder.saved_config().contact.friction_moments == "full"

@@ -147,7 +147,7 @@ def _resolve_config(args: argparse.Namespace):
             raise ConfigError(f"--resume: {str(saved)!r} does not exist, so there is no "
                               f"run to resume in {str(args.out)!r}; give CONFIG (or --smoke) "
                               "to start one")
-        return cf.load_config(saved)
+        return RunFolder(args.out).saved_config()
     cfg = cf.load_config(args.config) if args.config else cf.CaseConfig()
     user: dict[str, Any] = {}
     for text in args.overrides:

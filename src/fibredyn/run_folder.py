@@ -443,11 +443,29 @@ class RunFolder:
                 and isinstance(read_json(self.file("summary")), dict))
 
     # ------------------------------------------------------------------ resume
+    def saved_config(self) -> CaseConfig:
+        """The run's ``config.toml`` (ConfigError if missing or invalid). Its
+        ``[contact]`` table lists every value; a folder written before
+        ``contact.friction_moments`` existed (2026-12-24) ran with every friction moment,
+        so there the missing key reads as ``"full"``, not as today's default."""
+        import tomllib
+
+        from fibredyn.config import apply_overrides, load_config
+
+        path = self.file("config")
+        cfg = load_config(path)
+        try:
+            contact = tomllib.loads(path.read_text(encoding="utf-8")).get("contact", {})
+        except (OSError, ValueError):
+            return cfg
+        if isinstance(contact, dict) and "damping_ratio" in contact \
+                and "friction_moments" not in contact:
+            cfg = apply_overrides(cfg, {"contact.friction_moments": "full"})
+        return cfg
+
     def resume_state(self, cfg: CaseConfig) -> ResumeState:
         """What a run of ``cfg`` resumed in this folder can reuse; ConfigError when the
         folder holds a run of another configuration (or an unreadable one)."""
-        from fibredyn.config import load_config
-
         mpath = self.file("manifest")
         if not mpath.is_file():
             return ResumeState("none")
@@ -459,7 +477,7 @@ class RunFolder:
         if not isinstance(old, dict):
             raise ConfigError(f"resume: {str(mpath)!r} is not a manifest")
         try:
-            old_cfg = load_config(self.file("config"))
+            old_cfg = self.saved_config()
         except ConfigError as exc:
             msg = f"resume: the folder's config.toml is not usable: {exc}"
             raise ConfigError(msg) from None

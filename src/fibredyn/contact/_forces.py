@@ -159,12 +159,16 @@ FRICTION_AXES = 2
 
 @njit(cache=True, inline="always")
 def _axial_part(x, a, b, w):
-    """In place: ``w`` (3,) ← its component along the element axis x[b] − x[a]."""
+    """In place: ``w`` (3,) ← its component along the element axis x[b] − x[a] (zero for
+    an element of zero length, whose moment :func:`distribute_friction` drops too)."""
     ex = x[b, 0] - x[a, 0]
     ey = x[b, 1] - x[a, 1]
     ez = x[b, 2] - x[a, 2]
     ll = ex * ex + ey * ey + ez * ez
     if ll <= 0.0:
+        w[0] = 0.0
+        w[1] = 0.0
+        w[2] = 0.0
         return
     f = (w[0] * ex + w[1] * ey + w[2] * ez) / ll
     w[0] = f * ex

@@ -15,6 +15,9 @@ from ..schema import check_field
 from ..units import J_PER_M2
 from ._bonds import bond_forces, bond_reference, pairs_within_gap, unbonded_friction
 from ._forces import (
+    FRICTION_AXES,
+    FRICTION_FULL,
+    FRICTION_TORSION,
     MODE_BONDED,
     MODE_FRICTIONAL,
     MODE_FRICTIONLESS,
@@ -35,6 +38,10 @@ from .settings import (
     ContactConfig,
     Friction,
 )
+
+# the kernel's friction-moment codes are the indices of the names
+assert [FRICTION_MOMENTS.index(m) for m in ("full", "torsion", "none")] == \
+    [FRICTION_FULL, FRICTION_TORSION, FRICTION_AXES]
 
 #: penalty stiffness k = PENALTY_BASE · penalty_scale · m_eff / dt²
 PENALTY_BASE = 0.5

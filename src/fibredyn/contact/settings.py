@@ -41,9 +41,10 @@ MAX_ADHESION_RANGE = 0.1
 #: the axes, forces only
 FRICTION_MOMENTS = ("full", "torsion", "none")
 #: the default: "full" makes the nodes' bending rotations take part in the slip, and
-#: at the paper's μ = 0.7 sustained sliding then chatters and falls up to 33 % short of
+#: at the paper's μ = 0.7 sustained sliding then chatters and falls up to 61 % short of
 #: the capstan law (docs/verification.md, "Friction moments"); "torsion" keeps the
-#: rolling of fibres about their axes and holds the law within 0.6 % at any time step
+#: rolling of fibres about their axes and holds the law within 0.9 % over R = 30 µm
+#: (at half the time step and with elements as long as the diameter too)
 DEFAULT_FRICTION_MOMENTS = "torsion"
 #: interfibre contact modes of the test
 CONTACT_MODES = ("frictional", "frictionless", "bonded", "none")

@@ -803,7 +803,9 @@ class ActiveSetDeposition:
         if meta.get("fingerprint") != self.fingerprint:
             raise CheckpointError(
                 f"checkpoint {path}: it belongs to another network or other deposition "
-                "options; remove it or run without resume")
+                "options; remove it or run without resume (a checkpoint written before "
+                "2026-12-24 resumes with contact.friction_moments = \"full\", the "
+                "friction moments of that version)")
         self.store.load(arr)
         self.store.t, self.store.step = float(meta["t"]), int(meta["step"])
         self.rr_dep = float(meta["rr_dep"])

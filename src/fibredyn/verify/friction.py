@@ -429,7 +429,7 @@ def case_capstan_paper_short_dt(quick: bool = False) -> CaseResult:
     """As the case above, with the time step halved by the drum's 1 µm elements
     (1.9e-4 instead of 3.8e-4 µs), so that every contact is 4 times as stiff: the
     capstan law holds as well (with every friction moment, ``friction_moments = "full"``,
-    it fell 60 % short here: docs/verification.md, "Friction moments")."""
+    it fell 59 % short here: docs/verification.md, "Friction moments")."""
     return _capstan_case("contact_capstan_paper_180_short_dt", math.pi, "fibre", quick,
                          PIPELINE_SHORT_DT)
 
@@ -459,15 +459,6 @@ def case_capstan_sphere(quick: bool = False) -> CaseResult:
 STICK_FRACTION = 0.7
 
 
-#: integrator safety factor of the stick case. At the pipeline's 0.8 (the default since
-#: the time-step safety factor has one definition, issue 13) the mass scaling to 1 ns
-#: adds more mass, the stick spring (k_t ∝ m/Δt²) gets stiffer and the wrap creeps more:
-#: 0.57 nm over 7 µs against an elastic slip of 0.46 nm (0.9: 0.19 vs 0.53 nm; 0.7:
-#: 1.08 vs 0.32 nm). Until that creep is understood the case runs at the factor it was
-#: validated with; docs/verification.md lists it as an open finding.
-STICK_SAFETY = 0.9
-
-
 def case_capstan_stick(quick: bool = False) -> CaseResult:
     """The fibre wrapped by π/2 over the fixed fibre, loaded by forces at both ends,
     T_pull = T_hold·e^{0.7·FS·θ} (below the static limit): it sticks — the
@@ -478,8 +469,7 @@ def case_capstan_stick(quick: bool = False) -> CaseResult:
     fs = CAPSTAN_FRICTION[0]
     t_pull = CAPSTAN_T * capstan_reference(theta, "fibre", STICK_FRACTION * fs)
     r = cached(("capstan_stick", quick),
-                lambda: _capstan_run(theta, "fibre", quick, pull_force=t_pull,
-                                     safety=STICK_SAFETY))
+                lambda: _capstan_run(theta, "fibre", quick, pull_force=t_pull))
     return result("contact_capstan_stick", 0.0, r["creep"], r["elastic_slip"],
                    f"T_pull/T_hold = {t_pull / CAPSTAN_T:.4f} ({STICK_FRACTION:g} of the static "
                    f"exponent); creep of the wrap's middle node {r['creep']:.3g} µm vs the "
