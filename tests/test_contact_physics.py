@@ -621,9 +621,10 @@ def test_a_fibre_rolls_on_another_with_torsion_moments():
     rolls (ω = V/r, no slip): with the default torsion moments the friction force it
     needs is below 0.1 % of μN (measured 4e-7); with the friction at the axes it slides
     against the full μ(v)·N."""
+    from fibredyn.contact.settings import Friction
     from fibredyn.verify.setups import LOAD, D
 
-    mu = 0.7 + 0.3 * math.exp(-100.0 * 0.1)
+    mu = Friction().mu(0.1)
     out = {m: _rolling_run(m) for m in ("torsion", "none")}
     roll, slide = out["torsion"], out["none"]
     assert slide["fx"] == pytest.approx(mu * LOAD, rel=0.03)

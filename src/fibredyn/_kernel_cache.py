@@ -11,9 +11,13 @@ arrays around it: wrong results or a corrupted heap.
 :func:`refresh` (run by ``import fibredyn``, before any kernel module loads) keeps a
 SHA-256 of the sources of every module that defines kernels (:data:`KERNEL_MODULES`) in
 ``fibredyn/__pycache__/kernel_sources.sha256``. When it differs from the sources (or is
-missing while the package folder is writable), it touches all of those files, so
-Numba recompiles each kernel once (about 3 minutes on 2 cores), wherever the cache
-lives (``NUMBA_CACHE_DIR`` included), and writes the new digest (first: where it cannot be written, nothing is touched). A
+missing while the package folder is writable), it deletes the cached kernels of all
+of those files (their ``.nbi`` index and ``.nbc`` data files in every folder Numba
+caches them in: the ``__pycache__`` beside the source, ``NUMBA_CACHE_DIR``, the
+user-wide cache), so Numba recompiles each kernel once (about 3 minutes on 2 cores),
+and writes the new digest (first: where it cannot be written, nothing is deleted).
+Touching the sources, as an earlier version did, is not enough: Numba 0.68 stamps an
+index with a hash of the source's contents, not its modification time (tested). A
 package folder this process cannot write is left alone: a reinstall writes new files
 anyway, but a read-only checkout that someone else updates (``git pull``) with a
 ``NUMBA_CACHE_DIR`` of its users is not covered; clear that cache after an update. Nor
@@ -46,22 +50,53 @@ KERNEL_MODULES = (
 STAMP = PACKAGE / "__pycache__" / "kernel_sources.sha256"
 
 
-def digest(package: Path = PACKAGE) -> str:
-    """SHA-256 (hex) over the names and contents of :data:`KERNEL_MODULES`."""
+def digest(package: Path = PACKAGE, modules: tuple[str, ...] = KERNEL_MODULES) -> str:
+    """SHA-256 (hex) over the names and contents of ``modules`` (:data:`KERNEL_MODULES`)."""
     h = hashlib.sha256()
-    for rel in KERNEL_MODULES:
+    for rel in modules:
         h.update(rel.encode())
         with contextlib.suppress(OSError):
             h.update((package / rel).read_bytes())
     return h.hexdigest()
 
 
-def refresh(package: Path = PACKAGE, stamp: Path | None = None) -> bool:
-    """Invalidate every cached kernel of ``package`` if its kernel sources changed since
-    the last call (see the module doc). Returns True when it did."""
+def cache_dirs(source: Path, every: bool = False) -> list[Path]:
+    """The folders Numba may cache the kernels of the file ``source`` in (existing or
+    not; Numba's locators, numba.core.caching): ``NUMBA_CACHE_DIR``'s folder for the
+    source's directory where that variable is set, else the ``__pycache__`` beside the
+    source and the user-wide cache's folder. ``every``: all of them, whatever is set
+    (for deleting)."""
+    folder = os.path.dirname(os.path.abspath(source))
+    sub = f"{os.path.basename(folder)}_{hashlib.sha1(folder.encode()).hexdigest()}"
+    user = os.environ.get("NUMBA_CACHE_DIR", "")
+    home = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
+                                                             ".cache")
+    mine = [Path(folder) / "__pycache__", Path(home) / "numba" / sub]
+    theirs = ([Path(user) / sub, Path(user) / os.path.splitdrive(folder)[1].lstrip(os.sep)]
+              if user else [])
+    if every:
+        return mine + theirs
+    return theirs or mine
+
+
+def _clear(package: Path, modules: tuple[str, ...]) -> None:
+    """Delete the cached kernels (index and data files) of every module of ``modules``."""
+    for rel in modules:
+        src = package / rel
+        for d in cache_dirs(src, every=True):
+            if d.is_dir():
+                for f in d.glob(f"{src.stem}.*.nb[ic]"):
+                    f.unlink()
+
+
+def refresh(package: Path = PACKAGE, stamp: Path | None = None,
+            modules: tuple[str, ...] = KERNEL_MODULES) -> bool:
+    """Invalidate every cached kernel of ``modules`` (:data:`KERNEL_MODULES`) of
+    ``package`` if their sources changed since the last call (see the module doc).
+    Returns True when it did."""
     stamp = STAMP if stamp is None and package == PACKAGE else \
         (stamp or package / "__pycache__" / "kernel_sources.sha256")
-    now = digest(package)
+    now = digest(package, modules)
     try:
         if stamp.read_text(encoding="ascii").strip() == now:
             return False
@@ -78,10 +113,7 @@ def refresh(package: Path = PACKAGE, stamp: Path | None = None) -> bool:
     except OSError:
         return False
     try:
-        for rel in KERNEL_MODULES:
-            p = package / rel
-            if p.is_file():
-                os.utime(p)  # a new modification time: Numba's index no longer matches
+        _clear(package, modules)
         os.replace(tmp, stamp)
     except OSError:
         with contextlib.suppress(OSError):
@@ -114,19 +146,10 @@ def _index_cold(disp: Any) -> bool:
 def _index_files_missing() -> bool:
     """Fallback of :func:`cold` that imports nothing: no index file of
     ``run_steps`` for this Python in the folders Numba caches it in."""
-    src = os.path.abspath(PACKAGE / "_integrator_kernels.py")
-    folder = os.path.dirname(src)
+    src = PACKAGE / "_integrator_kernels.py"
     tag = f"py{sys.version_info[0]}{sys.version_info[1]}"
     pattern = f"_integrator_kernels.run_steps-*.{tag}*.nbi"
-    sub = f"{os.path.basename(folder)}_{hashlib.sha1(folder.encode()).hexdigest()}"
-    user = os.environ.get("NUMBA_CACHE_DIR", "")
-    if user:
-        dirs = [Path(user) / sub, Path(user) / os.path.splitdrive(folder)[1].lstrip(os.sep)]
-    else:
-        home = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
-                                                                 ".cache")
-        dirs = [Path(folder) / "__pycache__", Path(home) / "numba" / sub]
-    return not any(any(d.glob(pattern)) for d in dirs if d.is_dir())
+    return not any(any(d.glob(pattern)) for d in cache_dirs(src) if d.is_dir())
 
 
 def cold() -> bool:

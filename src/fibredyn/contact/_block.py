@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 
 from . import broadphase as _bp
-from ._forces import PCI_N_ACTIVE, WORK_COLUMNS, beam_contact_step
+from ._forces import KERNEL_PARAMS, PCI_N_ACTIVE, WORK_COLUMNS, beam_contact_step
 
 # float scalars
 CS_MIN_STRETCH, CS_GAP_CORR, CS_SHRINK, CS_MAX_DISP = 0, 1, 2, 3
@@ -157,7 +157,7 @@ def empty_record() -> tuple:
     arrays = (i2, f1, i1, f1, i1, np.zeros((0, 3)), i1, np.zeros((0, 3)), np.zeros((0, 8)),
               i1, np.zeros((0, 4), dtype=np.int64), np.zeros((0, 5)),
               np.zeros((0, WORK_COLUMNS)))
-    inputs = (arrays, (0.0,) * 8, 0)
+    inputs = (arrays, (0.0,) * len(KERNEL_PARAMS), 0)
     lst = (i2, f1, np.zeros((0, 3)), np.eye(3), np.zeros(3), np.eye(3), b1, i1, f1, b1, f1, f1)
     return ((inputs, lst, (np.eye(3), np.zeros(3), np.eye(3))),
             np.zeros(CS_SIZE), np.zeros(CI_SIZE, dtype=np.int64))

@@ -8,6 +8,7 @@ keyword arguments of those constructors are checked against the same fields.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
@@ -60,6 +61,11 @@ class Friction(Section):
     fs: NonNegFloat = Field(default=1.0, description="static friction coefficient FS")
     fd: NonNegFloat = Field(default=0.7, description="dynamic friction coefficient FD")
     dc: NonNegFloat = Field(default=100.0, description="exponential decay DC, µs/µm (= s/m)")
+
+    def mu(self, speed: float) -> float:
+        """The friction coefficient of eq. (1) at the sliding speed ``speed`` (µm/µs =
+        m/s): FD + (FS − FD)·exp(−DC·|speed|) (the kernels compute the same law)."""
+        return self.fd + (self.fs - self.fd) * math.exp(-self.dc * abs(float(speed)))
 
     @model_validator(mode="after")
     def _fd_below_fs(self) -> Friction:

@@ -15,6 +15,7 @@ from ..contact import beam_contact as _beam_contact
 from ..contact.beam_contact import BeamContact, Friction, RigidSphere
 from ..contact.settings import DEFAULT_FRICTION_MOMENTS
 from ..model import Model
+from ..network.spec import NetworkConfig
 from ..solver import CentralDifference, MassOptions, Simulation
 from .harness import CaseResult, Probe, cached, result
 from .references import capstan_ratio
@@ -228,7 +229,9 @@ THIN = CapstanSetup(CAPSTAN_R, CAPSTAN_D, CAPSTAN_ELEMENT, CAPSTAN_LEG, CAPSTAN_
 #: to the pull's tension alone takes ≈ 0.4 µm of the pull at θ = π. The wrap is
 #: flexible, as the capstan law assumes: EI/(T ρ²) ≈ 0.013 at the held end (over a drum
 #: of R = 10 µm, 0.12, the bending stiffness lifts the ratio 4.4 % above the law)
-PIPELINE = CapstanSetup(30.0, 0.6, 2.0, 10.0, 0.01, 0.1,
+_NET = NetworkConfig()
+assert isinstance(_NET.diameter, float)  # the pipeline's default: one diameter, not a draw
+PIPELINE = CapstanSetup(30.0, _NET.diameter, _NET.element_length, 10.0, 0.01, 0.1,
                         (Friction().fs, Friction().fd, Friction().dc), None, 5.0, 5.0,
                         drum_half=3.0, drum_element=6.0)
 
@@ -263,6 +266,12 @@ def wrapped_fibre(theta: float, body: str = "fibre",
     return m, t0, t1
 
 
+def sliding_mu(setup: CapstanSetup) -> float:
+    """μ of eq. (1) in steady sliding at the set-up's pulling speed V."""
+    fs, fd, dc = setup.friction
+    return Friction(fs=fs, fd=fd, dc=dc).mu(setup.V)
+
+
 def capstan_reference(theta: float, body: str, mu: float | None = None,
                       setup: CapstanSetup = THIN,
                       moments: str = DEFAULT_FRICTION_MOMENTS) -> float:
@@ -272,8 +281,9 @@ def capstan_reference(theta: float, body: str, mu: float | None = None,
     fibre's axis, R + r) e^{μθ·R/(R+r)}; with the default "torsion" the moment of the
     friction about the wrapped fibre's bending axis is not applied (it is about no
     fibre's own axis here), nor with "none": e^{μθ}. The rigid sphere's node contact
-    applies the friction at the node (the fibre's axis): e^{μθ}."""
-    mu = setup.friction[1] if mu is None else mu
+    applies the friction at the node (the fibre's axis): e^{μθ}. ``mu``: by default eq.
+    (1) at the pulling speed, :func:`sliding_mu`."""
+    mu = sliding_mu(setup) if mu is None else mu
     if body == "fibre" and moments == "full":
         return capstan_ratio(mu, theta, setup.R, setup.R + 0.5 * setup.D)
     return capstan_ratio(mu, theta)
@@ -396,8 +406,7 @@ def _capstan_case(name: str, theta: float, body: str, quick: bool,
                lambda: _capstan_run(theta, body, quick, setup=setup))
     ref = capstan_reference(theta, body, setup=setup)
     fs, fd, dc = setup.friction
-    mu = fd + (fs - fd) * math.exp(-dc * setup.V)
-    plain = math.exp(mu * theta)
+    plain = math.exp(sliding_mu(setup) * theta)
     return result(name, ref, r["ratio"], 0.03,
                    f"T_pull/T_hold in steady sliding (mean of the last {0.5 * r['slide']:.2g} µm "
                    f"of {r['slide']:.2g} µm at {setup.V} m/s, sd {r['ratio_sd']:.3f}); "
