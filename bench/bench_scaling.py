@@ -56,6 +56,19 @@ class _Budget(Exception):
     """The deposition ran past ``--deposit-budget``."""
 
 
+def _commit() -> str | None:
+    """The repository's HEAD commit (short), ``+`` if the tree has changes; None outside git."""
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here,
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=here, capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("+" if dirty else "")
+
+
 def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: int | None,
             max_strain: float | None, sets: dict | None = None,
             deposit_budget: float | None = None, emit=None) -> dict:
@@ -81,7 +94,8 @@ def run_one(n_fibres: int, family: str, stages: list[str], seed: int, threads: i
     over.update(sets or {})
     cfg = apply_overrides(CaseConfig.paper_case(2), over)
     row: dict = {"family": family, "n_fibres": n_fibres, "cell_um": side, "seed": seed,
-                 "threads": numba.get_num_threads()}
+                 "threads": numba.get_num_threads(),
+                 "friction_moments": cfg.contact.friction_moments, "commit": _commit()}
     if sets:
         row["set"] = dict(sets)
     t = time.perf_counter()
