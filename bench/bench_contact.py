@@ -166,17 +166,18 @@ def bench_one(n: int, steps: int, reps: int, layers: int) -> dict:
     t_check = _best(check, max(reps, 20))
     pairs = nl.pairs
     n_pairs = pairs.shape[0]
-    bc._buffers(n_pairs)
     f_con = np.zeros_like(s.f_con)
 
     gap_all = np.full(n_pairs, -np.inf)  # every candidate tested: the worst case
-    law = bc.kernel_inputs(n_pairs)[1]  # the provider's contact law (KERNEL_PARAMS)
+    # the provider's record, its buffers grown for n_pairs (KERNEL_ARRAYS / KERNEL_PARAMS)
+    (conn, radius, fibre, m_el, keys, springs, new_keys, new_springs, info, rows, cnod,
+     cdat, work), law, _ = bc.kernel_inputs(n_pairs)
 
     def kernel():
         f_con[:] = 0.0
-        beam_contact_forces(s.x, s.v, s.w, bc.conn, bc.radius, active, bc.fibre, bc.m_el,
-                            pairs, n_pairs, sim.dt, law, MODE_FRICTIONAL, bc.keys, bc.springs, bc.n_keys, bc.new_keys,
-                            bc.new_springs, bc.info, bc._rows, bc._cnod, bc._cdat, bc._work,
+        beam_contact_forces(s.x, s.v, s.w, conn, radius, active, fibre, m_el,
+                            pairs, n_pairs, sim.dt, law, MODE_FRICTIONAL, keys, springs,
+                            bc.n_keys, new_keys, new_springs, info, rows, cnod, cdat, work,
                             gap_all, 1.0, 0.0,
                             np.inf, np.full(E, np.inf),
                             numba.get_num_threads(), f_con)
