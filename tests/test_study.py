@@ -129,6 +129,22 @@ def test_example_paper_study():
     assert runs[0].config.test.failure is True
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "examples").glob("*.toml")), ids=lambda p: p.name)
+def test_every_example_file_loads(path):
+    """Every example TOML is a valid case file or a study whose runs all validate (a
+    key renamed in the schema must not leave an example behind)."""
+    import tomllib
+
+    data = tomllib.loads(path.read_text())
+    if "study" in data:
+        runs = load_study(path).runs()
+        assert runs and all(isinstance(r.config, CaseConfig) for r in runs)
+    else:
+        from fibredyn.config import load_config
+
+        assert isinstance(load_config(path), CaseConfig)
+
+
 @pytest.mark.parametrize("text, needle", [
     ('[study]\nname = "x"\nrealisations = 3\n', "study.realisations: unknown key"),
     ('[study]\nname = "x"\n[other]\na = 1\n', "other: unknown key"),
