@@ -422,3 +422,16 @@ def test_replot_needs_a_run_folder(tmp_path):
         case_mod.replot_run(tmp_path)
     with pytest.raises(ConfigError, match="does not exist"):
         case_mod.replot_run(tmp_path / "nope")
+
+
+def test_a_mat_not_at_rest_after_its_final_settle_is_warned_about(tmp_path):
+    """A final settle too short for the rest test (a tenth of settle_time at least):
+    the manifest keeps the deposition's diagnosis among its warnings."""
+    cfg = apply_overrides(CaseConfig.smoke(), {"deposition.final_settle_time": 0.01,
+                                               "output.plots": False})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        case_mod.generate_case(cfg, tmp_path / "g")
+    assert any("did not come to rest" in str(w.message) for w in caught)
+    m = json.loads((tmp_path / "g" / "manifest.json").read_text())
+    assert any("did not come to rest" in w and "fibre" in w for w in m["warnings"])

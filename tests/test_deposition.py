@@ -708,3 +708,23 @@ def test_ctrl_c_in_the_middle_of_a_stage_keeps_the_finished_stages(tmp_path, mon
     assert len(resumed) == len(ref.stages) - 2
     assert np.array_equal(res.network.points, ref.network.points)
     assert res.n_steps == ref.n_steps and res.stages == ref.stages
+
+
+def test_a_final_settle_that_ends_at_its_cap_says_so(tmp_path):
+    """The mat must come to rest in the final settle; when it is still moving at
+    ``final_settle_time`` the result carries the diagnosis (energies, fastest node and
+    its fibre) and the case pipeline warns with it; a mat at rest gets none."""
+    net, mats, opt = _small()
+    rested = deposit(net, mats, opt)
+    assert rested.not_at_rest is None and rested.rest_warning() is None
+    # the rest test needs at least a tenth of settle_time: a shorter cap cannot be met
+    short = opt.model_copy(update={"final_settle_time": 0.02 * opt.settle_time})
+    capped = deposit(net, mats, short)
+    d = capped.not_at_rest
+    assert d is not None
+    assert d["kinetic_nJ"] > 0 and d["strain_nJ"] > 0 and d["speed_m_per_s"] > 0
+    assert 0 <= d["node"] < net.n_points
+    assert d["fibre"] == int(np.searchsorted(net.fibre_ptr, d["node"], side="right") - 1)
+    msg = capped.rest_warning()
+    assert "did not come to rest" in msg and "final_settle_time" in msg
+    assert f"fibre {d['fibre']}" in msg

@@ -334,6 +334,9 @@ def _generate_and_deposit(cfg: CaseConfig, folder: RunFolder | None, progress: b
                       checkpoint_path=None if folder is None
                       else folder.file("deposit_checkpoint"))
     deposited = dep.network
+    rest = dep.rest_warning()
+    if rest is not None:
+        warn(rest)
     with _timed(timings, "deposit_outputs"):
         stats = _network_stats(deposited, dep)
         manifest.data["counters"].update(_deposition_counters(dep))

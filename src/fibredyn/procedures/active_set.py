@@ -263,6 +263,10 @@ class ActiveSetDeposition:
         self.n_builds = 0
         self.n_wakes = 0
         self.last_active = np.zeros(0, dtype=np.int64)  # nodes integrated in the last stage
+        #: the last sub-model run's energy sums (nJ), and the final settle's diagnosis
+        #: when it ended at its cap instead of at rest (:meth:`_rest_diagnosis`)
+        self.last_energy: dict[str, float] = {}
+        self.not_at_rest: dict | None = None
         self.trace: list[dict] = []   # per-stage diagnostics (bench/bench_deposition.py)
         self._trace: dict = {}
         # horizontal motion of a falling node that the collar still covers, µm
@@ -498,6 +502,7 @@ class ActiveSetDeposition:
         st.v[ga] = s.v[act]
         st.R[ga] = s.R[act]
         st.w[ga] = s.w[act]
+        self.last_energy = dict(s.energy)
         ea = b["el_act"]
         for k, a in s.es.items():
             st.es[k][ge[ea]] = a[ea]
@@ -742,6 +747,8 @@ class ActiveSetDeposition:
         if st.t < t_start + t_max - 0.5 * self.dt:
             active = self._phase(active, falling, t_start + t_max, rest)
         self.last_active = active
+        if last and self._trace["settle_capped"]:
+            self.not_at_rest = self._rest_diagnosis(active, opt)
         # who stays awake: nodes still moving
         r_node = self.radius_f[self.node_fibre[active]]
         if x_w is not None and st.t > t_w:
@@ -775,6 +782,21 @@ class ActiveSetDeposition:
         tr["fibres"] = len(group)
         self.trace.append(tr)
         return rec
+
+    def _rest_diagnosis(self, active: np.ndarray, opt: DepositionOptions) -> dict:
+        """What still moves when the final settle ends at its cap (not at rest): the
+        kinetic and strain energy (nJ) of the active nodes and the fastest of them."""
+        st = self.store
+        e = self.last_energy
+        sp = np.linalg.norm(st.v[active], axis=1)
+        k = int(np.argmax(sp)) if sp.size else 0
+        node = int(active[k]) if active.size else -1
+        return {"kinetic_nJ": float(e.get("kinetic", 0.0)),
+                "strain_nJ": float(e.get("strain", 0.0)),
+                "rest_tolerance": float(opt.rest_tolerance),
+                "final_settle_time_us": float(opt.final_settle_time),
+                "node": node, "fibre": int(self.node_fibre[node]) if node >= 0 else -1,
+                "speed_m_per_s": float(sp[k]) if sp.size else 0.0}
 
     # ------------------------------------------------------------------ checkpoints
     def snapshot(self) -> tuple[dict[str, np.ndarray], dict]:
@@ -956,7 +978,7 @@ def deposit_active(network: Network, materials: list[ElastoPlastic], opt: Deposi
         path.unlink()
     return DepositionResult(net, st.step, st.t, time.perf_counter() - t_wall, c.n_active,
                             max(run.max_pen, c.max_penetration_seen), c.fibre_contacts(),
-                            run.stages, sim, run.blocked, run.trace)
+                            run.stages, sim, run.blocked, run.trace, run.not_at_rest)
 
 
 __all__ = ["ActiveSetDeposition", "deposit_active"]

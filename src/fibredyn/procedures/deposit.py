@@ -264,6 +264,24 @@ class DepositionResult:
     #: integrated and sub-model nodes, why its runs ended, wall time; not checkpointed,
     #: so a resumed run has only the stages after the resume); empty otherwise
     trace: list = field(default_factory=list)
+    #: None when the mat came to rest in its final settle; else why it did not, at
+    #: the end of ``final_settle_time``: ``kinetic_nJ``, ``strain_nJ``, and the
+    #: fastest node's ``node``, ``fibre`` and ``speed_m_per_s`` (active set only)
+    not_at_rest: dict | None = None
+
+    def rest_warning(self) -> str | None:
+        """A one-line diagnosis when the mat did not come to rest, else None."""
+        r = self.not_at_rest
+        if r is None:
+            return None
+        ratio = r["kinetic_nJ"] / max(r["strain_nJ"], 1e-30)
+        return (f"deposition: the mat did not come to rest within "
+                f"deposition.final_settle_time = {r['final_settle_time_us']:g} µs "
+                f"(kinetic energy {r['kinetic_nJ']:.3g} nJ = {100 * ratio:.2g} % of the "
+                f"strain energy, rest needs {100 * r['rest_tolerance']:.2g} %); the fastest "
+                f"node is {r['node']} of fibre {r['fibre']} at {r['speed_m_per_s']:.3g} m/s. "
+                "The deposited positions are those at the cap (docs/verification.md, "
+                "\"Open findings\")")
 
 
 class _EndRamp:
