@@ -105,13 +105,18 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--moments", nargs="+", default=["torsion", "full"])
     ap.add_argument("--fibres", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--work", default="repro_final_settle")
+    ap.add_argument("--work", default=None,
+                    help="folder of the checkpoints (default: a new temporary folder)")
     a = ap.parse_args(argv)
-    work = Path(a.work)
+    import tempfile
+
+    work = Path(a.work) if a.work else Path(tempfile.mkdtemp(prefix="repro_final_settle_"))
     work.mkdir(exist_ok=True)
-    before = work / "before_last.npz"
+    # the mat is named by its size, seed and the mode it is deposited with: a folder
+    # reused with other arguments makes its own checkpoint (the replay does not check)
+    before = work / f"before_last_{a.fibres}_s{a.seed}_{a.moments[0]}.npz"
     if not before.is_file():  # the checkpoint is made with the first mode's mat
-        make_checkpoint(_config(a.fibres, a.seed, a.moments[0]), work)
+        shutil.copy(make_checkpoint(_config(a.fibres, a.seed, a.moments[0]), work), before)
     for m in a.moments:
         rows = replay(_config(a.fibres, a.seed, m), before, work)
         print("t µs | kinetic nJ | strain nJ | friction work nJ | fastest nodes | speed m/s "

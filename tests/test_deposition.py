@@ -728,3 +728,15 @@ def test_a_final_settle_that_ends_at_its_cap_says_so(tmp_path):
     msg = capped.rest_warning()
     assert "did not come to rest" in msg and "final_settle_time" in msg
     assert f"fibre {d['fibre']}" in msg
+    # a checkpoint written after the final settle keeps the diagnosis for a resume
+    from fibredyn.procedures.active_set import ActiveSetDeposition
+
+    run = ActiveSetDeposition(net, mats, short, None)
+    while not run.store.done.all():
+        group = run.next_group()
+        run.stage(group, run.store.done.sum() + len(group) == run.F)
+    assert run.not_at_rest is not None
+    run.save(tmp_path / "after.npz")
+    again = ActiveSetDeposition(net, mats, short, None)
+    again.restore(tmp_path / "after.npz")
+    assert again.not_at_rest == run.not_at_rest

@@ -363,7 +363,8 @@ def test_run_case_warns_when_a_paper_case_name_is_kept(monkeypatch, tmp_path):
 
     monkeypatch.setattr(ten_mod, "tensile_test", fake)
     monkeypatch.setattr(dep_mod, "deposit", lambda net, *a, **k: SimpleNamespace(
-        network=net, n_steps=0, n_contacts=0, sim_time=0.0, max_penetration=0.0))
+        network=net, n_steps=0, n_contacts=0, sim_time=0.0, max_penetration=0.0,
+        not_at_rest=None, rest_warning=lambda: None))
     cfg = apply_overrides(CaseConfig.smoke(), {"name": "paper-case-2", "output.plots": False,
                                                "output.vtk_frames": 0})
     with pytest.warns(UserWarning, match="named 'paper-case-2'"), \

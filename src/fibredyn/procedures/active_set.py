@@ -503,6 +503,8 @@ class ActiveSetDeposition:
         st.R[ga] = s.R[act]
         st.w[ga] = s.w[act]
         self.last_energy = dict(s.energy)
+        # the rest test's strain energy: the collar's, constant, is kept out of the run's
+        self.last_energy["strain"] = float(s.energy["strain"]) + float(b["u_out"])
         ea = b["el_act"]
         for k, a in s.es.items():
             st.es[k][ge[ea]] = a[ea]
@@ -810,7 +812,7 @@ class ActiveSetDeposition:
                 "step": self.store.step, "dmax": self.dmax, "rr_dep": self.rr_dep,
                 "max_pen": self.max_pen, "blocked": list(self.blocked),
                 "stages": list(self.stages), "n_builds": self.n_builds,
-                "n_wakes": self.n_wakes}
+                "n_wakes": self.n_wakes, "not_at_rest": self.not_at_rest}
 
     def save(self, path: Path, snapshot: tuple[dict, dict] | None = None) -> None:
         """Write the checkpoint of now (or a ``snapshot`` taken earlier) to ``path``."""
@@ -836,6 +838,8 @@ class ActiveSetDeposition:
         self.blocked = list(meta["blocked"])
         self.stages = list(meta["stages"])
         self.n_builds, self.n_wakes = int(meta["n_builds"]), int(meta["n_wakes"])
+        # the final settle's diagnosis, when the checkpoint was written after it
+        self.not_at_rest = meta.get("not_at_rest")
 
     # ------------------------------------------------------------------ result
     def final_simulation(self) -> Simulation:

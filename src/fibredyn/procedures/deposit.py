@@ -266,11 +266,13 @@ class DepositionResult:
     trace: list = field(default_factory=list)
     #: None when the mat came to rest in its final settle; else why it did not, at
     #: the end of ``final_settle_time``: ``kinetic_nJ``, ``strain_nJ``, and the
-    #: fastest node's ``node``, ``fibre`` and ``speed_m_per_s`` (active set only)
+    #: fastest node's ``node``, ``fibre`` and ``speed_m_per_s``. Only the active-set
+    #: deposition (the default) makes it; with ``active_set = false`` it stays None
     not_at_rest: dict | None = None
 
     def rest_warning(self) -> str | None:
-        """A one-line diagnosis when the mat did not come to rest, else None."""
+        """A one-line diagnosis when the mat did not come to rest, else None (also
+        None for the full integration, ``active_set = false``, which does not check)."""
         r = self.not_at_rest
         if r is None:
             return None
