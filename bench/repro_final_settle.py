@@ -10,6 +10,7 @@ Prints, at the rest checks of the final settle, the kinetic and strain energy, t
 friction work (nJ) and the fastest nodes (µm/µs = m/s) with their spin (rad/µs).
 
     python bench/repro_final_settle.py --moments torsion full      # ≈ 4 + 2 × 1.5 min
+    python bench/repro_final_settle.py --moments torsion --safety 0.7 --work DIR
 
 A diagnostic, not a benchmark: it wraps private functions of
 ``fibredyn.procedures.active_set`` (the rest test, the sub-model build, the checkpoint
@@ -105,6 +106,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--moments", nargs="+", default=["torsion", "full"])
     ap.add_argument("--fibres", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--safety", type=float, default=None,
+                    help="the replays' deposition.safety (default: the deposition's own)")
     ap.add_argument("--work", default=None,
                     help="folder of the checkpoints (default: a new temporary folder)")
     a = ap.parse_args(argv)
@@ -118,7 +121,10 @@ def main(argv: list[str] | None = None) -> None:
     if not before.is_file():  # the checkpoint is made with the first mode's mat
         shutil.copy(make_checkpoint(_config(a.fibres, a.seed, a.moments[0]), work), before)
     for m in a.moments:
-        rows = replay(_config(a.fibres, a.seed, m), before, work)
+        cfg = _config(a.fibres, a.seed, m)
+        if a.safety is not None:  # the checkpoint's state is valid at any step
+            cfg = apply_overrides(cfg, {"deposition.safety": a.safety})
+        rows = replay(cfg, before, work)
         print("t µs | kinetic nJ | strain nJ | friction work nJ | fastest nodes | speed m/s "
               "| spin rad/µs")
         for r in rows[:: max(1, len(rows) // 12)]:
